@@ -1,0 +1,47 @@
+"""dqnlab: a deep Q-learning lab.
+
+Public API (imports stay light; torch loads on first use):
+    train(config, out_dir)  -> RunResult     run a config to its end (dqnlab.train.loop.run)
+    evaluate(run_dir, ...)  -> EvalResult    greedy episodes of a trained run
+    load(run_dir)           -> Policy        the trained policy, callable on observations
+    load_config(preset_or_yaml, overrides)   a validated RunConfig
+    make_env(env_config)                     one Gymnasium environment
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__version__ = "0.1.0"
+
+__all__ = ["__version__", "train", "evaluate", "load", "load_config", "make_env"]
+
+
+def train(config: Any, out_dir: Any = None, **kwargs: Any) -> Any:
+    from dqnlab.train.loop import run
+
+    return run(config, out_dir, **kwargs)
+
+
+def evaluate(run_dir: Any, **kwargs: Any) -> Any:
+    from dqnlab.train.evaluate import evaluate_run
+
+    return evaluate_run(run_dir, **kwargs)
+
+
+def load(run_dir: Any, **kwargs: Any) -> Any:
+    from dqnlab.train.evaluate import load_policy
+
+    return load_policy(run_dir, **kwargs)
+
+
+def load_config(source: Any, overrides: list[str] | None = None, seed: int | None = None) -> Any:
+    from dqnlab.config import load_config as _load
+
+    return _load(source, overrides, seed)
+
+
+def make_env(env_config: Any, **kwargs: Any) -> Any:
+    from dqnlab.envs import make_env as _make
+
+    return _make(env_config, **kwargs)

@@ -1,0 +1,183 @@
+"""The DQN learner: acting epsilon-greedily, the Bellman target, the loss and the target network.
+
+The maths are plain functions (``td_target``, ``elementwise_loss``) tested against hand-computed numbers; the
+``DQNAgent`` class only holds the networks and the optimizer and wires the functions together.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from dqnlab.config import AgentConfig, NetConfig
+from dqnlab.nets import build_qnet
+from dqnlab.replay import Batch
+
+
+def td_target(
+    reward: torch.Tensor,
+    discount: torch.Tensor,
+    terminated: torch.Tensor,
+    next_q_target: torch.Tensor,
+    next_q_online: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """The Bellman target y = r + discount * (1 - terminated) * Q_target(s', a*).
+
+    a* = argmax_a Q_target(s', a) for DQN, or argmax_a Q_online(s', a) when ``next_q_online`` is given (Double
+    DQN: the online net picks, the target net rates, which curbs the max operator's overestimation). Only
+    termination stops bootstrapping; a truncated episode keeps its ``terminated`` False.
+    Shapes: reward, discount, terminated (B,); next_q_* (B, A). Returns (B,).
+    """
+    picker = next_q_target if next_q_online is None else next_q_online
+    best = picker.argmax(dim=1, keepdim=True)
+    next_value = next_q_target.gather(1, best).squeeze(1)
+    return reward + discount * (~terminated).to(reward.dtype) * next_value
+
+
+def elementwise_loss(pred: torch.Tensor, target: torch.Tensor, kind: str, huber_delta: float = 1.0) -> torch.Tensor:
+    """Per-sample loss, (B,): 'mse' is (pred - target)^2, 'huber' the smooth L1 loss with ``huber_delta``."""
+    if kind == "mse":
+        return (pred - target) ** 2
+    if kind == "huber":
+        return nn.functional.huber_loss(pred, target, reduction="none", delta=huber_delta)
+    raise ValueError(f"agent.loss = {kind!r}: allowed are 'mse', 'huber'")
+
+
+@torch.no_grad()
+def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> None:
+    """Scale the gradients so their global L2 norm is at most ``max_norm`` (torch's clip_grad_norm_, without its
+    per-call bookkeeping, which costs more than the maths for small networks)."""
+    grads = [p.grad for p in params if p.grad is not None]
+    if not grads:
+        return
+    total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+    torch._foreach_mul_(grads, torch.clamp(max_norm / (total + 1e-6), max=1.0))
+
+
+def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor]) -> torch.optim.Optimizer:
+    """Adam or RMSprop; the fused Adam kernel where this torch build has it for the parameters' device."""
+    if cfg.optimizer == "rmsprop":
+        return torch.optim.RMSprop(params, lr=cfg.lr, eps=cfg.adam_eps)
+    try:
+        return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, fused=True)
+    except (RuntimeError, TypeError):
+        return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps)
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("train.device = 'cuda': no CUDA device is available here; use 'cpu' or 'auto'")
+    return torch.device(name)
+
+
+@dataclass
+class LearnInfo:
+    loss: float
+    q_mean: float
+    td_abs: np.ndarray  # |y - Q(s, a)| per sample, for prioritized replay
+
+
+class DQNAgent:
+    """Online and target Q-networks with their optimizer."""
+
+    def __init__(
+        self,
+        agent_cfg: AgentConfig,
+        net_cfg: NetConfig,
+        obs_shape: tuple[int, ...],
+        n_actions: int,
+        device: torch.device | str = "cpu",
+    ):
+        self.cfg = agent_cfg
+        self.n_actions = int(n_actions)
+        self.device = torch.device(device)
+        self.online = build_qnet(net_cfg, obs_shape, n_actions).to(self.device)
+        self.target = build_qnet(net_cfg, obs_shape, n_actions).to(self.device)
+        self.target.load_state_dict(self.online.state_dict())
+        self.target.requires_grad_(False)
+        self.target.eval()
+        self._params = list(self.online.parameters())
+        self.optimizer = make_optimizer(agent_cfg, self._params)
+        # Dropout and batch norm must be off while acting and computing targets; plain MLPs skip the switching.
+        self._has_modes = any(isinstance(m, (nn.Dropout, nn.modules.batchnorm._BatchNorm))
+                              for m in self.online.modules())
+        self.updates = 0  # gradient steps taken
+
+    # ------------------------------------------------------------------ acting
+
+    def _tensor(self, array: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(array, device=self.device)
+
+    @torch.inference_mode()
+    def q_values(self, obs: np.ndarray) -> np.ndarray:
+        """Q(s, .) for a batch of observations, (B, A)."""
+        if not self._has_modes:
+            return self.online(self._tensor(obs)).cpu().numpy()
+        self.online.eval()
+        try:
+            return self.online(self._tensor(obs)).cpu().numpy()
+        finally:
+            self.online.train()
+
+    def greedy(self, obs: np.ndarray) -> np.ndarray:
+        return self.q_values(obs).argmax(axis=1)
+
+    def act(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator) -> np.ndarray:
+        """Epsilon-greedy actions for a batch of observations; the network runs only when some copy exploits."""
+        n = len(obs)
+        explore = rng.random(n) < epsilon
+        random_actions = rng.integers(0, self.n_actions, size=n)
+        if explore.all():
+            return random_actions
+        return np.where(explore, random_actions, self.greedy(obs))
+
+    # ------------------------------------------------------------------ learning
+
+    def learn(self, batch: Batch) -> LearnInfo:
+        """One gradient step on a batch; updates the target network when it is due."""
+        t = self._tensor
+        obs, next_obs = t(batch.obs), t(batch.next_obs)
+        action = t(batch.action).long()
+        reward = t(batch.reward).float()
+        discount = t(batch.discount).float()
+        terminated = t(batch.terminated).bool()
+        weights = t(batch.weights).float()
+
+        with torch.no_grad():
+            next_q_target = self.target(next_obs)
+            next_q_online = None
+            if self.cfg.double:
+                if self._has_modes:
+                    self.online.eval()
+                next_q_online = self.online(next_obs)
+                if self._has_modes:
+                    self.online.train()
+            y = td_target(reward, discount, terminated, next_q_target, next_q_online)
+
+        q = self.online(obs).gather(1, action.unsqueeze(1)).squeeze(1)
+        loss = (weights * elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta)).mean()
+
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.cfg.max_grad_norm is not None:
+            clip_grad_norm(self._params, self.cfg.max_grad_norm)
+        self.optimizer.step()
+        self.updates += 1
+        self._update_target()
+
+        with torch.no_grad():
+            td_abs = (y - q).abs().cpu().numpy()
+        return LearnInfo(loss=float(loss.detach()), q_mean=float(q.detach().mean()), td_abs=td_abs)
+
+    @torch.no_grad()
+    def _update_target(self) -> None:
+        online, target = list(self.online.parameters()), list(self.target.parameters())
+        if self.cfg.target_update == "polyak":
+            torch._foreach_lerp_(target, online, self.cfg.tau)
+        elif self.updates % self.cfg.target_update_interval == 0:
+            torch._foreach_copy_(target, online)

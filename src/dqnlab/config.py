@@ -1,0 +1,318 @@
+"""The run configuration: pydantic models, YAML load/dump, presets and ``--set`` overrides.
+
+One ``RunConfig`` describes a run completely (DESIGN convention 1). Every error a user can make in a config is
+caught here, before anything runs, as a ``ConfigError`` whose message names the field, the value and what is
+allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+
+class ConfigError(ValueError):
+    """A config that cannot run. The message is meant for the user, as is."""
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class EnvConfig(_Section):
+    """Which environment to train on, and how many copies to step at once."""
+
+    id: str = Field("CartPole-v1", description="Gymnasium environment id, e.g. CartPole-v1")
+    kwargs: dict[str, Any] = Field(default_factory=dict, description="keyword arguments of gymnasium.make")
+    num_envs: int = Field(1, ge=1, le=1024, description="copies stepped together through Gymnasium's vector API")
+    vectorization: Literal["auto", "sync", "async"] = Field(
+        "auto", description="auto: the environment's own vector entry point where it has one, else sync"
+    )
+
+
+class NetConfig(_Section):
+    """The Q-network. Every network maps obs[B, ...] -> q[B, A]."""
+
+    name: Literal["mlp"] = Field("mlp", description="network family (the network issue adds more)")
+    hidden: list[int] = Field(default_factory=lambda: [64, 64], description="hidden layer widths")
+    activation: Literal["relu", "tanh", "elu", "gelu", "silu"] = "relu"
+
+    @model_validator(mode="after")
+    def _widths_positive(self) -> NetConfig:
+        for width in self.hidden:
+            if width < 1:
+                raise ValueError(f"every hidden width must be >= 1, got {self.hidden}")
+        return self
+
+
+class AgentConfig(_Section):
+    """How the agent learns: targets, loss, optimizer, target network."""
+
+    gamma: float = Field(0.99, ge=0.0, le=1.0, description="discount factor")
+    lr: float = Field(1e-3, gt=0.0, le=10.0, description="learning rate")
+    optimizer: Literal["adam", "rmsprop"] = "adam"
+    adam_eps: float = Field(1e-8, gt=0.0, description="epsilon of Adam / RMSprop")
+    loss: Literal["mse", "huber"] = "huber"
+    huber_delta: float = Field(1.0, gt=0.0)
+    double: bool = Field(True, description="Double DQN: the online net picks the next action, the target rates it")
+    target_update: Literal["hard", "polyak"] = "hard"
+    target_update_interval: int = Field(
+        500, ge=1, description="hard: copy the online weights every this many gradient steps"
+    )
+    tau: float = Field(0.005, gt=0.0, le=1.0, description="polyak: target <- tau * online + (1 - tau) * target")
+    max_grad_norm: float | None = Field(10.0, gt=0.0, description="clip the gradient norm; null: no clipping")
+
+
+class ReplayConfig(_Section):
+    """The replay memory."""
+
+    capacity: int = Field(50_000, ge=1, le=100_000_000, description="transitions kept")
+    batch_size: int = Field(64, ge=1, description="transitions per gradient step")
+
+
+class ExploreConfig(_Section):
+    """Epsilon-greedy exploration and its schedule."""
+
+    schedule: Literal["linear", "per_episode", "per_update"] = Field(
+        "linear",
+        description="linear: start -> end over `steps` env steps; per_episode / per_update: times `decay` "
+        "after every episode / gradient step",
+    )
+    start: float = Field(1.0, ge=0.0, le=1.0)
+    end: float = Field(0.05, ge=0.0, le=1.0, description="the floor")
+    steps: int = Field(10_000, ge=1, description="linear: env steps from start to end")
+    decay: float = Field(0.995, gt=0.0, le=1.0, description="per_episode / per_update: the factor")
+    eval_epsilon: float = Field(0.0, ge=0.0, le=1.0, description="epsilon while evaluating (0: greedy)")
+
+    @model_validator(mode="after")
+    def _floor_below_start(self) -> ExploreConfig:
+        if self.end > self.start:
+            raise ValueError(f"explore.end ({self.end}) must be <= explore.start ({self.start})")
+        return self
+
+
+class TrainConfig(_Section):
+    """The run loop: budget, cadence, evaluation, early stop, checkpoints."""
+
+    total_steps: int = Field(50_000, ge=1, description="env steps (transitions) to collect")
+    learning_starts: int = Field(1_000, ge=0, description="env steps before the first gradient step")
+    train_freq: int = Field(1, ge=1, description="env steps between rounds of gradient steps")
+    gradient_steps: int = Field(1, ge=1, description="gradient steps per round")
+    max_episodes: int | None = Field(None, ge=1, description="stop after this many training episodes")
+    eval_every: int = Field(5_000, ge=0, description="env steps between greedy evaluations; 0: none")
+    eval_episodes: int = Field(10, ge=1, description="episodes per evaluation")
+    stop_threshold: float | None = Field(None, description="early stop once the score reaches this")
+    stop_after_evals: int | None = Field(
+        None, ge=1, description="stop when stop_threshold holds for this many evaluations in a row"
+    )
+    stop_after_episodes: int | None = Field(
+        None, ge=1, description="stop when stop_threshold holds for this many training episodes in a row"
+    )
+    checkpoint_every_episodes: int = Field(50, ge=0, description="0: only at the end")
+    keep_checkpoints: int = Field(2, ge=1, description="checkpoints kept on disk (newest first)")
+    save_replay: bool | None = Field(
+        None, description="store the replay buffer in checkpoints; null: only when it is under 1 GiB"
+    )
+    torch_threads: int = Field(1, ge=1, le=256, description="torch intra-op threads")
+    device: Literal["cpu", "cuda", "auto"] = "cpu"
+
+    @model_validator(mode="after")
+    def _stop_needs_threshold(self) -> TrainConfig:
+        if (self.stop_after_evals or self.stop_after_episodes) and self.stop_threshold is None:
+            raise ValueError("stop_after_evals / stop_after_episodes need train.stop_threshold")
+        if self.stop_after_evals and self.eval_every == 0:
+            raise ValueError("stop_after_evals needs evaluations: train.eval_every must be > 0")
+        return self
+
+
+class RunConfig(_Section):
+    """A whole run."""
+
+    name: str = Field("run", description="a label; the default run folder is runs/<name>")
+    description: str = Field("", description="one line on what the run is for")
+    seed: int = Field(0, ge=0, le=2**31 - 1)
+    env: EnvConfig = Field(default_factory=EnvConfig)
+    net: NetConfig = Field(default_factory=NetConfig)
+    agent: AgentConfig = Field(default_factory=AgentConfig)
+    replay: ReplayConfig = Field(default_factory=ReplayConfig)
+    explore: ExploreConfig = Field(default_factory=ExploreConfig)
+    train: TrainConfig = Field(default_factory=TrainConfig)
+
+    @model_validator(mode="after")
+    def _batch_fits_buffer(self) -> RunConfig:
+        if self.replay.batch_size > self.replay.capacity:
+            raise ValueError(
+                f"replay.batch_size ({self.replay.batch_size}) must be <= replay.capacity ({self.replay.capacity})"
+            )
+        return self
+
+
+# ---------------------------------------------------------------- errors in words
+
+
+def _format_validation_error(err: ValidationError, model: type[BaseModel] = RunConfig) -> str:
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"])
+        if e["type"] == "extra_forbidden":
+            parent = _model_at(model, e["loc"][:-1])
+            allowed = ", ".join(parent.model_fields) if parent is not None else "?"
+            where = ".".join(str(p) for p in e["loc"][:-1]) or "the top level"
+            lines.append(f"unknown key '{loc}'; allowed in {where}: {allowed}")
+            continue
+        msg = e["msg"].removeprefix("Value error, ")
+        if loc:
+            lines.append(f"{loc} = {e.get('input')!r}: {msg}")
+        else:
+            lines.append(msg)
+    return "invalid config:\n  " + "\n  ".join(lines)
+
+
+def _model_at(model: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
+    for part in loc:
+        field = model.model_fields.get(str(part))
+        if field is None or not (isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel)):
+            return None
+        model = field.annotation
+    return model
+
+
+def validate(data: Any) -> RunConfig:
+    """Build a RunConfig from a plain mapping, or raise ConfigError in words."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"a config must be a mapping of sections (env, net, agent, ...), got {type(data).__name__}")
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_format_validation_error(err)) from None
+
+
+# ---------------------------------------------------------------- presets and files
+
+
+def preset_names() -> list[str]:
+    """The shipped presets, by name."""
+    folder = resources.files("dqnlab") / "presets"
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def _read_yaml(text: str, source: str) -> dict[str, Any]:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{source}: not valid YAML: {err}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: a config must be a mapping of sections, got {type(data).__name__}")
+    return data
+
+
+def _preset_data(name: str) -> dict[str, Any]:
+    names = preset_names()
+    if name not in names:
+        raise ConfigError(f"unknown preset '{name}'; presets: {', '.join(names)}")
+    text = (resources.files("dqnlab") / "presets" / f"{name}.yaml").read_text()
+    return _read_yaml(text, f"preset {name}")
+
+
+def _deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict) and key != "kwargs":
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _resolve_extends(data: dict[str, Any], depth: int = 0) -> dict[str, Any]:
+    """A config may start from a preset: ``extends: cartpole`` then only what differs."""
+    if "extends" not in data:
+        return data
+    if depth > 8:
+        raise ConfigError("extends: chain deeper than 8 presets (a loop?)")
+    data = dict(data)
+    parent = data.pop("extends")
+    if not isinstance(parent, str):
+        raise ConfigError(f"extends = {parent!r}: must be a preset name; presets: {', '.join(preset_names())}")
+    return _deep_merge(_resolve_extends(_preset_data(parent), depth + 1), data)
+
+
+def load_raw(source: str | Path) -> dict[str, Any]:
+    """The mapping of a preset name or a YAML file, `extends` resolved, not yet validated."""
+    text = str(source)
+    path = Path(text)
+    if text.endswith((".yaml", ".yml")) or path.is_file():
+        if not path.is_file():
+            raise ConfigError(f"config file '{text}' does not exist")
+        data = _read_yaml(path.read_text(), text)
+    else:
+        data = _preset_data(text)
+        data.setdefault("name", text)
+    return _resolve_extends(data)
+
+
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """``section.key=value`` -> (["section", "key"], value); the value is read as YAML, so 1e-3, true, [64, 64]
+    and null mean what they say, and pydantic then checks it against the field's type."""
+    if "=" not in item:
+        raise ConfigError(f"--set {item!r}: expected section.key=value, e.g. agent.lr=0.001")
+    key, raw = item.split("=", 1)
+    path = [p for p in key.strip().split(".")]
+    if not all(path):
+        raise ConfigError(f"--set {item!r}: the key '{key}' is not of the form section.key")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        value = raw
+    if isinstance(value, str):
+        value = _maybe_number(value)
+    return path, value
+
+
+def _maybe_number(text: str) -> Any:
+    # PyYAML reads 1e-3 as a string (YAML 1.1); users mean a number.
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    data = copy.deepcopy(data)
+    for item in overrides:
+        path, value = parse_override(item)
+        node = data
+        for part in path[:-1]:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"--set {item!r}: '{part}' is a value, not a section")
+            node = child
+        node[path[-1]] = value
+    return data
+
+
+def load_config(source: str | Path, overrides: list[str] | None = None, seed: int | None = None) -> RunConfig:
+    """A validated RunConfig from a preset name or YAML file, with ``--set`` overrides and an optional seed."""
+    data = apply_overrides(load_raw(source), overrides or [])
+    if seed is not None:
+        data["seed"] = seed
+    return validate(data)
+
+
+def dump_yaml(config: RunConfig) -> str:
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
+
+
+def from_yaml_text(text: str, source: str = "config") -> RunConfig:
+    return validate(_resolve_extends(_read_yaml(text, source)))

@@ -1,0 +1,85 @@
+"""Environments: ``make_env`` for one copy, ``make_vec_env`` for ``num_envs`` copies, and the checks a config
+must pass before a run starts (the id exists, the action space is discrete)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from dqnlab.config import ConfigError, EnvConfig
+from dqnlab.envs.stats import EpisodeStats
+
+__all__ = ["EpisodeStats", "make_env", "make_vec_env", "check_env", "require_next_step_autoreset"]
+
+
+def _spec(env_id: str) -> gym.envs.registration.EnvSpec:
+    try:
+        return gym.spec(env_id)
+    except gym.error.Error as err:
+        known = sorted(k for k in gym.registry if "/" not in k or k.startswith("dqnlab/"))
+        raise ConfigError(
+            f"env.id = {env_id!r}: unknown environment ({err}). Known ids include: "
+            + ", ".join(known[:40])
+            + (", ..." if len(known) > 40 else "")
+        ) from None
+
+
+def make_env(cfg: EnvConfig, render_mode: str | None = None, **extra: Any) -> gym.Env:
+    """One copy of the configured environment."""
+    _spec(cfg.id)
+    kwargs = {**cfg.kwargs, **extra}
+    if render_mode is not None:
+        kwargs["render_mode"] = render_mode
+    try:
+        return gym.make(cfg.id, **kwargs)
+    except TypeError as err:
+        raise ConfigError(f"env.kwargs = {cfg.kwargs!r}: {cfg.id} does not accept them ({err})") from None
+
+
+def make_vec_env(cfg: EnvConfig, num_envs: int | None = None) -> gym.vector.VectorEnv:
+    """``num_envs`` copies through Gymnasium's vector API; the environment's own vector entry point where it has
+    one (CartPole steps all copies in one NumPy call), otherwise a synchronous or asynchronous vector env."""
+    spec = _spec(cfg.id)
+    n = cfg.num_envs if num_envs is None else num_envs
+    mode = cfg.vectorization
+    if mode == "auto":
+        mode = "vector_entry_point" if spec.vector_entry_point is not None else "sync"
+    try:
+        return gym.make_vec(cfg.id, num_envs=n, vectorization_mode=mode, **cfg.kwargs)
+    except TypeError as err:
+        if mode != "vector_entry_point":
+            raise ConfigError(f"env.kwargs = {cfg.kwargs!r}: {cfg.id} does not accept them ({err})") from None
+        # The vector entry point may not take every kwarg of the single env: fall back to copies.
+        return gym.make_vec(cfg.id, num_envs=n, vectorization_mode="sync", **cfg.kwargs)
+
+
+def check_env(cfg: EnvConfig) -> tuple[gym.Space, int]:
+    """The single observation space and the number of actions, or ConfigError if the run cannot use the env."""
+    env = make_env(cfg)
+    try:
+        if not isinstance(env.action_space, gym.spaces.Discrete):
+            raise ConfigError(
+                f"env.id = {cfg.id!r}: its action space is {env.action_space}, but DQN needs a discrete one "
+                "(gymnasium.spaces.Discrete)"
+            )
+        if not isinstance(env.observation_space, gym.spaces.Box):
+            raise ConfigError(
+                f"env.id = {cfg.id!r}: its observation space is {env.observation_space}; dqnlab needs a Box"
+            )
+        return env.observation_space, int(env.action_space.n)
+    finally:
+        env.close()
+
+
+def require_next_step_autoreset(envs: gym.vector.VectorEnv) -> None:
+    """The run loop skips the transition across a reset the way Gymnasium 1.x's default (NEXT_STEP) autoreset
+    makes it: the step after an episode's end returns the first observation of the next one."""
+    mode = envs.metadata.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
+    if mode != gym.vector.AutoresetMode.NEXT_STEP:
+        raise ConfigError(f"env.id: vector autoreset mode {mode} is not supported; dqnlab needs NEXT_STEP")
+
+
+def as_float_obs(obs: np.ndarray) -> np.ndarray:
+    return np.asarray(obs, dtype=np.float32)

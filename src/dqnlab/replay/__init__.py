@@ -1,0 +1,5 @@
+"""Replay memories. Every replay returns a ``Batch`` (DESIGN convention 9)."""
+
+from dqnlab.replay.uniform import Batch, UniformReplay
+
+__all__ = ["Batch", "UniformReplay"]

@@ -1,0 +1,119 @@
+"""Uniform experience replay in preallocated NumPy ring arrays.
+
+``terminated`` and ``truncated`` are stored apart: only termination stops bootstrapping, so an episode cut by a
+time limit still learns from the value of where it stopped. The run loop never hands this buffer the transition
+across a vector environment's autoreset (DESIGN convention 10).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Batch:
+    """What every replay returns (DESIGN convention 9). ``discount`` is gamma^k for a k-step transition;
+    ``weights`` are importance weights (1 for uniform replay); ``indices`` are the slots sampled."""
+
+    obs: np.ndarray
+    action: np.ndarray
+    reward: np.ndarray
+    discount: np.ndarray
+    terminated: np.ndarray
+    next_obs: np.ndarray
+    weights: np.ndarray
+    indices: np.ndarray
+
+
+_FIELDS = ("obs", "next_obs", "action", "reward", "terminated", "truncated")
+
+
+class UniformReplay:
+    """A ring of ``capacity`` transitions; ``add`` takes a batch of them (one per env copy) at once."""
+
+    def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype: np.dtype, gamma: float):
+        self.capacity = int(capacity)
+        self.gamma = float(gamma)
+        self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
+        self.next_obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
+        self.action = np.zeros(self.capacity, dtype=np.int64)
+        self.reward = np.zeros(self.capacity, dtype=np.float32)
+        self.terminated = np.zeros(self.capacity, dtype=np.bool_)
+        self.truncated = np.zeros(self.capacity, dtype=np.bool_)
+        self.pos = 0  # the next slot to write
+        self.size = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    @property
+    def nbytes(self) -> int:
+        return sum(getattr(self, f).nbytes for f in _FIELDS)
+
+    def add(
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        next_obs: np.ndarray,
+        terminated: np.ndarray,
+        truncated: np.ndarray,
+    ) -> None:
+        """Store n transitions (arrays with a leading dimension n), wrapping around the ring."""
+        n = len(action)
+        if n == 0:
+            return
+        if n > self.capacity:  # only the newest capacity transitions can survive
+            sl = slice(n - self.capacity, n)
+            obs, action, reward, next_obs = obs[sl], action[sl], reward[sl], next_obs[sl]
+            terminated, truncated = terminated[sl], truncated[sl]
+            n = self.capacity
+        idx = (self.pos + np.arange(n)) % self.capacity
+        self.obs[idx] = obs
+        self.next_obs[idx] = next_obs
+        self.action[idx] = action
+        self.reward[idx] = reward
+        self.terminated[idx] = terminated
+        self.truncated[idx] = truncated
+        self.pos = int((self.pos + n) % self.capacity)
+        self.size = min(self.size + n, self.capacity)
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
+        """``batch_size`` transitions drawn uniformly with replacement, in one vectorised gather."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        idx = rng.integers(0, self.size, size=batch_size)
+        return Batch(
+            obs=self.obs[idx],
+            action=self.action[idx],
+            reward=self.reward[idx],
+            discount=np.full(batch_size, self.gamma, dtype=np.float32),
+            terminated=self.terminated[idx],
+            next_obs=self.next_obs[idx],
+            weights=np.ones(batch_size, dtype=np.float32),
+            indices=idx,
+        )
+
+    # -- checkpointing: plain arrays, saved with np.savez and read back with allow_pickle=False
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        n = self.size
+        # Only the filled part is saved; slots keep their ring positions.
+        arrays = {f: getattr(self, f)[:n] for f in _FIELDS}
+        arrays["pos_size"] = np.array([self.pos, self.size], dtype=np.int64)
+        return arrays
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        pos, size = (int(v) for v in arrays["pos_size"])
+        if size > self.capacity:
+            raise ValueError(f"saved replay holds {size} transitions, more than replay.capacity {self.capacity}")
+        for f in _FIELDS:
+            target = getattr(self, f)
+            saved = arrays[f]
+            if saved.shape[1:] != target.shape[1:] or len(saved) != size:
+                raise ValueError(f"saved replay field '{f}' has shape {saved.shape}, expected ({size}, "
+                                 f"{', '.join(map(str, target.shape[1:]))})")
+            target[:size] = saved
+        self.pos, self.size = pos, size

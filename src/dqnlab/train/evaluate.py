@@ -1,0 +1,164 @@
+"""Greedy evaluation: run K episodes in parallel copies of the environment and report their returns."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from dqnlab.config import EnvConfig, RunConfig, from_yaml_text
+from dqnlab.envs import make_vec_env, require_next_step_autoreset
+from dqnlab.train.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors
+
+MAX_PARALLEL = 16  # copies stepped together while evaluating
+
+
+@dataclass
+class EvalResult:
+    returns: list[float]
+    lengths: list[int]
+    seed: int
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.returns))
+
+    @property
+    def std(self) -> float:
+        return float(np.std(self.returns))
+
+    def as_dict(self) -> dict:
+        r = np.asarray(self.returns)
+        return {
+            "mean_return": float(r.mean()),
+            "std_return": float(r.std()),
+            "min_return": float(r.min()),
+            "max_return": float(r.max()),
+            "mean_length": float(np.mean(self.lengths)),
+            "episodes": len(self.returns),
+            "seed": self.seed,
+            **{k: v for k, v in asdict(self).items() if k in ("returns", "lengths")},
+        }
+
+
+class Evaluator:
+    """Holds a vector env for evaluation so repeated evaluations during training do not rebuild it."""
+
+    def __init__(self, env_cfg: EnvConfig, episodes: int):
+        self.episodes = episodes
+        self.copies = min(episodes, MAX_PARALLEL)
+        self.envs: gym.vector.VectorEnv = make_vec_env(env_cfg, self.copies)
+        require_next_step_autoreset(self.envs)
+
+    def close(self) -> None:
+        self.envs.close()
+
+    def run(
+        self,
+        act: Callable[[np.ndarray], np.ndarray],
+        seed: int,
+        epsilon: float = 0.0,
+        n_actions: int | None = None,
+    ) -> EvalResult:
+        """``act(obs[B, ...]) -> actions[B]``; with ``epsilon`` > 0 a random action replaces it that often."""
+        rng = np.random.default_rng(seed)
+        returns: list[float] = []
+        lengths: list[int] = []
+        round_seed = seed
+        while len(returns) < self.episodes:
+            need = min(self.copies, self.episodes - len(returns))
+            r, n = self._round(act, round_seed, epsilon, n_actions, rng)
+            returns += r[:need].tolist()
+            lengths += n[:need].tolist()
+            round_seed += self.copies
+        return EvalResult(returns=returns, lengths=lengths, seed=seed)
+
+    def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray]:
+        obs, _ = self.envs.reset(seed=seed)
+        k = self.copies
+        ret = np.zeros(k)
+        length = np.zeros(k, dtype=np.int64)
+        running = np.ones(k, dtype=bool)
+        while running.any():
+            actions = np.asarray(act(obs))
+            if epsilon > 0.0:
+                explore = rng.random(k) < epsilon
+                actions = np.where(explore, rng.integers(0, n_actions, size=k), actions)
+            obs, reward, terminated, truncated, _ = self.envs.step(actions.astype(np.int64))
+            ret += np.where(running, reward, 0.0)
+            length += running
+            running &= ~(terminated | truncated)
+        return ret, length
+
+
+# ---------------------------------------------------------------- a trained run, loaded
+
+
+class Policy:
+    """A trained Q-network, ready to act: ``policy(obs[B, ...]) -> actions[B]``; ``q_values`` gives Q(s, .)."""
+
+    def __init__(self, config: RunConfig, qnet: torch.nn.Module, n_actions: int, source: str):
+        self.config = config
+        self.qnet = qnet.eval()
+        self.n_actions = n_actions
+        self.source = source
+
+    @torch.inference_mode()
+    def q_values(self, obs: np.ndarray) -> np.ndarray:
+        return self.qnet(torch.as_tensor(np.asarray(obs))).numpy()
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.q_values(obs).argmax(axis=1)
+
+
+def read_run_config(run_dir: Path) -> RunConfig:
+    file = run_dir / "config.yaml"
+    if not file.is_file():
+        raise CheckpointError(f"{run_dir}: not a run folder (no config.yaml)")
+    return from_yaml_text(file.read_text(), str(file))
+
+
+def load_policy(run_dir: str | Path, best: bool = False) -> Policy:
+    """The policy a run ended with (its newest checkpoint), or its best-evaluated weights with ``best``."""
+    from dqnlab.envs import check_env
+    from dqnlab.nets import build_qnet
+
+    run_dir = Path(run_dir)
+    cfg = read_run_config(run_dir)
+    obs_space, n_actions = check_env(cfg.env)
+    qnet = build_qnet(cfg.net, obs_space.shape, n_actions)
+    if best:
+        file = run_dir / "checkpoints" / "best.safetensors"
+        if not file.is_file():
+            raise CheckpointError(f"{run_dir}: no best weights yet (no {file.name}; the run has not evaluated)")
+        tensors, source = _read_tensors(file), str(file)
+    else:
+        ckpt = load_latest(run_dir / "checkpoints")
+        tensors, source = ckpt.weights, str(ckpt.path / "weights.safetensors")
+    load_module_tensors(qnet, tensors, "online", source)
+    return Policy(cfg, qnet, n_actions, source)
+
+
+def evaluate_run(
+    run_dir: str | Path, episodes: int = 10, seed: int | None = None, best: bool = False,
+    epsilon: float | None = None,
+) -> EvalResult:
+    """Greedy returns of a trained run over ``episodes`` episodes (seeds distinct from training's by default)."""
+    policy = load_policy(run_dir, best=best)
+    cfg = policy.config
+    seed = eval_seed(cfg.seed, 999) if seed is None else seed
+    evaluator = Evaluator(cfg.env, episodes)
+    try:
+        eps = cfg.explore.eval_epsilon if epsilon is None else epsilon
+        return evaluator.run(policy, seed, eps, policy.n_actions)
+    finally:
+        evaluator.close()
+
+
+def eval_seed(run_seed: int, eval_index: int) -> int:
+    """Seeds for evaluation, apart from the training seeds (run_seed + copy index)."""
+    return (1_000_000 + run_seed * 100_003 + eval_index * 1_009) % (2**31 - 1)

@@ -1,0 +1,409 @@
+"""The run loop: collect with epsilon-greedy actions, store, learn, evaluate, stop, checkpoint.
+
+``run(config, out_dir)`` is a plain top-level function (DESIGN convention 11): everything it does comes from the
+config, and everything it learns lands in the run folder:
+
+    config.yaml    the resolved config
+    metrics.csv    a row per training episode: episode, step, return, length, epsilon, loss, wall_s
+    evals.csv      a row per greedy evaluation: step, mean, std, min, max, episodes, train_wall_s
+    summary.json   env_steps, wall_s, steps_per_s, final_eval_mean, best_eval_mean, solved_at_step, status...
+    checkpoints/   step_<N>/ (see checkpoint.py), latest.json, best.safetensors + best.json
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import signal
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from dqnlab import __version__
+from dqnlab.agent.dqn import DQNAgent, resolve_device
+from dqnlab.agent.explore import epsilon as epsilon_at
+from dqnlab.config import ConfigError, RunConfig, dump_yaml, load_config
+from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step_autoreset
+from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
+from dqnlab.replay import UniformReplay
+from dqnlab.train import checkpoint as ckpt
+from dqnlab.train.evaluate import Evaluator, eval_seed, read_run_config
+from dqnlab.train.log import EVALS_COLUMNS, METRICS_COLUMNS, CsvLog, Progress, truncate_csv
+
+AUTO_REPLAY_LIMIT_BYTES = 1 << 30
+
+
+class RunFolderError(RuntimeError):
+    """The run folder cannot be used as asked (exists already, not a run...). Meant for the user."""
+
+
+@dataclass
+class RunResult:
+    run_dir: Path
+    summary: dict[str, Any]
+
+
+@dataclass
+class Counters:
+    """Everything that moves during a run besides weights, optimizer and replay. Saved in every checkpoint."""
+
+    env_steps: int = 0
+    episodes: int = 0
+    evals: int = 0
+    next_eval_at: int = 0
+    best_eval_mean: float | None = None
+    best_eval_step: int | None = None
+    last_eval_mean: float | None = None
+    last_eval_step: int | None = None
+    solved_at_step: int | None = None
+    solved_at_train_s: float | None = None
+    eval_streak: int = 0
+    episode_streak: int = 0
+    last_loss: float | None = None
+    train_wall_s: float = 0.0  # time spent collecting and learning (not evaluating, not checkpointing)
+    wall_s: float = 0.0
+    resumes: int = 0
+    learn_resume_at: int = 0  # after a resume without the replay, refill this far before learning again
+    skipped_updates: int = 0  # gradient steps not taken while the buffer was too small to sample
+    stop_reason: str | None = None
+    recent_returns: list[float] = field(default_factory=list)
+
+
+class _StopFlag:
+    """Ctrl-C (SIGINT) or SIGTERM asks the loop to stop at the next step boundary, after a checkpoint; a second
+    Ctrl-C interrupts at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old: dict[int, Any] = {}
+
+    def _handle(self, signum, frame):  # noqa: ARG002
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self) -> _StopFlag:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old[sig] = signal.signal(sig, self._handle)
+            except ValueError:  # not the main thread: no handlers, the loop runs to its end
+                pass
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+class Trainer:
+    """One run: builds the parts from the config, then ``loop`` runs it. Internal to ``run``/``resume``."""
+
+    def __init__(self, cfg: RunConfig, run_dir: Path, progress: bool = True):
+        self.cfg = cfg
+        self.run_dir = run_dir
+        self.ckpt_dir = run_dir / "checkpoints"
+        torch.set_num_threads(cfg.train.torch_threads)
+        torch.manual_seed(cfg.seed)
+        self.rng = np.random.default_rng(cfg.seed)
+        obs_space, self.n_actions = check_env(cfg.env)
+        self.obs_shape = tuple(obs_space.shape)
+        self.envs = make_vec_env(cfg.env)
+        require_next_step_autoreset(self.envs)
+        self.num_envs = self.envs.num_envs
+        obs_dtype = np.uint8 if obs_space.dtype == np.uint8 else np.float32
+        self.replay = UniformReplay(cfg.replay.capacity, self.obs_shape, obs_dtype, cfg.agent.gamma)
+        self.agent = DQNAgent(cfg.agent, cfg.net, self.obs_shape, self.n_actions, resolve_device(cfg.train.device))
+        self.evaluator = Evaluator(cfg.env, cfg.train.eval_episodes)
+        self.c = Counters(next_eval_at=cfg.train.eval_every)
+        self.progress = Progress(cfg.train.total_steps, enabled=progress)
+        self.save_replay = self._decide_save_replay()
+
+    def _decide_save_replay(self) -> bool:
+        if self.cfg.train.save_replay is not None:
+            return self.cfg.train.save_replay
+        return self.replay.nbytes <= AUTO_REPLAY_LIMIT_BYTES
+
+    # ------------------------------------------------------------------ checkpoint state
+
+    def _state(self) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], dict[str, Any]]:
+        weights = {**ckpt.module_tensors(self.agent.online, "online"),
+                   **ckpt.module_tensors(self.agent.target, "target")}
+        opt_tensors, opt_meta = ckpt.optimizer_to_files(self.agent.optimizer)
+        state_tensors = {**opt_tensors, "rng.torch": torch.get_rng_state()}
+        c = self.c
+        c.recent_returns = c.recent_returns[-100:]
+        state = {
+            "counters": c.__dict__,
+            "updates": self.agent.updates,
+            "optimizer": opt_meta,
+            "rng": {"numpy": self.rng.bit_generator.state},
+            "config": self.cfg.model_dump(mode="json"),
+        }
+        return weights, state_tensors, state
+
+    def save(self, status: str) -> Path:
+        weights, state_tensors, state = self._state()
+        replay_arrays = self.replay.state_arrays() if self.save_replay else None
+        path = ckpt.save_checkpoint(self.ckpt_dir, self.c.env_steps, weights, state_tensors, state,
+                                    replay_arrays, self.cfg.train.keep_checkpoints)
+        self.write_summary(status)
+        return path
+
+    def restore(self, checkpoint: ckpt.Checkpoint) -> None:
+        meta = checkpoint.meta
+        src = str(checkpoint.path)
+        ckpt.load_module_tensors(self.agent.online, checkpoint.weights, "online", src)
+        ckpt.load_module_tensors(self.agent.target, checkpoint.weights, "target", src)
+        try:
+            ckpt.optimizer_from_files(self.agent.optimizer, checkpoint.state_tensors, meta["optimizer"])
+            torch.set_rng_state(checkpoint.state_tensors["rng.torch"])
+            self.rng.bit_generator.state = meta["rng"]["numpy"]
+            self.agent.updates = int(meta["updates"])
+            self.c = Counters(**meta["counters"])
+        except (KeyError, ValueError, TypeError) as err:
+            raise ckpt.CheckpointError(f"{src}: damaged training state ({err!r})") from None
+        arrays = checkpoint.replay_arrays()
+        if arrays is not None:
+            try:
+                self.replay.load_state_arrays(arrays)
+            except (KeyError, ValueError) as err:
+                raise ckpt.CheckpointError(f"{src}/replay.npz: {err}") from None
+        else:  # the buffer was not saved: refill it before learning again
+            self.c.learn_resume_at = self.c.env_steps + self.cfg.train.learning_starts
+        self.c.resumes += 1
+        self.c.stop_reason = None
+
+    # ------------------------------------------------------------------ the records
+
+    def write_summary(self, status: str) -> dict[str, Any]:
+        c = self.c
+        summary = {
+            "status": status,
+            "name": self.cfg.name,
+            "env_id": self.cfg.env.id,
+            "seed": self.cfg.seed,
+            "env_steps": c.env_steps,
+            "episodes": c.episodes,
+            "gradient_steps": self.agent.updates,
+            "wall_s": round(c.wall_s, 3),
+            "train_wall_s": round(c.train_wall_s, 3),
+            "steps_per_s": round(c.env_steps / c.train_wall_s, 1) if c.train_wall_s > 0 else None,
+            "final_eval_mean": c.last_eval_mean,
+            "final_eval_step": c.last_eval_step,
+            "best_eval_mean": c.best_eval_mean,
+            "best_eval_step": c.best_eval_step,
+            "solved_at_step": c.solved_at_step,
+            "solved_at_train_s": c.solved_at_train_s,
+            "stop_reason": c.stop_reason,
+            "resumes": c.resumes,
+            "dqnlab_version": __version__,
+        }
+        atomic_write_json(self.run_dir / "summary.json", summary)
+        return summary
+
+    # ------------------------------------------------------------------ evaluation
+
+    def evaluate(self) -> float:
+        cfg = self.cfg
+        result = self.evaluator.run(self.agent.greedy, eval_seed(cfg.seed, self.c.evals),
+                                    cfg.explore.eval_epsilon, self.n_actions)
+        c = self.c
+        c.evals += 1
+        mean = result.mean
+        c.last_eval_mean, c.last_eval_step = mean, c.env_steps
+        r = np.asarray(result.returns)
+        self.evals_log.write({"step": c.env_steps, "mean": mean, "std": float(r.std()), "min": float(r.min()),
+                              "max": float(r.max()), "episodes": len(r), "train_wall_s": round(c.train_wall_s, 3)})
+        if c.best_eval_mean is None or mean > c.best_eval_mean:
+            c.best_eval_mean, c.best_eval_step = mean, c.env_steps
+            self._save_best(mean)
+        threshold = cfg.train.stop_threshold
+        if threshold is not None:
+            if mean >= threshold:
+                c.eval_streak += 1
+                if c.solved_at_step is None:
+                    c.solved_at_step, c.solved_at_train_s = c.env_steps, round(c.train_wall_s, 3)
+            else:
+                c.eval_streak = 0
+            if cfg.train.stop_after_evals and c.eval_streak >= cfg.train.stop_after_evals:
+                c.stop_reason = f"eval mean >= {threshold} for {c.eval_streak} evaluations in a row"
+        return mean
+
+    def _save_best(self, mean: float) -> None:
+        from safetensors.torch import save_file
+
+        self.ckpt_dir.mkdir(parents=True, exist_ok=True)
+        tensors = ckpt.module_tensors(self.agent.online, "online")
+        atomic_write(self.ckpt_dir / "best.safetensors", lambda tmp: save_file(tensors, str(tmp)))
+        atomic_write_json(self.ckpt_dir / "best.json", {"step": self.c.env_steps, "eval_mean": mean})
+
+    # ------------------------------------------------------------------ the loop
+
+    def _episode_ended(self, ret: float, length: int, eps: float) -> None:
+        c, tc = self.c, self.cfg.train
+        c.episodes += 1
+        c.recent_returns.append(float(ret))
+        if len(c.recent_returns) > 200:
+            del c.recent_returns[:100]
+        self.metrics_log.write({"episode": c.episodes, "step": c.env_steps, "return": float(ret),
+                                "length": int(length), "epsilon": round(eps, 5), "loss": c.last_loss,
+                                "wall_s": round(c.wall_s + time.perf_counter() - self._t_start, 3)})
+        if tc.stop_threshold is not None and tc.stop_after_episodes:
+            c.episode_streak = c.episode_streak + 1 if ret >= tc.stop_threshold else 0
+            if c.episode_streak >= tc.stop_after_episodes:
+                c.stop_reason = f"return >= {tc.stop_threshold} for {c.episode_streak} episodes in a row"
+        if tc.max_episodes is not None and c.episodes >= tc.max_episodes:
+            c.stop_reason = c.stop_reason or f"reached train.max_episodes = {tc.max_episodes}"
+        if tc.checkpoint_every_episodes and c.episodes % tc.checkpoint_every_episodes == 0:
+            self._due_checkpoint = True
+
+    def loop(self) -> dict[str, Any]:
+        cfg, tc, c = self.cfg, self.cfg.train, self.c
+        agent, replay, rng = self.agent, self.replay, self.rng
+        self.metrics_log = CsvLog(self.run_dir / "metrics.csv", METRICS_COLUMNS)
+        self.evals_log = CsvLog(self.run_dir / "evals.csv", EVALS_COLUMNS)
+        stats = EpisodeStats(self.num_envs)
+        # Resumed runs start new episodes from seeds of their own, so no episode is replayed twice.
+        obs, _ = self.envs.reset(seed=cfg.seed + 7_919 * c.resumes)
+        prev_done = np.zeros(self.num_envs, dtype=bool)
+        self._t_start = time.perf_counter()
+        t_mark = self._t_start
+        self._due_checkpoint = False
+        status = "running"
+        eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, agent.updates)
+        with _StopFlag() as stop:
+            try:
+                while c.env_steps < tc.total_steps and c.stop_reason is None:
+                    if stop.requested:
+                        c.stop_reason = "interrupted (Ctrl-C / SIGTERM)"
+                        status = "interrupted"
+                        break
+                    eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, agent.updates)
+                    actions = agent.act(obs, eps, rng)
+                    next_obs, reward, terminated, truncated, _ = self.envs.step(actions)
+                    done = terminated | truncated
+                    valid = ~prev_done  # NEXT_STEP autoreset: that step is a reset, not a transition
+                    if valid.all():
+                        replay.add(obs, actions, reward, next_obs, terminated, truncated)
+                        c.env_steps += self.num_envs
+                    else:
+                        replay.add(obs[valid], actions[valid], reward[valid], next_obs[valid],
+                                   terminated[valid], truncated[valid])
+                        c.env_steps += int(valid.sum())
+                    ended, returns, lengths = stats.update(reward, done, valid)
+                    for ret, length in zip(returns, lengths, strict=True):
+                        self._episode_ended(ret, length, eps)
+                    prev_done, obs = done, next_obs
+
+                    self._learn_due()
+
+                    now = time.perf_counter()
+                    c.train_wall_s += now - t_mark
+                    if tc.eval_every and c.env_steps >= c.next_eval_at:
+                        while c.next_eval_at <= c.env_steps:
+                            c.next_eval_at += tc.eval_every
+                        mean = self.evaluate()
+                        self.progress.message(f"eval at step {c.env_steps}: mean return {mean:.1f}")
+                    if self._due_checkpoint:
+                        self._due_checkpoint = False
+                        self.save("running")
+                    t_mark = time.perf_counter()
+                    recent = float(np.mean(c.recent_returns[-20:])) if c.recent_returns else None
+                    self.progress.update(c.env_steps, c.episodes, recent, eps, c.last_loss)
+            finally:
+                c.wall_s += time.perf_counter() - self._t_start
+                self._t_start = time.perf_counter()
+        if status != "interrupted":
+            if c.stop_reason is None:
+                c.stop_reason = f"reached train.total_steps = {tc.total_steps}"
+            if c.last_eval_step != c.env_steps:
+                self.evaluate()
+            status = "finished"
+        c.wall_s += time.perf_counter() - self._t_start
+        self.save(status)
+        self.progress.close()
+        self.metrics_log.close()
+        self.evals_log.close()
+        self.envs.close()
+        self.evaluator.close()
+        return self.write_summary(status)
+
+    def _learn_due(self) -> None:
+        """Gradient steps owed: ``gradient_steps`` every ``train_freq`` env steps from ``learning_starts`` on.
+        Counted from the step counter, so a vector step of n transitions owes what n single steps would."""
+        c, tc = self.c, self.cfg.train
+        if c.env_steps < tc.learning_starts:
+            return
+        rounds = (c.env_steps - tc.learning_starts) // tc.train_freq + 1
+        due = rounds * tc.gradient_steps - c.skipped_updates
+        batch_size = self.cfg.replay.batch_size
+        if c.env_steps < c.learn_resume_at or len(self.replay) < batch_size:
+            c.skipped_updates += max(0, due - self.agent.updates)  # waived, not owed later in a burst
+            return
+        while self.agent.updates < due:
+            info = self.agent.learn(self.replay.sample(batch_size, self.rng))
+            c.last_loss = info.loss
+            if not math.isfinite(info.loss):
+                raise FloatingPointError(
+                    f"the loss became {info.loss} at step {c.env_steps}; the last good checkpoint is kept "
+                    f"in {self.ckpt_dir}"
+                )
+
+
+# ---------------------------------------------------------------- entry points
+
+
+def _prepare_folder(run_dir: Path, overwrite: bool) -> None:
+    if run_dir.exists() and any(run_dir.iterdir()):
+        if not overwrite:
+            raise RunFolderError(
+                f"{run_dir} already holds files; pick another --out, continue it with "
+                f"`dqnlab resume {run_dir}`, or pass --overwrite to replace it"
+            )
+        if not (run_dir / "config.yaml").exists():
+            raise RunFolderError(f"{run_dir} is not a run folder (no config.yaml); refusing to delete it")
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+
+def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, progress: bool = True,
+        overwrite: bool = False) -> RunResult:
+    """Train a config (a RunConfig, preset name or YAML path) into ``out_dir`` (default ``runs/<name>``)."""
+    cfg = config if isinstance(config, RunConfig) else load_config(config)
+    check_env(cfg.env)  # config errors before any file is written
+    if cfg.train.device == "cuda":
+        resolve_device("cuda")
+    run_dir = Path(out_dir) if out_dir is not None else Path("runs") / cfg.name
+    _prepare_folder(run_dir, overwrite)
+    atomic_write_text(run_dir / "config.yaml", dump_yaml(cfg))
+    trainer = Trainer(cfg, run_dir, progress=progress)
+    return RunResult(run_dir, trainer.loop())
+
+
+def resume(run_dir: str | Path, *, progress: bool = True) -> RunResult:
+    """Continue an interrupted run from its newest readable checkpoint to its configured end."""
+    run_dir = Path(run_dir)
+    cfg = read_run_config(run_dir)
+    checkpoint = ckpt.load_latest(run_dir / "checkpoints")
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        summary = {}
+    trainer = Trainer(cfg, run_dir, progress=progress)
+    trainer.restore(checkpoint)
+    if summary.get("status") == "finished" and summary.get("env_steps") == checkpoint.step:
+        trainer.envs.close()
+        trainer.evaluator.close()
+        raise RunFolderError(f"{run_dir}: the run has already finished ({summary.get('stop_reason')})")
+    step, episodes = checkpoint.step, trainer.c.episodes
+    truncate_csv(run_dir / "metrics.csv", METRICS_COLUMNS, lambda r: int(r["episode"]) <= episodes)
+    truncate_csv(run_dir / "evals.csv", EVALS_COLUMNS, lambda r: int(r["step"]) <= step)
+    return RunResult(run_dir, trainer.loop())
+
+
+__all__ = ["run", "resume", "RunResult", "RunFolderError", "ConfigError"]
