@@ -113,8 +113,7 @@ def presets() -> None:
 
     for name in preset_names():
         cfg = load_config(name)
-        out.print(f"{name:<20} {cfg.env.id:<24} {cfg.description}" if cfg.description else
-                  f"{name:<20} {cfg.env.id}", highlight=False)
+        typer.echo(f"{name:<20} {cfg.env.id:<24} {cfg.description}".rstrip())
 
 
 @app.command()

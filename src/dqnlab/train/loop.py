@@ -107,6 +107,8 @@ class Trainer:
         self.cfg = cfg
         self.run_dir = run_dir
         self.ckpt_dir = run_dir / "checkpoints"
+        if not (run_dir / "config.yaml").exists():
+            atomic_write_text(run_dir / "config.yaml", dump_yaml(cfg))
         torch.set_num_threads(cfg.train.torch_threads)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
@@ -380,7 +382,6 @@ def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, pr
         resolve_device("cuda")
     run_dir = Path(out_dir) if out_dir is not None else Path("runs") / cfg.name
     _prepare_folder(run_dir, overwrite)
-    atomic_write_text(run_dir / "config.yaml", dump_yaml(cfg))
     trainer = Trainer(cfg, run_dir, progress=progress)
     return RunResult(run_dir, trainer.loop())
 

@@ -1,0 +1,94 @@
+import pytest
+from typer.testing import CliRunner
+
+from dqnlab.cli import app
+from dqnlab.config import ConfigError, load_config, parse_override, preset_names
+
+runner = CliRunner()
+
+
+def _train(*args: str, tmp_path):
+    return runner.invoke(app, ["train", *args, "--out", str(tmp_path / "run"), "-q"])
+
+
+def test_presets_include_cartpole():
+    assert "cartpole" in preset_names()
+    cfg = load_config("cartpole")
+    assert cfg.env.id == "CartPole-v1" and cfg.name == "cartpole"
+
+
+def test_overrides_parse_to_field_types():
+    cfg = load_config("cartpole", ["agent.lr=1e-3", "replay.capacity=1000", "net.hidden=[32, 16]",
+                                   "agent.double=false", "train.stop_threshold=null", "train.stop_after_evals=null"])
+    assert cfg.agent.lr == pytest.approx(1e-3) and isinstance(cfg.agent.lr, float)
+    assert cfg.replay.capacity == 1000 and cfg.net.hidden == [32, 16]
+    assert cfg.agent.double is False and cfg.train.stop_threshold is None
+
+
+def test_parse_override_shapes():
+    assert parse_override("agent.gamma=0.9") == (["agent", "gamma"], 0.9)
+    with pytest.raises(ConfigError, match="section.key=value"):
+        parse_override("agent.gamma")
+
+
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ("agent.gama=0.9", ["unknown key 'agent.gama'", "gamma"]),
+        ("agent.lr=fast", ["agent.lr", "'fast'", "number"]),
+        ("agent.gamma=1.5", ["agent.gamma", "1.5", "less than or equal to 1"]),
+        ("agent.gamma=-0.1", ["agent.gamma", "greater than or equal to 0"]),
+        ("agent.lr=0", ["agent.lr", "greater than 0"]),
+        ("agent.lr=-1e-3", ["agent.lr", "greater than 0"]),
+        ("replay.capacity=32", ["replay.batch_size (64)", "replay.capacity (32)"]),
+        ("agent.loss=l1", ["agent.loss", "'l1'", "'mse' or 'huber'"]),
+        ("bogus.key=1", ["unknown key 'bogus'"]),
+        ("env.id=NoSuchEnv-v9", ["env.id", "NoSuchEnv-v9", "unknown environment"]),
+        ("env.id=Pendulum-v1", ["env.id", "Pendulum-v1", "discrete"]),
+    ],
+)
+def test_bad_config_exits_2_naming_the_field(override, words, tmp_path):
+    result = _train("cartpole", "--set", override, tmp_path=tmp_path)
+    assert result.exit_code == 2, result.output
+    for w in words:
+        assert w in result.output
+    assert not (tmp_path / "run").exists(), "nothing may be written for a rejected config"
+
+
+def test_unknown_preset_lists_presets(tmp_path):
+    result = _train("no-such-preset", tmp_path=tmp_path)
+    assert result.exit_code == 2
+    assert "unknown preset 'no-such-preset'" in result.output and "cartpole" in result.output
+
+
+def test_yaml_file_with_extends(tmp_path):
+    f = tmp_path / "mine.yaml"
+    f.write_text("extends: cartpole\nname: mine\nagent:\n  gamma: 0.9\n")
+    cfg = load_config(f)
+    assert cfg.name == "mine" and cfg.agent.gamma == 0.9 and cfg.env.id == "CartPole-v1"
+
+
+@pytest.mark.parametrize("text, words", [("- a\n- b\n", "mapping"), ("agent: [1\n", "not valid YAML"),
+                                         ("agent:\n  gamma: high\n", "agent.gamma")])
+def test_bad_yaml_files(tmp_path, text, words):
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    result = _train(str(f), tmp_path=tmp_path)
+    assert result.exit_code == 2 and words in result.output
+
+
+def test_missing_yaml_file(tmp_path):
+    result = _train(str(tmp_path / "absent.yaml"), tmp_path=tmp_path)
+    assert result.exit_code == 2 and "does not exist" in result.output
+
+
+def test_presets_command_lists_one_line_each():
+    result = runner.invoke(app, ["presets"])
+    assert result.exit_code == 0
+    lines = [ln for ln in result.output.splitlines() if ln.strip()]
+    assert len(lines) == len(preset_names()) and lines[0].startswith(preset_names()[0])
+
+
+def test_every_preset_validates():
+    for name in preset_names():
+        load_config(name)

@@ -1,0 +1,163 @@
+"""The run loop end to end on small runs: what is stored, what is written, determinism, checkpoints, resume."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from dqnlab.cli import app
+from dqnlab.config import load_config
+from dqnlab.train.evaluate import load_policy
+from dqnlab.train.log import read_csv
+from dqnlab.train.loop import Trainer, resume, run
+
+runner = CliRunner()
+
+
+def test_autoreset_transition_is_never_stored(tmp_path):
+    cfg = load_config("cartpole", [
+        "env.id=dqnlab-test/Count-v0", "env.num_envs=3", "train.total_steps=90", "train.learning_starts=1000",
+        "train.eval_every=0", "train.eval_episodes=2", "train.stop_threshold=null", "train.stop_after_evals=null",
+        "replay.capacity=500", "replay.batch_size=8",
+    ])
+    (tmp_path / "r").mkdir()
+    trainer = Trainer(cfg, tmp_path / "r", progress=False)
+    summary = trainer.loop()
+    rb = trainer.replay
+    n = len(rb)
+    assert n == summary["env_steps"] >= 90
+    obs, nxt = rb.obs[:n], rb.next_obs[:n]
+    # every stored transition stays inside one episode and moves one step on
+    np.testing.assert_array_equal(nxt[:, 0], obs[:, 0])
+    np.testing.assert_array_equal(nxt[:, 1], obs[:, 1] + 1)
+    # even episodes terminate at step 5; odd ones are truncated by the time limit at 7
+    even = obs[:, 0] % 2 == 0
+    np.testing.assert_array_equal(rb.terminated[:n], even & (nxt[:, 1] == 5))
+    np.testing.assert_array_equal(rb.truncated[:n], ~even & (nxt[:, 1] == 7))
+    np.testing.assert_array_equal(rb.reward[:n], nxt[:, 1])
+    # episode statistics: returns are 1+..+5 = 15 or 1+..+7 = 28
+    rows = read_csv(tmp_path / "r" / "metrics.csv")
+    assert rows and {float(r["return"]) for r in rows} <= {15.0, 28.0}
+    assert {int(r["length"]) for r in rows} <= {5, 7}
+
+
+def test_run_folder_contents(tmp_path, tiny_overrides):
+    result = run(load_config("cartpole", tiny_overrides), tmp_path / "r", progress=False)
+    d = result.run_dir
+    for f in ("config.yaml", "metrics.csv", "evals.csv", "summary.json", "checkpoints/latest.json",
+              "checkpoints/best.safetensors"):
+        assert (d / f).is_file(), f
+    s = json.loads((d / "summary.json").read_text())
+    for key in ("env_steps", "wall_s", "steps_per_s", "final_eval_mean", "best_eval_mean", "solved_at_step"):
+        assert key in s
+    # the budget is met in whole vector steps (4 copies)
+    assert 1500 <= s["env_steps"] < 1504 and s["status"] == "finished" and s["solved_at_step"] is None
+    metrics = read_csv(d / "metrics.csv")
+    assert list(metrics[0]) == ["episode", "step", "return", "length", "epsilon", "loss", "wall_s"]
+    assert [int(r["episode"]) for r in metrics] == list(range(1, len(metrics) + 1))
+    assert sum(int(r["length"]) for r in metrics) <= s["env_steps"]
+    evals = read_csv(d / "evals.csv")
+    steps = [int(r["step"]) for r in evals]
+    assert len(steps) == 3 and 500 <= steps[0] < 504 and 1000 <= steps[1] < 1004 and steps[2] == s["env_steps"]
+    assert float(evals[-1]["mean"]) == pytest.approx(s["final_eval_mean"])
+    ckpt = sorted(p.name for p in (d / "checkpoints").iterdir() if p.name.startswith("step_"))
+    assert ckpt and ckpt[-1] == f"step_{s['env_steps']:010d}" and len(ckpt) <= 2
+    files = {p.name for p in (d / "checkpoints" / ckpt[-1]).iterdir()}
+    assert files == {"weights.safetensors", "state.safetensors", "state.json", "replay.npz"}
+
+
+def test_same_seed_same_learning(tmp_path, tiny_overrides):
+    cfg = load_config("cartpole", tiny_overrides)
+    a = run(cfg, tmp_path / "a", progress=False)
+    b = run(cfg, tmp_path / "b", progress=False)
+    ma, mb = read_csv(a.run_dir / "metrics.csv"), read_csv(b.run_dir / "metrics.csv")
+    strip = [{k: v for k, v in r.items() if k != "wall_s"} for r in ma]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_s"} for r in mb]
+    assert any(r["loss"] for r in ma), "the run must have learned"
+    obs = np.random.default_rng(0).normal(size=(64, 4)).astype(np.float32)
+    np.testing.assert_array_equal(load_policy(a.run_dir).q_values(obs), load_policy(b.run_dir).q_values(obs))
+    c = run(load_config("cartpole", tiny_overrides, seed=1), tmp_path / "c", progress=False)
+    assert [r["loss"] for r in read_csv(c.run_dir / "metrics.csv")] != [r["loss"] for r in ma]
+
+
+def test_checkpoint_round_trip_gives_same_greedy_actions(tmp_path, tiny_overrides):
+    cfg = load_config("cartpole", tiny_overrides)
+    (tmp_path / "r").mkdir()
+    trainer = Trainer(cfg, tmp_path / "r", progress=False)
+    trainer.loop()
+    obs = np.random.default_rng(1).normal(scale=0.5, size=(256, 4)).astype(np.float32)
+    policy = load_policy(tmp_path / "r")
+    np.testing.assert_array_equal(policy(obs), trainer.agent.greedy(obs))
+    np.testing.assert_allclose(policy.q_values(obs), trainer.agent.q_values(obs), rtol=0, atol=0)
+
+
+def test_ctrl_c_checkpoints_and_resume_continues(tmp_path, tiny_overrides, interrupt_once):
+    overrides = [*tiny_overrides, "env.id=dqnlab-test/InterruptingCartPole-v0", "train.total_steps=3000"]
+    first = run(load_config("cartpole", overrides), tmp_path / "r", progress=False)
+    s1 = first.summary
+    assert s1["status"] == "interrupted" and 400 <= s1["env_steps"] < 1000
+    latest = json.loads((tmp_path / "r" / "checkpoints" / "latest.json").read_text())
+    assert latest["step"] == s1["env_steps"]
+    episodes_before = s1["episodes"]
+
+    second = resume(tmp_path / "r", progress=False)
+    s2 = second.summary
+    assert s2["status"] == "finished" and 3000 <= s2["env_steps"] < 3004 and s2["resumes"] == 1
+    assert s2["episodes"] > episodes_before
+    assert s2["gradient_steps"] > s1["gradient_steps"]
+    metrics = read_csv(tmp_path / "r" / "metrics.csv")
+    assert [int(r["episode"]) for r in metrics] == list(range(1, len(metrics) + 1))
+    steps = [int(r["step"]) for r in metrics]
+    assert steps == sorted(steps) and steps[-1] <= s2["env_steps"]
+    # resuming a finished run does nothing and says so
+    result = runner.invoke(app, ["resume", str(tmp_path / "r")])
+    assert result.exit_code == 2 and "already finished" in result.output
+
+
+def _snapshot(folder):
+    return {p: p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("command", ["eval", "resume"])
+def test_no_checkpoint_is_a_clear_error_and_changes_nothing(tmp_path, command):
+    d = tmp_path / "r"
+    d.mkdir()
+    (d / "config.yaml").write_text("extends: cartpole\n")
+    before = _snapshot(d)
+    result = runner.invoke(app, [command, str(d)])
+    assert result.exit_code == 2 and "no checkpoint" in result.output
+    assert _snapshot(d) == before
+
+
+@pytest.mark.parametrize("command", ["eval", "resume"])
+def test_damaged_checkpoint_is_a_clear_error_and_changes_nothing(tmp_path, tiny_overrides, command):
+    d = run(load_config("cartpole", [*tiny_overrides, "train.total_steps=600"]), tmp_path / "r",
+            progress=False).run_dir
+    for f in (d / "checkpoints").glob("step_*/weights.safetensors"):
+        f.write_bytes(b"not a safetensors file")
+    before = _snapshot(d)
+    result = runner.invoke(app, [command, str(d)])
+    assert result.exit_code == 2 and "damaged" in result.output
+    assert _snapshot(d) == before
+
+
+def test_eval_json(tmp_path, tiny_overrides):
+    d = run(load_config("cartpole", tiny_overrides), tmp_path / "r", progress=False).run_dir
+    result = runner.invoke(app, ["eval", str(d), "--episodes", "3", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["episodes"] == 3 and len(data["returns"]) == 3
+    assert data["mean_return"] == pytest.approx(np.mean(data["returns"]))
+    assert data["std_return"] == pytest.approx(np.std(data["returns"]))
+    again = json.loads(runner.invoke(app, ["eval", str(d), "--episodes", "3", "--json"]).output)
+    assert again == data, "the same seed must give the same evaluation"
+
+
+def test_existing_run_folder_is_not_overwritten(tmp_path, tiny_overrides):
+    d = run(load_config("cartpole", [*tiny_overrides, "train.total_steps=300"]), tmp_path / "r",
+            progress=False).run_dir
+    before = _snapshot(d)
+    result = runner.invoke(app, ["train", "cartpole", "--out", str(d), "-q"])
+    assert result.exit_code == 2 and "already holds files" in result.output
+    assert _snapshot(d) == before
