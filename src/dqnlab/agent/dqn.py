@@ -77,9 +77,19 @@ def resolve_device(name: str) -> torch.device:
 
 @dataclass
 class LearnInfo:
-    loss: float
-    q_mean: float
-    td_abs: np.ndarray  # |y - Q(s, a)| per sample, for prioritized replay
+    """What one gradient step reports; the conversions to Python and NumPy happen only when read."""
+
+    loss_tensor: torch.Tensor
+    td_error: torch.Tensor  # y - Q(s, a) per sample, (B,)
+
+    @property
+    def loss(self) -> float:
+        return float(self.loss_tensor)
+
+    @property
+    def td_abs(self) -> np.ndarray:
+        """|y - Q(s, a)| per sample, for prioritized replay."""
+        return self.td_error.abs().cpu().numpy()
 
 
 class DQNAgent:
@@ -170,9 +180,7 @@ class DQNAgent:
         self.updates += 1
         self._update_target()
 
-        with torch.no_grad():
-            td_abs = (y - q).abs().cpu().numpy()
-        return LearnInfo(loss=float(loss.detach()), q_mean=float(q.detach().mean()), td_abs=td_abs)
+        return LearnInfo(loss_tensor=loss.detach(), td_error=y - q.detach())
 
     @torch.no_grad()
     def _update_target(self) -> None:
