@@ -92,3 +92,17 @@ def test_presets_command_lists_one_line_each():
 def test_every_preset_validates():
     for name in preset_names():
         load_config(name)
+
+
+def test_console_script_exit_code(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = shutil.which("dqnlab") or str(Path(sys.executable).with_name("dqnlab"))
+    proc = subprocess.run([exe, "train", "cartpole", "--set", "agent.gamma=2", "--out", str(tmp_path / "r")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "agent.gamma" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "r").exists()

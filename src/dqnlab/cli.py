@@ -59,6 +59,8 @@ def train(
         _fail(str(e))
     except FloatingPointError as e:
         _fail(str(e), code=1)
+    except KeyboardInterrupt:
+        _fail("interrupted at once (second Ctrl-C); the last checkpoint on disk is kept", code=130)
     _print_summary(result.run_dir, result.summary)
 
 
@@ -76,6 +78,8 @@ def resume(
         _fail(str(e))
     except FloatingPointError as e:
         _fail(str(e), code=1)
+    except KeyboardInterrupt:
+        _fail("interrupted at once (second Ctrl-C); the last checkpoint on disk is kept", code=130)
     _print_summary(result.run_dir, result.summary)
 
 

@@ -1,4 +1,12 @@
-description: CartPole-v1, tuned for speed and stability; stops once greedy evaluation holds 500
+description: CartPole-v1 tuned for speed and stability; stops once two greedy evaluations in a row reach 475
+# Why these numbers (measured over 28 seeds, see benchmarks/RESULTS.md):
+# - 4 copies through CartPole's own NumPy vector env: one forward pass acts for all of them.
+# - bursts of 32 gradient steps every 64 env steps on a target net copied once per burst (fitted-Q style, as the
+#   rl-zoo's 128-every-256), but 4x more often: the value estimate moves sooner, so fewer env steps are needed.
+#   Copying more often than that (every 16 steps) diverges at this learning rate.
+# - gamma 0.98 instead of 0.99: with 0.99, 2 of 20 seeds diverged and never solved; with 0.98, 28 of 28 solved.
+# - a 64-64 network: on a CPU a gradient step costs a quarter of a 256-256 one, and CartPole needs no more.
+# - the run stops when two evaluations in a row hold >= 475, so the policy it ends with is one that scored it.
 seed: 0
 env:
   id: CartPole-v1
@@ -8,16 +16,16 @@ net:
   hidden: [64, 64]
   activation: relu
 agent:
-  gamma: 0.99
+  gamma: 0.98
   lr: 0.0023
   optimizer: adam
   loss: huber
   double: true
   target_update: hard
-  target_update_interval: 100
+  target_update_interval: 32
   max_grad_norm: 10.0
 replay:
-  capacity: 50000
+  capacity: 100000
   batch_size: 64
 explore:
   schedule: linear
@@ -25,12 +33,12 @@ explore:
   end: 0.04
   steps: 8000
 train:
-  total_steps: 50000
+  total_steps: 100000
   learning_starts: 1000
-  train_freq: 4
-  gradient_steps: 1
+  train_freq: 64
+  gradient_steps: 32
   eval_every: 1000
   eval_episodes: 10
   stop_threshold: 475
-  stop_after_evals: 1
+  stop_after_evals: 2
   checkpoint_every_episodes: 100

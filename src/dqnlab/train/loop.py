@@ -395,12 +395,10 @@ def resume(run_dir: str | Path, *, progress: bool = True) -> RunResult:
         summary = json.loads((run_dir / "summary.json").read_text())
     except (OSError, ValueError):
         summary = {}
+    if summary.get("status") == "finished" and summary.get("env_steps") == checkpoint.step:
+        raise RunFolderError(f"{run_dir}: the run has already finished ({summary.get('stop_reason')})")
     trainer = Trainer(cfg, run_dir, progress=progress)
     trainer.restore(checkpoint)
-    if summary.get("status") == "finished" and summary.get("env_steps") == checkpoint.step:
-        trainer.envs.close()
-        trainer.evaluator.close()
-        raise RunFolderError(f"{run_dir}: the run has already finished ({summary.get('stop_reason')})")
     step, episodes = checkpoint.step, trainer.c.episodes
     truncate_csv(run_dir / "metrics.csv", METRICS_COLUMNS, lambda r: int(r["episode"]) <= episodes)
     truncate_csv(run_dir / "evals.csv", EVALS_COLUMNS, lambda r: int(r["step"]) <= step)
