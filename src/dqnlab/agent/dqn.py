@@ -12,6 +12,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from dqnlab.agent import mlp_grad
 from dqnlab.config import AgentConfig, NetConfig
 from dqnlab.nets import build_qnet
 from dqnlab.replay import Batch
@@ -67,6 +68,22 @@ def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor]) -> torch.optim.
         return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps)
 
 
+def _fused_adam_lists(opt: torch.optim.Optimizer) -> tuple | None:
+    """(state, params, exp_avgs, exp_avg_sqs, steps, group) of a single-group fused Adam, or None where the plain
+    ``step()`` must run (another optimizer, amsgrad, several groups, no torch._fused_adam_)."""
+    if not isinstance(opt, torch.optim.Adam) or len(opt.param_groups) != 1 or not hasattr(torch, "_fused_adam_"):
+        return None
+    group = opt.param_groups[0]
+    if not group.get("fused") or group.get("amsgrad") or group.get("maximize") or group.get("capturable"):
+        return None
+    params = [p for p in group["params"]]
+    states = [opt.state.get(p) for p in params]
+    if any(not st or "exp_avg" not in st for st in states) or isinstance(group["lr"], torch.Tensor):
+        return None
+    return (opt.state, params, [st["exp_avg"] for st in states], [st["exp_avg_sq"] for st in states],
+            [st["step"] for st in states], group)
+
+
 def resolve_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -112,10 +129,16 @@ class DQNAgent:
         self.target.requires_grad_(False)
         self.target.eval()
         self._params = list(self.online.parameters())
+        # parameters and buffers, in matching order, for the target updates
+        self._online_tensors = [*self._params, *self.online.buffers()]
+        self._target_tensors = [*self.target.parameters(), *self.target.buffers()]
         self.optimizer = make_optimizer(agent_cfg, self._params)
         # Dropout and batch norm must be off while acting and computing targets; plain MLPs skip the switching.
         self._has_modes = any(isinstance(m, (nn.Dropout, nn.modules.batchnorm._BatchNorm))
                               for m in self.online.modules())
+        # Plain MLPs get their gradients in closed form (agent/mlp_grad.py): the same numbers, a third of the time.
+        self._closed_form = mlp_grad.supports(self.online) and not self._has_modes
+        self._adam_fast: tuple | None = None
         self.updates = 0  # gradient steps taken
 
     # ------------------------------------------------------------------ acting
@@ -158,34 +181,63 @@ class DQNAgent:
         terminated = t(batch.terminated).bool()
         weights = t(batch.weights).float()
 
-        with torch.no_grad():
-            next_q_target = self.target(next_obs)
-            next_q_online = None
-            if self.cfg.double:
-                if self._has_modes:
-                    self.online.eval()
-                next_q_online = self.online(next_obs)
-                if self._has_modes:
-                    self.online.train()
-            y = td_target(reward, discount, terminated, next_q_target, next_q_online)
-
-        q = self.online(obs).gather(1, action.unsqueeze(1)).squeeze(1)
-        loss = (weights * elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta)).mean()
-
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+        if self._closed_form:
+            loss, td_error = mlp_grad.mlp_dqn_step(
+                self.online, self.target, obs, action, reward, discount, terminated, next_obs, weights,
+                self.cfg.double, self.cfg.loss, self.cfg.huber_delta)
+        else:
+            loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights)
         if self.cfg.max_grad_norm is not None:
             clip_grad_norm(self._params, self.cfg.max_grad_norm)
-        self.optimizer.step()
+        self._optimizer_step()
         self.updates += 1
         self._update_target()
 
-        return LearnInfo(loss_tensor=loss.detach(), td_error=y - q.detach())
+        return LearnInfo(loss_tensor=loss.detach(), td_error=td_error)
+
+    def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights):
+        """The loss by autograd, for any network; leaves the gradients in ``.grad``."""
+        with torch.no_grad():
+            next_q_target = self.target(next_obs)
+        if self.cfg.double and not self._has_modes:
+            # One online pass over obs and next_obs together: half the dispatch cost of two.
+            q_all = self.online(torch.cat([obs, next_obs]))
+            q_obs, next_q_online = q_all[: len(obs)], q_all[len(obs):].detach()
+        else:
+            q_obs, next_q_online = self.online(obs), None
+            if self.cfg.double:  # dropout / batch norm: targets come from the network in eval mode
+                with torch.no_grad():
+                    self.online.eval()
+                    next_q_online = self.online(next_obs)
+                    self.online.train()
+        with torch.no_grad():
+            y = td_target(reward, discount, terminated, next_q_target, next_q_online)
+        q = q_obs.gather(1, action.unsqueeze(1)).squeeze(1)
+        loss = (weights * elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta)).mean()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        return loss, y - q.detach()
+
+    @torch.no_grad()
+    def _optimizer_step(self) -> None:
+        """``optimizer.step()``; for the fused Adam, its kernel called straight on cached lists, skipping the
+        per-step regrouping of torch.optim (a third of a small network's step). Same state, same numbers."""
+        opt = self.optimizer
+        fast = self._adam_fast
+        if fast is None or fast[0] is not opt.state:
+            opt.step()
+            self._adam_fast = _fused_adam_lists(opt)
+            return
+        _, params, exp_avgs, exp_avg_sqs, steps, group = fast
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_(
+            params, [p.grad for p in params], exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
+            lr=group["lr"], beta1=group["betas"][0], beta2=group["betas"][1], weight_decay=group["weight_decay"],
+            eps=group["eps"], maximize=False, grad_scale=None, found_inf=None)
 
     @torch.no_grad()
     def _update_target(self) -> None:
-        online, target = list(self.online.parameters()), list(self.target.parameters())
         if self.cfg.target_update == "polyak":
-            torch._foreach_lerp_(target, online, self.cfg.tau)
+            torch._foreach_lerp_(self._target_tensors, self._online_tensors, self.cfg.tau)
         elif self.updates % self.cfg.target_update_interval == 0:
-            torch._foreach_copy_(target, online)
+            torch._foreach_copy_(self._target_tensors, self._online_tensors)

@@ -1,0 +1,98 @@
+"""Closed-form gradients of the DQN loss for a plain MLP Q-network (``nets.mlp.MLPQNet``).
+
+For the small networks DQN uses on vector observations, autograd's bookkeeping costs several times the arithmetic:
+a 4-64-64-2 network spends most of a gradient step building and walking the graph. This module computes the same
+loss and the same parameter gradients with a dozen matrix products, no graph, and hands them to the optimizer as
+``.grad``. ``tests/test_mlp_grad.py`` checks it against autograd, and ``DQNAgent`` uses it only where it applies
+(an MLPQNet with relu or tanh); every other network takes the autograd path.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+from dqnlab.nets.mlp import MLPQNet
+
+SUPPORTED_ACTIVATIONS = {torch.relu: "relu", torch.tanh: "tanh"}
+
+
+def supports(net: torch.nn.Module) -> bool:
+    return type(net) is MLPQNet and net.activation in SUPPORTED_ACTIVATIONS
+
+
+def _forward_keep(net: MLPQNet, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Q-values and the input of every layer (x, h1, h2, ...), post-activation."""
+    inputs = [x]
+    act = net.activation
+    for layer in net.hidden:
+        x = act(F.linear(x, layer.weight, layer.bias))
+        inputs.append(x)
+    return F.linear(x, net.out.weight, net.out.bias), inputs
+
+
+@torch.no_grad()
+def set_mlp_grads(
+    net: MLPQNet, inputs: list[torch.Tensor], n_rows: int, dq: torch.Tensor
+) -> None:
+    """Backpropagate dL/dq (n_rows, A) through the layers whose inputs were kept, writing each parameter's .grad.
+
+    ``inputs`` may hold more rows than ``n_rows`` (the next observations of a joint pass); only the first
+    ``n_rows`` carry gradient."""
+    layers = [*net.hidden, net.out]
+    relu = net.activation is torch.relu
+    g = dq
+    for i in range(len(layers) - 1, -1, -1):
+        layer = layers[i]
+        a = inputs[i][:n_rows]
+        layer.weight.grad = g.t().mm(a)
+        layer.bias.grad = g.sum(0)
+        if i == 0:
+            break
+        g = g.mm(layer.weight)
+        # the derivative of the activation, from its output
+        g = g * (a > 0) if relu else g * (1 - a * a)
+
+
+@torch.no_grad()
+def mlp_dqn_step(
+    online: MLPQNet,
+    target: torch.nn.Module,
+    obs: torch.Tensor,
+    action: torch.Tensor,
+    reward: torch.Tensor,
+    discount: torch.Tensor,
+    terminated: torch.Tensor,
+    next_obs: torch.Tensor,
+    weights: torch.Tensor,
+    double: bool,
+    loss: str,
+    huber_delta: float,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The weighted mean DQN loss and TD errors (y - Q(s, a)); the gradients are left in online's ``.grad``."""
+    from dqnlab.agent.dqn import td_target
+
+    n = obs.shape[0]
+    obs = obs.float().flatten(1)
+    next_obs_f = next_obs.float().flatten(1)
+    if double:
+        q_all, inputs = _forward_keep(online, torch.cat([obs, next_obs_f]))
+        q, next_q_online = q_all[:n], q_all[n:]
+    else:
+        q, inputs = _forward_keep(online, obs)
+        next_q_online = None
+    y = td_target(reward, discount, terminated, target(next_obs), next_q_online)
+    idx = action.unsqueeze(1)
+    err = q.gather(1, idx).squeeze(1) - y
+    if loss == "mse":
+        per = err * err
+        dlast = 2.0 * err
+    else:
+        abs_err = err.abs()
+        quad = abs_err <= huber_delta
+        per = torch.where(quad, 0.5 * err * err, huber_delta * (abs_err - 0.5 * huber_delta))
+        dlast = err.clamp(-huber_delta, huber_delta)
+    scale = weights / n
+    dq = torch.zeros_like(q).scatter_(1, idx, (dlast * scale).unsqueeze(1))
+    set_mlp_grads(online, inputs, n, dq)
+    return (per * weights).mean(), -err

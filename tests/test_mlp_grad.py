@@ -1,0 +1,78 @@
+"""The closed-form MLP gradients equal autograd's, for every case the fast path accepts."""
+
+import pytest
+import torch
+
+from dqnlab.agent import mlp_grad
+from dqnlab.agent.dqn import DQNAgent
+from dqnlab.config import AgentConfig, NetConfig
+
+
+def _batch(n, d, a, seed):
+    g = torch.Generator().manual_seed(seed)
+    return dict(
+        obs=torch.randn(n, d, generator=g) * 2,
+        action=torch.randint(0, a, (n,), generator=g),
+        reward=torch.randn(n, generator=g) * 5,
+        discount=torch.full((n,), 0.97),
+        terminated=torch.rand(n, generator=g) < 0.3,
+        next_obs=torch.randn(n, d, generator=g) * 2,
+        weights=torch.rand(n, generator=g) + 0.5,
+    )
+
+
+@pytest.mark.parametrize("activation", ["relu", "tanh"])
+@pytest.mark.parametrize("hidden", [[8], [16, 8], [32, 32, 16]])
+@pytest.mark.parametrize("loss", ["mse", "huber"])
+@pytest.mark.parametrize("double", [True, False])
+def test_closed_form_matches_autograd(activation, hidden, loss, double):
+    torch.manual_seed(0)
+    agent = DQNAgent(AgentConfig(loss=loss, double=double, huber_delta=0.7), NetConfig(hidden=hidden,
+                     activation=activation), (5,), 3)
+    assert agent._closed_form
+    with torch.no_grad():  # a target net apart from the online one
+        for p in agent.target.parameters():
+            p.add_(torch.randn_like(p) * 0.1)
+    b = _batch(40, 5, 3, seed=len(hidden))
+    loss_ref, td_ref = agent._autograd_loss(**b)
+    grads_ref = [p.grad.clone() for p in agent._params]
+    for p in agent._params:
+        p.grad = None
+    loss_cf, td_cf = mlp_grad.mlp_dqn_step(agent.online, agent.target, double=double, loss=loss, huber_delta=0.7,
+                                           **b)
+    torch.testing.assert_close(loss_cf, loss_ref.detach(), rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(td_cf, td_ref, rtol=1e-5, atol=1e-5)
+    for p, ref in zip(agent._params, grads_ref, strict=True):
+        torch.testing.assert_close(p.grad, ref, rtol=1e-4, atol=1e-6)
+
+
+def test_fast_path_only_where_it_applies():
+    assert not DQNAgent(AgentConfig(), NetConfig(activation="elu"), (4,), 2)._closed_form
+    assert DQNAgent(AgentConfig(), NetConfig(), (4,), 2)._closed_form
+
+
+def test_direct_fused_adam_equals_torch_adam():
+    from dqnlab.agent.dqn import make_optimizer
+
+    torch.manual_seed(1)
+    a = DQNAgent(AgentConfig(lr=1e-2), NetConfig(hidden=[16, 16]), (5,), 3)
+    ref = [p.detach().clone().requires_grad_(True) for p in a._params]
+    ref_opt = make_optimizer(a.cfg, ref)
+    for _ in range(5):
+        grads = [torch.randn_like(p) for p in ref]
+        for p, g in zip(a._params, grads, strict=True):
+            p.grad = g.clone()
+        for p, g in zip(ref, grads, strict=True):
+            p.grad = g.clone()
+        a._optimizer_step()
+        ref_opt.step()
+        assert a._adam_fast is not None, "the fast path is ready after the first step"
+        for p, r in zip(a._params, ref, strict=True):
+            torch.testing.assert_close(p.detach(), r.detach(), rtol=0, atol=0)
+    # a state loaded from a checkpoint replaces the cached lists
+    a.optimizer.load_state_dict(ref_opt.state_dict())
+    a._params[0].grad = torch.ones_like(a._params[0])
+    for p in a._params[1:]:
+        p.grad = torch.zeros_like(p)
+    a._optimizer_step()
+    assert a._adam_fast is not None and a._adam_fast[0] is a.optimizer.state
