@@ -70,7 +70,7 @@ def mlp_dqn_step(
     huber_delta: float,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The weighted mean DQN loss and TD errors (y - Q(s, a)); the gradients are left in online's ``.grad``."""
-    from dqnlab.agent.dqn import td_target
+    from dqnlab.agent.dqn import elementwise_loss, td_target
 
     n = obs.shape[0]
     obs = obs.float().flatten(1)
@@ -83,16 +83,10 @@ def mlp_dqn_step(
         next_q_online = None
     y = td_target(reward, discount, terminated, target(next_obs), next_q_online)
     idx = action.unsqueeze(1)
-    err = q.gather(1, idx).squeeze(1) - y
-    if loss == "mse":
-        per = err * err
-        dlast = 2.0 * err
-    else:
-        abs_err = err.abs()
-        quad = abs_err <= huber_delta
-        per = torch.where(quad, 0.5 * err * err, huber_delta * (abs_err - 0.5 * huber_delta))
-        dlast = err.clamp(-huber_delta, huber_delta)
-    scale = weights / n
-    dq = torch.zeros_like(q).scatter_(1, idx, (dlast * scale).unsqueeze(1))
+    q_taken = q.gather(1, idx).squeeze(1)
+    err = q_taken - y
+    per = elementwise_loss(q_taken, y, loss, huber_delta)
+    dlast = 2.0 * err if loss == "mse" else err.clamp(-huber_delta, huber_delta)  # d per / d q_taken
+    dq = torch.zeros_like(q).scatter_(1, idx, (dlast * weights).unsqueeze(1).div_(n))
     set_mlp_grads(online, inputs, n, dq)
     return (per * weights).mean(), -err

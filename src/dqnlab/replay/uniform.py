@@ -44,6 +44,7 @@ class UniformReplay:
         self.truncated = np.zeros(self.capacity, dtype=np.bool_)
         self.pos = 0  # the next slot to write
         self.size = 0
+        self._const: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def __len__(self) -> int:
         return self.size
@@ -85,16 +86,27 @@ class UniformReplay:
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         idx = rng.integers(0, self.size, size=batch_size)
+        discount, weights = self._constants(batch_size)
         return Batch(
             obs=self.obs[idx],
             action=self.action[idx],
             reward=self.reward[idx],
-            discount=np.full(batch_size, self.gamma, dtype=np.float32),
+            discount=discount,
             terminated=self.terminated[idx],
             next_obs=self.next_obs[idx],
-            weights=np.ones(batch_size, dtype=np.float32),
+            weights=weights,
             indices=idx,
         )
+
+    def _constants(self, batch_size: int) -> tuple[np.ndarray, np.ndarray]:
+        """The discount (gamma) and weight (1) columns, the same for every uniform batch: made once and shared,
+        so a consumer must not write into them (the learner only reads)."""
+        cached = self._const.get(batch_size)
+        if cached is None:
+            discount = np.full(batch_size, self.gamma, dtype=np.float32)
+            weights = np.ones(batch_size, dtype=np.float32)
+            cached = self._const[batch_size] = (discount, weights)
+        return cached
 
     # -- checkpointing: plain arrays, saved with np.savez and read back with allow_pickle=False
 
