@@ -111,8 +111,10 @@ def test_ctrl_c_checkpoints_and_resume_continues(tmp_path, tiny_overrides, inter
     steps = [int(r["step"]) for r in metrics]
     assert steps == sorted(steps) and steps[-1] <= s2["env_steps"]
     # resuming a finished run does nothing and says so
+    before = _snapshot(tmp_path / "r")
     result = runner.invoke(app, ["resume", str(tmp_path / "r")])
-    assert result.exit_code == 2 and "already finished" in result.output
+    assert result.exit_code == 0 and "already finished" in result.output
+    assert _snapshot(tmp_path / "r") == before
 
 
 def _snapshot(folder):
@@ -161,3 +163,33 @@ def test_existing_run_folder_is_not_overwritten(tmp_path, tiny_overrides):
     result = runner.invoke(app, ["train", "cartpole", "--out", str(d), "-q"])
     assert result.exit_code == 2 and "already holds files" in result.output
     assert _snapshot(d) == before
+
+
+def test_kill_9_leaves_a_run_that_resumes(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    d = tmp_path / "r"
+    cmd = [sys.executable, "-m", "dqnlab.cli", "train", "cartpole", "--out", str(d), "-q",
+           "--set", "train.total_steps=6000", "--set", "train.checkpoint_every_episodes=5",
+           "--set", "train.stop_threshold=null", "--set", "train.stop_after_evals=null"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    latest = d / "checkpoints" / "latest.json"
+    deadline = time.time() + 60
+    while not latest.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL, "the run must still have been going when killed"
+    killed_at = json.loads(latest.read_text())["step"]
+    assert killed_at < 6000
+
+    result = runner.invoke(app, ["resume", str(d), "-q"])
+    assert result.exit_code == 0, result.output
+    s = json.loads((d / "summary.json").read_text())
+    assert s["status"] == "finished" and s["env_steps"] >= 6000 and s["resumes"] == 1
+    episodes = [int(r["episode"]) for r in read_csv(d / "metrics.csv")]
+    assert episodes == list(range(1, len(episodes) + 1))

@@ -80,6 +80,8 @@ def resume(
         _fail(str(e), code=1)
     except KeyboardInterrupt:
         _fail("interrupted at once (second Ctrl-C); the last checkpoint on disk is kept", code=130)
+    if result.note:
+        out.print(f"{run_dir}: {result.note}", highlight=False)
     _print_summary(result.run_dir, result.summary)
 
 

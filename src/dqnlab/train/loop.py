@@ -46,6 +46,7 @@ class RunFolderError(RuntimeError):
 class RunResult:
     run_dir: Path
     summary: dict[str, Any]
+    note: str | None = None  # e.g. why nothing was done
 
 
 @dataclass
@@ -396,7 +397,7 @@ def resume(run_dir: str | Path, *, progress: bool = True) -> RunResult:
     except (OSError, ValueError):
         summary = {}
     if summary.get("status") == "finished" and summary.get("env_steps") == checkpoint.step:
-        raise RunFolderError(f"{run_dir}: the run has already finished ({summary.get('stop_reason')})")
+        return RunResult(run_dir, summary, note="the run has already finished; nothing to resume")
     trainer = Trainer(cfg, run_dir, progress=progress)
     trainer.restore(checkpoint)
     step, episodes = checkpoint.step, trainer.c.episodes
