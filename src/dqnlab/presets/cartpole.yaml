@@ -1,16 +1,19 @@
 description: CartPole-v1 tuned for speed and stability; stops once two greedy evaluations in a row reach 475
-# Why these numbers (measured over 28 seeds, see benchmarks/RESULTS.md):
-# - 4 copies through CartPole's own NumPy vector env: one forward pass acts for all of them.
+# Why these numbers (tuned over 16-28 seeds per variant; see benchmarks/RESULTS.md):
+# - 8 copies through CartPole's own NumPy vector env: one forward pass acts for all of them (same env steps
+#   to solve as 4 copies, less time per step).
 # - bursts of 32 gradient steps every 64 env steps on a target net copied once per burst (fitted-Q style, as the
 #   rl-zoo's 128-every-256), but 4x more often: the value estimate moves sooner, so fewer env steps are needed.
 #   Copying more often than that (every 16 steps) diverges at this learning rate.
 # - gamma 0.98 instead of 0.99: with 0.99, 2 of 20 seeds diverged and never solved; with 0.98, 28 of 28 solved.
+# - MSE loss and epsilon down to 0.01 over 5,000 steps: median env steps to 475 from 16.5k to 14k, 16 of 16
+#   seeds solved and held >= 475 over 50 fresh episodes.
 # - a 64-64 network: on a CPU a gradient step costs a quarter of a 256-256 one, and CartPole needs no more.
 # - the run stops when two evaluations in a row hold >= 475, so the policy it ends with is one that scored it.
 seed: 0
 env:
   id: CartPole-v1
-  num_envs: 4
+  num_envs: 8
 net:
   name: mlp
   hidden: [64, 64]
@@ -19,7 +22,7 @@ agent:
   gamma: 0.98
   lr: 0.0023
   optimizer: adam
-  loss: huber
+  loss: mse
   double: true
   target_update: hard
   target_update_interval: 32
@@ -30,8 +33,8 @@ replay:
 explore:
   schedule: linear
   start: 1.0
-  end: 0.04
-  steps: 8000
+  end: 0.01
+  steps: 5000
 train:
   total_steps: 100000
   learning_starts: 1000
