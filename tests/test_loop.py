@@ -43,7 +43,9 @@ def test_autoreset_transition_is_never_stored(tmp_path):
 
 
 def test_run_folder_contents(tmp_path, tiny_overrides):
-    result = run(load_config("cartpole", tiny_overrides), tmp_path / "r", progress=False)
+    cfg = load_config("cartpole", tiny_overrides)
+    n = cfg.env.num_envs
+    result = run(cfg, tmp_path / "r", progress=False)
     d = result.run_dir
     for f in ("config.yaml", "metrics.csv", "evals.csv", "summary.json", "checkpoints/latest.json",
               "checkpoints/best.safetensors"):
@@ -51,15 +53,16 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     s = json.loads((d / "summary.json").read_text())
     for key in ("env_steps", "wall_s", "steps_per_s", "final_eval_mean", "best_eval_mean", "solved_at_step"):
         assert key in s
-    # the budget is met in whole vector steps (4 copies)
-    assert 1500 <= s["env_steps"] < 1504 and s["status"] == "finished" and s["solved_at_step"] is None
+    # the budget is met in whole vector steps
+    assert 1500 <= s["env_steps"] < 1500 + n and s["status"] == "finished" and s["solved_at_step"] is None
     metrics = read_csv(d / "metrics.csv")
     assert list(metrics[0]) == ["episode", "step", "return", "length", "epsilon", "loss", "wall_s"]
     assert [int(r["episode"]) for r in metrics] == list(range(1, len(metrics) + 1))
     assert sum(int(r["length"]) for r in metrics) <= s["env_steps"]
     evals = read_csv(d / "evals.csv")
     steps = [int(r["step"]) for r in evals]
-    assert len(steps) == 3 and 500 <= steps[0] < 504 and 1000 <= steps[1] < 1004 and steps[2] == s["env_steps"]
+    assert len(steps) == 3 and 500 <= steps[0] < 500 + n and 1000 <= steps[1] < 1000 + n
+    assert steps[2] == s["env_steps"]
     assert float(evals[-1]["mean"]) == pytest.approx(s["final_eval_mean"])
     ckpt = sorted(p.name for p in (d / "checkpoints").iterdir() if p.name.startswith("step_"))
     assert ckpt and ckpt[-1] == f"step_{s['env_steps']:010d}" and len(ckpt) <= 2
@@ -94,7 +97,8 @@ def test_checkpoint_round_trip_gives_same_greedy_actions(tmp_path, tiny_override
 
 def test_ctrl_c_checkpoints_and_resume_continues(tmp_path, tiny_overrides, interrupt_once):
     overrides = [*tiny_overrides, "env.id=dqnlab-test/InterruptingCartPole-v0", "train.total_steps=3000"]
-    first = run(load_config("cartpole", overrides), tmp_path / "r", progress=False)
+    cfg = load_config("cartpole", overrides)
+    first = run(cfg, tmp_path / "r", progress=False)
     s1 = first.summary
     assert s1["status"] == "interrupted" and 400 <= s1["env_steps"] < 1000
     latest = json.loads((tmp_path / "r" / "checkpoints" / "latest.json").read_text())
@@ -103,7 +107,8 @@ def test_ctrl_c_checkpoints_and_resume_continues(tmp_path, tiny_overrides, inter
 
     second = resume(tmp_path / "r", progress=False)
     s2 = second.summary
-    assert s2["status"] == "finished" and 3000 <= s2["env_steps"] < 3004 and s2["resumes"] == 1
+    assert s2["status"] == "finished" and 3000 <= s2["env_steps"] < 3000 + cfg.env.num_envs
+    assert s2["resumes"] == 1
     assert s2["episodes"] > episodes_before
     assert s2["gradient_steps"] > s1["gradient_steps"]
     metrics = read_csv(tmp_path / "r" / "metrics.csv")
