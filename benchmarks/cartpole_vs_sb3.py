@@ -20,6 +20,9 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).parent))
+from _results import write_section  # noqa: E402
+
 THRESHOLD = 475.0
 EVAL_EVERY = 1_000
 EVAL_EPISODES = 10
@@ -30,7 +33,6 @@ SB3_ZOO = dict(
     target_update_interval=10, train_freq=256, gradient_steps=128, exploration_fraction=0.16,
     exploration_final_eps=0.04, policy_kwargs=dict(net_arch=[256, 256]),
 )
-RESULTS = Path(__file__).with_name("RESULTS.md")
 SECTION = "## CartPole-v1: dqnlab `cartpole` vs Stable-Baselines3 DQN (zoo hyperparameters)"
 
 
@@ -130,8 +132,9 @@ def main() -> None:
              f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
              f"{_cpu_count()} cores; `python benchmarks/cartpole_vs_sb3.py --seeds {args.seeds}`. "
              f"Greedy evaluation of {EVAL_EPISODES} episodes every {EVAL_EVERY:,} env steps, same evaluator and "
-             "seeds for both, evaluation time not counted. dqnlab stops at its first evaluation >= 475 "
-             f"(the preset's early stop); SB3 runs its zoo budget of {SB3_STEPS:,} steps.", "",
+             "seeds for both, evaluation time not counted. dqnlab stops once two evaluations in a row hold >= 475 "
+             f"(the preset's early stop); SB3 runs its zoo budget of {SB3_STEPS:,} steps. Times to 475 are "
+             "training seconds (collecting and learning) until the first evaluation >= 475.", "",
              "| library | seed | env steps to >= 475 | seconds to >= 475 | final eval | env steps run | "
              "train seconds | torch threads |",
              "|---|---|---|---|---|---|---|---|"]
@@ -147,7 +150,7 @@ def main() -> None:
               f"{args.seeds} | {sum(r['final_eval'] >= THRESHOLD for r in results['sb3'])}/{args.seeds} | |", ""]
     text = "\n".join(lines)
     print("\n" + text)
-    _write_section(text)
+    write_section(SECTION, text)
 
 
 def _fmt(v, nd=0) -> str:
@@ -164,19 +167,6 @@ def _cpu_count() -> int:
     import os
 
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-
-
-def _write_section(text: str) -> None:
-    """Replace this benchmark's section of RESULTS.md, keeping the others."""
-    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
-    if SECTION in old:
-        head, rest = old.split(SECTION, 1)
-        nxt = rest.find("\n## ")
-        tail = rest[nxt + 1:] if nxt >= 0 else ""
-        old = head + text + ("\n" + tail if tail else "")
-    else:
-        old = old.rstrip("\n") + "\n\n" + text
-    RESULTS.write_text(old.rstrip("\n") + "\n")
 
 
 if __name__ == "__main__":

@@ -55,7 +55,7 @@ def test_direct_fused_adam_equals_torch_adam():
     from dqnlab.agent.dqn import make_optimizer
 
     torch.manual_seed(1)
-    a = DQNAgent(AgentConfig(lr=1e-2), NetConfig(hidden=[16, 16]), (5,), 3)
+    a = DQNAgent(AgentConfig(lr=1e-2, max_grad_norm=None), NetConfig(hidden=[16, 16]), (5,), 3)
     ref = [p.detach().clone().requires_grad_(True) for p in a._params]
     ref_opt = make_optimizer(a.cfg, ref)
     for _ in range(5):
@@ -76,3 +76,25 @@ def test_direct_fused_adam_equals_torch_adam():
         p.grad = torch.zeros_like(p)
     a._optimizer_step()
     assert a._adam_fast is not None and a._adam_fast[0] is a.optimizer.state
+
+
+def test_clipping_inside_the_fused_step_equals_clip_then_adam():
+    from dqnlab.agent.dqn import make_optimizer
+
+    torch.manual_seed(2)
+    a = DQNAgent(AgentConfig(lr=1e-2, max_grad_norm=0.5), NetConfig(hidden=[16, 16]), (5,), 3)
+    ref = [p.detach().clone().requires_grad_(True) for p in a._params]
+    ref_opt = make_optimizer(a.cfg, ref)
+    for _ in range(6):
+        grads = [torch.randn_like(p) * 3 for p in ref]
+        for p, g in zip(a._params, grads, strict=True):
+            p.grad = g.clone()
+        for p, g in zip(ref, grads, strict=True):
+            p.grad = g.clone()
+        a._optimizer_step()
+        torch.nn.utils.clip_grad_norm_(ref, 0.5)
+        ref_opt.step()
+        for p, r in zip(a._params, ref, strict=True):
+            torch.testing.assert_close(p.detach(), r.detach(), rtol=1e-5, atol=1e-7)
+        clipped = torch.linalg.vector_norm(torch.stack([p.grad.norm() for p in a._params]))
+        assert clipped <= 0.5 * 1.0001

@@ -35,7 +35,7 @@ def td_target(
     picker = next_q_target if next_q_online is None else next_q_online
     best = picker.argmax(dim=1, keepdim=True)
     next_value = next_q_target.gather(1, best).squeeze(1)
-    return reward + discount * (~terminated).to(reward.dtype) * next_value
+    return reward + torch.where(terminated, 0.0, discount * next_value)
 
 
 def elementwise_loss(pred: torch.Tensor, target: torch.Tensor, kind: str, huber_delta: float = 1.0) -> torch.Tensor:
@@ -187,8 +187,6 @@ class DQNAgent:
                 self.cfg.double, self.cfg.loss, self.cfg.huber_delta)
         else:
             loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights)
-        if self.cfg.max_grad_norm is not None:
-            clip_grad_norm(self._params, self.cfg.max_grad_norm)
         self._optimizer_step()
         self.updates += 1
         self._update_target()
@@ -220,20 +218,31 @@ class DQNAgent:
 
     @torch.no_grad()
     def _optimizer_step(self) -> None:
-        """``optimizer.step()``; for the fused Adam, its kernel called straight on cached lists, skipping the
-        per-step regrouping of torch.optim (a third of a small network's step). Same state, same numbers."""
-        opt = self.optimizer
+        """Clip the gradient norm to ``max_grad_norm`` and take an optimizer step.
+
+        For the fused Adam, its kernel is called straight on cached lists, skipping torch.optim's per-step
+        regrouping (a third of a small network's step), and the clipping factor goes in as the kernel's
+        ``grad_scale`` (it divides the gradients by it), so clipping costs no pass of its own. Same state, same
+        numbers as clip_grad_norm_ + Adam.step (tests/test_mlp_grad.py)."""
+        opt, max_norm = self.optimizer, self.cfg.max_grad_norm
         fast = self._adam_fast
         if fast is None or fast[0] is not opt.state:
+            if max_norm is not None:
+                clip_grad_norm(self._params, max_norm)
             opt.step()
             self._adam_fast = _fused_adam_lists(opt)
             return
         _, params, exp_avgs, exp_avg_sqs, steps, group = fast
+        grads = [p.grad for p in params]
+        scale = None
+        if max_norm is not None:  # divide by max(1, norm / max_norm): clip_grad_norm_'s factor, inverted
+            total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+            scale = total.add_(1e-6).div_(max_norm).clamp_min_(1.0)
         torch._foreach_add_(steps, 1)
         torch._fused_adam_(
-            params, [p.grad for p in params], exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
+            params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
             lr=group["lr"], beta1=group["betas"][0], beta2=group["betas"][1], weight_decay=group["weight_decay"],
-            eps=group["eps"], maximize=False, grad_scale=None, found_inf=None)
+            eps=group["eps"], maximize=False, grad_scale=scale, found_inf=None)
 
     @torch.no_grad()
     def _update_target(self) -> None:

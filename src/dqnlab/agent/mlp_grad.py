@@ -50,8 +50,8 @@ def set_mlp_grads(
         if i == 0:
             break
         g = g.mm(layer.weight)
-        # the derivative of the activation, from its output
-        g = g * (a > 0) if relu else g * (1 - a * a)
+        # the derivative of the activation, from its output (relu: pass where the output is > 0, in one op)
+        g = torch.ops.aten.threshold_backward(g, a, 0) if relu else g * (1 - a * a)
 
 
 @torch.no_grad()

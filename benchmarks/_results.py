@@ -1,0 +1,20 @@
+"""Shared by the benchmark scripts: replace one script's section of benchmarks/RESULTS.md, keeping the rest."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
+
+
+def write_section(heading: str, text: str) -> None:
+    """``text`` starts with ``heading`` (a '## ' line); an older section under the same heading is replaced."""
+    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
+    if heading in old:
+        head, rest = old.split(heading, 1)
+        nxt = rest.find("\n## ")
+        tail = rest[nxt + 1:] if nxt >= 0 else ""
+        new = head + text.rstrip("\n") + ("\n\n" + tail if tail else "")
+    else:
+        new = old.rstrip("\n") + "\n\n" + text
+    RESULTS.write_text(new.rstrip("\n") + "\n")
