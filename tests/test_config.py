@@ -106,3 +106,27 @@ def test_console_script_exit_code(tmp_path):
     assert proc.returncode == 2
     assert "agent.gamma" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_envs_command_lists_ids():
+    result = runner.invoke(app, ["envs", "cartpole"])
+    assert result.exit_code == 0
+    assert "CartPole-v1 *" in result.output.splitlines()
+
+
+def test_readme_documents_every_config_field():
+    from pathlib import Path
+
+    from pydantic import BaseModel
+
+    from dqnlab.config import RunConfig
+
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    missing = []
+    for name, field in RunConfig.model_fields.items():
+        sub = field.annotation
+        if isinstance(sub, type) and issubclass(sub, BaseModel):
+            missing += [f"{name}.{f}" for f in sub.model_fields if f"`{name}.{f}`" not in readme]
+        elif f"`{name}`" not in readme:
+            missing.append(name)
+    assert not missing, f"README's config table lacks: {missing}"

@@ -123,6 +123,20 @@ def presets() -> None:
 
 
 @app.command()
+def envs(
+    contains: Annotated[str, typer.Argument(help="only ids containing this text (case-insensitive)")] = "",
+) -> None:
+    """List the registered Gymnasium environment ids (a `*` marks a NumPy vector entry point: fast num_envs)."""
+    import gymnasium as gym
+
+    import dqnlab.envs  # noqa: F401  (registers dqnlab's own environments, where there are any)
+
+    for env_id, spec in sorted(gym.registry.items()):
+        if contains.lower() in env_id.lower():
+            typer.echo(f"{env_id}{' *' if spec.vector_entry_point else ''}")
+
+
+@app.command()
 def config(
     source: Annotated[str, typer.Argument(help="a preset name or a YAML file")],
     set_: SetOpt = None,

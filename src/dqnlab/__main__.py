@@ -1,0 +1,5 @@
+"""python -m dqnlab: the dqnlab command."""
+
+from dqnlab.cli import main
+
+main()
