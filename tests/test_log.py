@@ -6,8 +6,8 @@ from dqnlab.train.log import CsvLog, Progress, read_csv, truncate_csv
 def test_progress_line_names_its_fields():
     buf = io.StringIO()
     p = Progress(1000, stream=buf)
-    p.update(0, 0, None, 1.0, None, force=True)
-    p.update(500, 12, 23.5, 0.42, 0.0123, force=True)
+    p.update(0, 0, [], 1.0, None, force=True)
+    p.update(500, 12, [100.0] * 5 + [23.0, 24.0] * 10, 0.42, 0.0123, force=True)
     last = buf.getvalue().strip().splitlines()[-1]
     for part in ("step 500/1000", "steps/s", "episodes 12", "return 23.5", "eps 0.420", "loss 0.0123"):
         assert part in last
@@ -15,7 +15,7 @@ def test_progress_line_names_its_fields():
 
 def test_quiet_progress_prints_nothing():
     buf = io.StringIO()
-    Progress(10, enabled=False, stream=buf).update(5, 1, 1.0, 0.5, 0.1, force=True)
+    Progress(10, enabled=False, stream=buf).update(5, 1, [1.0], 0.5, 0.1, force=True)
     assert buf.getvalue() == ""
 
 

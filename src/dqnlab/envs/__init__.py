@@ -6,7 +6,6 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
 from dqnlab.config import ConfigError, EnvConfig
 from dqnlab.envs.stats import EpisodeStats
@@ -79,7 +78,3 @@ def require_next_step_autoreset(envs: gym.vector.VectorEnv) -> None:
     mode = envs.metadata.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
     if mode != gym.vector.AutoresetMode.NEXT_STEP:
         raise ConfigError(f"env.id: vector autoreset mode {mode} is not supported; dqnlab needs NEXT_STEP")
-
-
-def as_float_obs(obs: np.ndarray) -> np.ndarray:
-    return np.asarray(obs, dtype=np.float32)

@@ -83,8 +83,9 @@ class Progress:
         self._t0 = time.perf_counter()
         self._s0: int | None = None
 
-    def update(self, step: int, episodes: int, recent_return: float | None, epsilon: float,
+    def update(self, step: int, episodes: int, returns: list[float], epsilon: float,
                loss: float | None, extra: str = "", force: bool = False) -> None:
+        """``returns``: the training returns so far; the line shows the mean of the last 20."""
         if not self.enabled:
             return
         now = time.perf_counter()
@@ -94,7 +95,7 @@ class Progress:
             return
         self._last = now
         rate = (step - self._s0) / max(now - self._t0, 1e-9)
-        ret = "-" if recent_return is None else f"{recent_return:.1f}"
+        ret = f"{sum(returns[-20:]) / len(returns[-20:]):.1f}" if returns else "-"
         lss = "-" if loss is None else f"{loss:.4f}"
         line = (f"step {step}/{self.total}  {rate:,.0f} steps/s  episodes {episodes}  return {ret}  "
                 f"eps {epsilon:.3f}  loss {lss}{extra}")

@@ -316,8 +316,7 @@ class Trainer:
                         self._due_checkpoint = False
                         self.save("running")
                     t_mark = time.perf_counter()
-                    recent = float(np.mean(c.recent_returns[-20:])) if c.recent_returns else None
-                    self.progress.update(c.env_steps, c.episodes, recent, eps, c.last_loss)
+                    self.progress.update(c.env_steps, c.episodes, c.recent_returns, eps, c.last_loss)
             finally:
                 c.wall_s += time.perf_counter() - self._t_start
                 self._t_start = time.perf_counter()
@@ -348,12 +347,14 @@ class Trainer:
         if c.env_steps < c.learn_resume_at or len(self.replay) < batch_size:
             c.skipped_updates += max(0, due - self.agent.updates)  # waived, not owed later in a burst
             return
+        info = None
         while self.agent.updates < due:
             info = self.agent.learn(self.replay.sample(batch_size, self.rng))
+        if info is not None:  # read once per round: a non-finite loss stays non-finite
             c.last_loss = info.loss
-            if not math.isfinite(info.loss):
+            if not math.isfinite(c.last_loss):
                 raise FloatingPointError(
-                    f"the loss became {info.loss} at step {c.env_steps}; the last good checkpoint is kept "
+                    f"the loss became {c.last_loss} at step {c.env_steps}; the last good checkpoint is kept "
                     f"in {self.ckpt_dir}"
                 )
 
