@@ -83,8 +83,9 @@ def main() -> None:
         SECTION, "",
         f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/learner_step.py` (median of 5 x 1,000 "
         "steps; each step samples the batch, computes the Double DQN target and MSE loss, clips the gradient "
-        "norm and takes an Adam step).", "",
-        "| hidden | closed-form gradients (us) | autograd (us) | speed-up |", "|---|---|---|---|", *rows, "",
+        "norm and takes an Adam step; both columns use the same direct fused-Adam step, they differ only in how the "
+        "gradients are computed).", "",
+        "| hidden | closed-form gradients (us) | autograd gradients (us) | speed-up |", "|---|---|---|---|", *rows, "",
         "Collection (act for all copies in one forward pass, CartPole's NumPy vector env, replay add), "
         "no learning:", "",
         "| copies | env steps / s |", "|---|---|", *coll, "",

@@ -64,7 +64,8 @@ def test_direct_fused_adam_equals_torch_adam():
             p.grad = g.clone()
         for p, g in zip(ref, grads, strict=True):
             p.grad = g.clone()
-        a._optimizer_step()
+        with torch.no_grad():
+            a._optimizer_step()
         ref_opt.step()
         assert a._adam_fast is not None, "the fast path is ready after the first step"
         for p, r in zip(a._params, ref, strict=True):
@@ -74,7 +75,8 @@ def test_direct_fused_adam_equals_torch_adam():
     a._params[0].grad = torch.ones_like(a._params[0])
     for p in a._params[1:]:
         p.grad = torch.zeros_like(p)
-    a._optimizer_step()
+    with torch.no_grad():
+        a._optimizer_step()
     assert a._adam_fast is not None and a._adam_fast[0] is a.optimizer.state
 
 
@@ -91,7 +93,8 @@ def test_clipping_inside_the_fused_step_equals_clip_then_adam():
             p.grad = g.clone()
         for p, g in zip(ref, grads, strict=True):
             p.grad = g.clone()
-        a._optimizer_step()
+        with torch.no_grad():
+            a._optimizer_step()
         torch.nn.utils.clip_grad_norm_(ref, 0.5)
         ref_opt.step()
         for p, r in zip(a._params, ref, strict=True):

@@ -187,9 +187,10 @@ class DQNAgent:
                 self.cfg.double, self.cfg.loss, self.cfg.huber_delta)
         else:
             loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights)
-        self._optimizer_step()
-        self.updates += 1
-        self._update_target()
+        with torch.no_grad():  # one context for both: entering one costs as much as a small op
+            self._optimizer_step()
+            self.updates += 1
+            self._update_target()
 
         return LearnInfo(loss_tensor=loss.detach(), td_error=td_error)
 
@@ -216,9 +217,8 @@ class DQNAgent:
         loss.backward()
         return loss, y - q.detach()
 
-    @torch.no_grad()
     def _optimizer_step(self) -> None:
-        """Clip the gradient norm to ``max_grad_norm`` and take an optimizer step.
+        """(Under no_grad.) Clip the gradient norm to ``max_grad_norm`` and take an optimizer step.
 
         For the fused Adam, its kernel is called straight on cached lists, skipping torch.optim's per-step
         regrouping (a third of a small network's step), and the clipping factor goes in as the kernel's
@@ -244,8 +244,8 @@ class DQNAgent:
             lr=group["lr"], beta1=group["betas"][0], beta2=group["betas"][1], weight_decay=group["weight_decay"],
             eps=group["eps"], maximize=False, grad_scale=scale, found_inf=None)
 
-    @torch.no_grad()
     def _update_target(self) -> None:
+        """(Under no_grad.) Hard copy when due, or a Polyak step."""
         if self.cfg.target_update == "polyak":
             torch._foreach_lerp_(self._target_tensors, self._online_tensors, self.cfg.tau)
         elif self.updates % self.cfg.target_update_interval == 0:

@@ -31,11 +31,11 @@ def _forward_keep(net: MLPQNet, x: torch.Tensor) -> tuple[torch.Tensor, list[tor
     return F.linear(x, net.out.weight, net.out.bias), inputs
 
 
-@torch.no_grad()
 def set_mlp_grads(
     net: MLPQNet, inputs: list[torch.Tensor], n_rows: int, dq: torch.Tensor
 ) -> None:
-    """Backpropagate dL/dq (n_rows, A) through the layers whose inputs were kept, writing each parameter's .grad.
+    """(Under no_grad.) Backpropagate dL/dq (n_rows, A) through the layers whose inputs were kept, writing
+    each parameter's .grad.
 
     ``inputs`` may hold more rows than ``n_rows`` (the next observations of a joint pass); only the first
     ``n_rows`` carry gradient."""
