@@ -5,7 +5,7 @@ the evaluation time left out of the clock. For each, per seed: the env steps and
 first reaches >= 475, and the final evaluation. The runs alternate (dqnlab s0, SB3 s0, dqnlab s1, ...), each in
 a fresh process, so both see the same machine. Results go to benchmarks/RESULTS.md.
 
-    EXTRAS=bench ./setup.sh && .venv/bin/python benchmarks/cartpole_vs_sb3.py [--seeds 3]
+    EXTRAS=bench ./setup.sh && .venv/bin/python benchmarks/cartpole_vs_sb3.py [--seeds 10]
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ def _median(values: list) -> float | None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--seeds", type=int, default=10, help="seeds per library (the first 3 also alone)")
     ap.add_argument("--one", choices=["dqnlab", "sb3"], help=argparse.SUPPRESS)
     ap.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -126,8 +126,6 @@ def main() -> None:
                   f"({r['solved_s'] and round(r['solved_s'], 2)} s), final eval {r['final_eval']:.1f}, "
                   f"{r['env_steps']} steps in {r['train_wall_s']:.1f} s (torch threads {r['threads']})", flush=True)
 
-    med = {lib: (_median([r["solved_step"] for r in rs]), _median([r["solved_s"] for r in rs]))
-           for lib, rs in results.items()}
     lines = [SECTION, "",
              f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
              f"{_cpu_count()} cores; `python benchmarks/cartpole_vs_sb3.py --seeds {args.seeds}`. "
@@ -142,15 +140,24 @@ def main() -> None:
         for r in rs:
             lines.append(f"| {lib} | {r['seed']} | {_fmt(r['solved_step'])} | {_fmt(r['solved_s'], 2)} | "
                          f"{r['final_eval']:.1f} | {r['env_steps']} | {r['train_wall_s']:.1f} | {r['threads']} |")
-    d, s = med["dqnlab"], med["sb3"]
-    lines += ["", "| | dqnlab | SB3 | dqnlab / SB3 |", "|---|---|---|---|",
-              f"| median env steps to >= 475 | {_fmt(d[0])} | {_fmt(s[0])} | {_ratio(d[0], s[0])} |",
-              f"| median seconds to >= 475 | {_fmt(d[1], 2)} | {_fmt(s[1], 2)} | {_ratio(d[1], s[1])} |",
-              f"| seeds ending >= 475 | {sum(r['final_eval'] >= THRESHOLD for r in results['dqnlab'])}/"
-              f"{args.seeds} | {sum(r['final_eval'] >= THRESHOLD for r in results['sb3'])}/{args.seeds} | |", ""]
+    lines += _medians(results, args.seeds)
+    if args.seeds > 3:
+        lines += ["The first three seeds alone (the 3-seed protocol; with so few seeds a median is mostly luck):", ""]
+        lines += _medians({lib: rs[:3] for lib, rs in results.items()}, 3)
     text = "\n".join(lines)
     print("\n" + text)
     write_section(SECTION, text)
+
+
+def _medians(results: dict[str, list[dict]], n: int) -> list[str]:
+    med = {lib: (_median([r["solved_step"] for r in rs]), _median([r["solved_s"] for r in rs]))
+           for lib, rs in results.items()}
+    d, s = med["dqnlab"], med["sb3"]
+    ending = {lib: sum(r["final_eval"] >= THRESHOLD for r in rs) for lib, rs in results.items()}
+    return ["| | dqnlab | SB3 | dqnlab / SB3 |", "|---|---|---|---|",
+            f"| median env steps to >= 475 | {_fmt(d[0])} | {_fmt(s[0])} | {_ratio(d[0], s[0])} |",
+            f"| median seconds to >= 475 | {_fmt(d[1], 2)} | {_fmt(s[1], 2)} | {_ratio(d[1], s[1])} |",
+            f"| seeds ending >= 475 | {ending['dqnlab']}/{n} | {ending['sb3']}/{n} | |", ""]
 
 
 def _fmt(v, nd=0) -> str:

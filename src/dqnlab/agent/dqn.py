@@ -129,9 +129,10 @@ class DQNAgent:
         self.target.requires_grad_(False)
         self.target.eval()
         self._params = list(self.online.parameters())
-        # parameters and buffers, in matching order, for the target updates
-        self._online_tensors = [*self._params, *self.online.buffers()]
-        self._target_tensors = [*self.target.parameters(), *self.target.buffers()]
+        # parameters and float buffers (batch-norm statistics), in matching order, for the target updates
+        self._online_tensors = [*self._params, *(b for b in self.online.buffers() if b.is_floating_point())]
+        self._target_tensors = [*self.target.parameters(),
+                                *(b for b in self.target.buffers() if b.is_floating_point())]
         self.optimizer = make_optimizer(agent_cfg, self._params)
         # Dropout and batch norm must be off while acting and computing targets; plain MLPs skip the switching.
         self._has_modes = any(isinstance(m, (nn.Dropout, nn.modules.batchnorm._BatchNorm))
