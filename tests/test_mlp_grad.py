@@ -51,6 +51,14 @@ def test_fast_path_only_where_it_applies():
     assert DQNAgent(AgentConfig(), NetConfig(), (4,), 2)._closed_form
 
 
+def _fast_step_with_grads(agent, ref, grads):
+    """Give the agent's parameters and the reference copies the same gradients; step the agent's fast path."""
+    for p, r, g in zip(agent._params, ref, grads, strict=True):
+        p.grad, r.grad = g.clone(), g.clone()
+    with torch.no_grad():
+        agent._optimizer_step()
+
+
 def test_direct_fused_adam_equals_torch_adam():
     from dqnlab.agent.dqn import make_optimizer
 
@@ -59,13 +67,7 @@ def test_direct_fused_adam_equals_torch_adam():
     ref = [p.detach().clone().requires_grad_(True) for p in a._params]
     ref_opt = make_optimizer(a.cfg, ref)
     for _ in range(5):
-        grads = [torch.randn_like(p) for p in ref]
-        for p, g in zip(a._params, grads, strict=True):
-            p.grad = g.clone()
-        for p, g in zip(ref, grads, strict=True):
-            p.grad = g.clone()
-        with torch.no_grad():
-            a._optimizer_step()
+        _fast_step_with_grads(a, ref, [torch.randn_like(p) for p in ref])
         ref_opt.step()
         assert a._adam_fast is not None, "the fast path is ready after the first step"
         for p, r in zip(a._params, ref, strict=True):
@@ -88,13 +90,7 @@ def test_clipping_inside_the_fused_step_equals_clip_then_adam():
     ref = [p.detach().clone().requires_grad_(True) for p in a._params]
     ref_opt = make_optimizer(a.cfg, ref)
     for _ in range(6):
-        grads = [torch.randn_like(p) * 3 for p in ref]
-        for p, g in zip(a._params, grads, strict=True):
-            p.grad = g.clone()
-        for p, g in zip(ref, grads, strict=True):
-            p.grad = g.clone()
-        with torch.no_grad():
-            a._optimizer_step()
+        _fast_step_with_grads(a, ref, [torch.randn_like(p) * 3 for p in ref])
         torch.nn.utils.clip_grad_norm_(ref, 0.5)
         ref_opt.step()
         for p, r in zip(a._params, ref, strict=True):
