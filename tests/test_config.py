@@ -130,3 +130,16 @@ def test_readme_documents_every_config_field():
         elif f"`{name}`" not in readme:
             missing.append(name)
     assert not missing, f"README's config table lacks: {missing}"
+
+
+def test_env_with_a_missing_dependency_is_a_clear_error(tmp_path, monkeypatch):
+    import gymnasium as gym
+
+    def creator(**kwargs):
+        raise gym.error.DependencyNotInstalled('Box2D is not installed: pip install "gymnasium[box2d]"')
+
+    monkeypatch.setitem(gym.registry, "dqnlab-test/NeedsBox2D-v0",
+                        gym.envs.registration.EnvSpec("dqnlab-test/NeedsBox2D-v0", entry_point=creator))
+    result = _train("cartpole", "--set", "env.id=dqnlab-test/NeedsBox2D-v0", tmp_path=tmp_path)
+    assert result.exit_code == 2 and "env.id" in result.output
+    assert 'not installed: pip install "gymnasium[box2d]"' in result.output  # printed as is, not as markup

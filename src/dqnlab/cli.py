@@ -10,6 +10,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from dqnlab.config import ConfigError
 
@@ -28,7 +29,7 @@ SetOpt = Annotated[
 
 
 def _fail(message: str, code: int = 2) -> None:
-    err.print(f"[bold red]error:[/] {message}", highlight=False, markup=True, soft_wrap=True)
+    err.print(f"[bold red]error:[/] {escape(message)}", highlight=False, markup=True, soft_wrap=True)
     raise typer.Exit(code)
 
 
@@ -81,7 +82,7 @@ def resume(
     except KeyboardInterrupt:
         _fail("interrupted at once (second Ctrl-C); the last checkpoint on disk is kept", code=130)
     if result.note:
-        out.print(f"{run_dir}: {result.note}", highlight=False)
+        out.print(f"{escape(str(run_dir))}: {result.note}", highlight=False)
     _print_summary(result.run_dir, result.summary)
 
 
@@ -106,7 +107,7 @@ def eval_(
         sys.stdout.write(json.dumps(d) + "\n")
         return
     out.print(
-        f"{run_dir}: {d['episodes']} episodes  mean {d['mean_return']:.2f}  std {d['std_return']:.2f}  "
+        f"{escape(str(run_dir))}: {d['episodes']} episodes  mean {d['mean_return']:.2f}  std {d['std_return']:.2f}  "
         f"min {d['min_return']:.2f}  max {d['max_return']:.2f}",
         highlight=False,
     )
@@ -156,7 +157,7 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         return "-" if v is None else format(v, fmt)
 
     out.print(
-        f"[bold]{s['status']}[/]: {run_dir}  ({s['stop_reason']})\n"
+        f"[bold]{s['status']}[/]: {escape(str(run_dir))}  ({escape(str(s['stop_reason']))})\n"
         f"  env steps {s['env_steps']}  episodes {s['episodes']}  wall {num(s['wall_s'])} s  "
         f"({num(s['steps_per_s'], '.0f')} steps/s)\n"
         f"  final eval {num(s['final_eval_mean'])}  best eval {num(s['best_eval_mean'])}  "
@@ -164,7 +165,7 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         highlight=False,
     )
     if s["status"] == "interrupted":
-        out.print(f"  continue with: dqnlab resume {run_dir}", highlight=False)
+        out.print(f"  continue with: dqnlab resume {escape(str(run_dir))}", highlight=False)
         raise typer.Exit(130)
 
 

@@ -35,6 +35,8 @@ def make_env(cfg: EnvConfig, render_mode: str | None = None, **extra: Any) -> gy
         return gym.make(cfg.id, **kwargs)
     except TypeError as err:
         raise ConfigError(f"env.kwargs = {cfg.kwargs!r}: {cfg.id} does not accept them ({err})") from None
+    except gym.error.DependencyNotInstalled as err:
+        raise ConfigError(f"env.id = {cfg.id!r}: needs a package that is not installed here ({err})") from None
 
 
 def make_vec_env(cfg: EnvConfig, num_envs: int | None = None) -> gym.vector.VectorEnv:
