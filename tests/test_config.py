@@ -143,3 +143,12 @@ def test_env_with_a_missing_dependency_is_a_clear_error(tmp_path, monkeypatch):
     result = _train("cartpole", "--set", "env.id=dqnlab-test/NeedsBox2D-v0", tmp_path=tmp_path)
     assert result.exit_code == 2 and "env.id" in result.output
     assert 'not installed: pip install "gymnasium[box2d]"' in result.output  # printed as is, not as markup
+
+
+def test_cuda_without_a_gpu_is_a_config_error(tmp_path):
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a GPU: train.device=cuda is valid here")
+    result = _train("cartpole", "--set", "train.device=cuda", tmp_path=tmp_path)
+    assert result.exit_code == 2 and "train.device" in result.output and "'cpu'" in result.output

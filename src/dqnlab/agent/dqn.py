@@ -13,7 +13,7 @@ import torch
 from torch import nn
 
 from dqnlab.agent import mlp_grad
-from dqnlab.config import AgentConfig, NetConfig
+from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
 from dqnlab.replay import Batch
 
@@ -88,7 +88,7 @@ def resolve_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name == "cuda" and not torch.cuda.is_available():
-        raise ValueError("train.device = 'cuda': no CUDA device is available here; use 'cpu' or 'auto'")
+        raise ConfigError("train.device = 'cuda': no CUDA device is available here; allowed: 'cpu', 'auto'")
     return torch.device(name)
 
 
