@@ -83,3 +83,34 @@ def interrupt_once():
     _INTERRUPT.update(fired=False, steps=0)
     yield _INTERRUPT
     _INTERRUPT.update(fired=True)
+
+
+FAULT = {"armed": False, "at": 10**9, "kind": "raise", "steps": 0}
+
+
+class FaultyCartPole(gym.Wrapper):
+    """CartPole that, while ``FAULT['armed']``, misbehaves at the ``FAULT['at']``-th step over all copies:
+    kind 'raise' raises inside step(); kind 'nan' returns a NaN reward from then on."""
+
+    def __init__(self):
+        super().__init__(gym.make("CartPole-v1"))
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        FAULT["steps"] += 1
+        if FAULT["armed"] and FAULT["steps"] >= FAULT["at"]:
+            if FAULT["kind"] == "raise":
+                raise RuntimeError("the simulator crashed (injected)")
+            reward = float("nan")
+        return obs, reward, terminated, truncated, info
+
+
+if "dqnlab-test/FaultyCartPole-v0" not in gym.registry:
+    gym.register("dqnlab-test/FaultyCartPole-v0", entry_point=FaultyCartPole)
+
+
+@pytest.fixture
+def fault():
+    FAULT.update(armed=False, at=10**9, kind="raise", steps=0)
+    yield FAULT
+    FAULT.update(armed=False)

@@ -13,6 +13,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from dqnlab.config import ConfigError
+from dqnlab.errors import RunStopped
 
 app = typer.Typer(
     add_completion=False,
@@ -34,8 +35,8 @@ def _fail(message: str, code: int = 2) -> None:
 
 
 def _user_errors():
+    from dqnlab.errors import RunFolderError
     from dqnlab.train.checkpoint import CheckpointError
-    from dqnlab.train.loop import RunFolderError
 
     return (ConfigError, CheckpointError, RunFolderError)
 
@@ -58,7 +59,7 @@ def train(
         result = run(cfg, out_dir, progress=not quiet, overwrite=overwrite)
     except _user_errors() as e:
         _fail(str(e))
-    except FloatingPointError as e:
+    except RunStopped as e:
         _fail(str(e), code=1)
     except KeyboardInterrupt:
         _fail("interrupted at once (second Ctrl-C); the last checkpoint on disk is kept", code=130)
@@ -77,7 +78,7 @@ def resume(
         result = _resume(run_dir, progress=not quiet)
     except _user_errors() as e:
         _fail(str(e))
-    except FloatingPointError as e:
+    except RunStopped as e:
         _fail(str(e), code=1)
     except KeyboardInterrupt:
         _fail("interrupted at once (second Ctrl-C); the last checkpoint on disk is kept", code=130)

@@ -117,14 +117,18 @@ def save_checkpoint(
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir()
-    save_file(weights, str(tmp / "weights.safetensors"))
-    save_file(state_tensors, str(tmp / "state.safetensors"))
-    if replay_arrays is not None:
-        with open(tmp / "replay.npz", "wb") as fh:
-            np.savez(fh, **replay_arrays)
-    meta = {"format_version": FORMAT_VERSION, "dqnlab_version": __version__, "step": step,
-            "has_replay": replay_arrays is not None, **state}
-    (tmp / "state.json").write_text(json.dumps(meta, indent=1))
+    try:
+        save_file(weights, str(tmp / "weights.safetensors"))
+        save_file(state_tensors, str(tmp / "state.safetensors"))
+        if replay_arrays is not None:
+            with open(tmp / "replay.npz", "wb") as fh:
+                np.savez(fh, **replay_arrays)
+        meta = {"format_version": FORMAT_VERSION, "dqnlab_version": __version__, "step": step,
+                "has_replay": replay_arrays is not None, **state}
+        (tmp / "state.json").write_text(json.dumps(meta, indent=1))
+    except BaseException:  # a failed write (full disk...) leaves no half checkpoint behind
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     if final.exists():  # a checkpoint of this very step (e.g. end after a periodic one): replace it
         shutil.rmtree(final)
     tmp.rename(final)

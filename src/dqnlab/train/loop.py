@@ -12,6 +12,7 @@ config, and everything it learns lands in the run folder:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import shutil
@@ -29,6 +30,7 @@ from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.agent.explore import epsilon as epsilon_at
 from dqnlab.config import ConfigError, RunConfig, dump_yaml, load_config
 from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step_autoreset
+from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
 from dqnlab.replay import UniformReplay
 from dqnlab.train import checkpoint as ckpt
@@ -36,10 +38,6 @@ from dqnlab.train.evaluate import Evaluator, eval_seed, read_run_config
 from dqnlab.train.log import EVALS_COLUMNS, METRICS_COLUMNS, CsvLog, Progress, truncate_csv
 
 AUTO_REPLAY_LIMIT_BYTES = 1 << 30
-
-
-class RunFolderError(RuntimeError):
-    """The run folder cannot be used as asked (exists already, not a run...). Meant for the user."""
 
 
 @dataclass
@@ -181,6 +179,43 @@ class Trainer:
         self.c.resumes += 1
         self.c.stop_reason = None
 
+    # ------------------------------------------------------------------ faults
+
+    def _last_good(self) -> str:
+        try:
+            latest = json.loads((self.ckpt_dir / ckpt.LATEST).read_text())["checkpoint"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return "No checkpoint was written before it."
+        return f"The last good checkpoint is {self.ckpt_dir / latest}."
+
+    def _try_summary(self, status: str) -> None:
+        try:
+            self.write_summary(status)
+        except OSError:
+            pass
+
+    def _environment_fault(self, where: str, err: Exception) -> RunStopped:
+        """Checkpoint the last good state (nothing of the failed step was stored) and describe the fault."""
+        try:
+            self.save("environment error")
+            saved = f"A checkpoint of the last good state is in {self.ckpt_dir}; fix the environment and " \
+                    f"`dqnlab resume {self.run_dir}` continues from it."
+        except OSError as write_err:
+            saved = f"Writing a checkpoint failed too ({write_err}). {self._last_good()}"
+        return RunStopped(f"the environment raised in {where}() at env step {self.c.env_steps}: "
+                          f"{type(err).__name__}: {err}. {saved}")
+
+    @contextlib.contextmanager
+    def _write_guard(self):
+        """A failed write (full disk, read-only folder) stops the run in words; the previous checkpoint stays."""
+        try:
+            yield
+        except OSError as err:
+            what = err.filename or "a run file"
+            raise RunStopped(f"could not write {what}: {err.strerror or err} (at env step {self.c.env_steps}). "
+                             f"{self._last_good()} It is intact; free space or fix permissions, then "
+                             f"`dqnlab resume {self.run_dir}`.") from err
+
     # ------------------------------------------------------------------ the records
 
     def write_summary(self, status: str) -> dict[str, Any]:
@@ -272,14 +307,17 @@ class Trainer:
         self.evals_log = CsvLog(self.run_dir / "evals.csv", EVALS_COLUMNS)
         stats = EpisodeStats(self.num_envs)
         # Resumed runs start new episodes from seeds of their own, so no episode is replayed twice.
-        obs, _ = self.envs.reset(seed=cfg.seed + 7_919 * c.resumes)
+        try:
+            obs, _ = self.envs.reset(seed=cfg.seed + 7_919 * c.resumes)
+        except Exception as err:  # noqa: BLE001 - any error of the user's environment
+            raise self._environment_fault("reset", err) from err
         prev_done = np.zeros(self.num_envs, dtype=bool)
         self._t_start = time.perf_counter()
         t_mark = self._t_start
         self._due_checkpoint = False
         status = "running"
         eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, agent.updates)
-        with _StopFlag() as stop:
+        with _StopFlag() as stop, self._write_guard():
             try:
                 while c.env_steps < tc.total_steps and c.stop_reason is None:
                     if stop.requested:
@@ -288,7 +326,10 @@ class Trainer:
                         break
                     eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, agent.updates)
                     actions = agent.act(obs, eps, rng)
-                    next_obs, reward, terminated, truncated, _ = self.envs.step(actions)
+                    try:
+                        next_obs, reward, terminated, truncated, _ = self.envs.step(actions)
+                    except Exception as err:  # noqa: BLE001 - any error of the user's environment
+                        raise self._environment_fault("step", err) from err
                     done = terminated | truncated
                     valid = ~prev_done  # NEXT_STEP autoreset: that step is a reset, not a transition
                     if valid.all():
@@ -320,14 +361,15 @@ class Trainer:
             finally:
                 c.wall_s += time.perf_counter() - self._t_start
                 self._t_start = time.perf_counter()
-        if status != "interrupted":
-            if c.stop_reason is None:
-                c.stop_reason = f"reached train.total_steps = {tc.total_steps}"
-            if c.last_eval_step != c.env_steps:
-                self.evaluate()
-            status = "finished"
-        c.wall_s += time.perf_counter() - self._t_start
-        self.save(status)
+        with self._write_guard():
+            if status != "interrupted":
+                if c.stop_reason is None:
+                    c.stop_reason = f"reached train.total_steps = {tc.total_steps}"
+                if c.last_eval_step != c.env_steps:
+                    self.evaluate()
+                status = "finished"
+            c.wall_s += time.perf_counter() - self._t_start
+            self.save(status)
         self.progress.close()
         self.metrics_log.close()
         self.evals_log.close()
@@ -351,12 +393,15 @@ class Trainer:
         while self.agent.updates < due:
             info = self.agent.learn(self.replay.sample(batch_size, self.rng))
         if info is not None:  # read once per round: a non-finite loss stays non-finite
-            c.last_loss = info.loss
-            if not math.isfinite(c.last_loss):
-                raise FloatingPointError(
-                    f"the loss became {c.last_loss} at step {c.env_steps}; the last good checkpoint is kept "
-                    f"in {self.ckpt_dir}"
+            loss = info.loss
+            if not math.isfinite(loss):
+                self._try_summary("diverged")
+                raise RunStopped(
+                    f"the run diverged: the loss became {loss} at env step {c.env_steps} (gradient step "
+                    f"{self.agent.updates}); nothing was saved after it. {self._last_good()} Lower agent.lr, "
+                    "clip harder (agent.max_grad_norm) or use agent.loss=huber."
                 )
+            c.last_loss = loss
 
 
 # ---------------------------------------------------------------- entry points
@@ -407,4 +452,4 @@ def resume(run_dir: str | Path, *, progress: bool = True) -> RunResult:
     return RunResult(run_dir, trainer.loop())
 
 
-__all__ = ["run", "resume", "RunResult", "RunFolderError", "ConfigError"]
+__all__ = ["run", "resume", "RunResult", "RunFolderError", "RunStopped", "ConfigError"]
