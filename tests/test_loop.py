@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 from typer.testing import CliRunner
 
 from dqnlab.cli import app
@@ -67,7 +68,7 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     ckpt = sorted(p.name for p in (d / "checkpoints").iterdir() if p.name.startswith("step_"))
     assert ckpt and ckpt[-1] == f"step_{s['env_steps']:010d}" and len(ckpt) <= 2
     files = {p.name for p in (d / "checkpoints" / ckpt[-1]).iterdir()}
-    assert files == {"weights.safetensors", "state.safetensors", "state.json", "replay.npz"}
+    assert files == {"weights.safetensors", "state.safetensors", "state.json", "replay.npz", "loop.npz"}
 
 
 def test_same_seed_same_learning(tmp_path, tiny_overrides):
@@ -198,3 +199,36 @@ def test_kill_9_leaves_a_run_that_resumes(tmp_path):
     assert s["status"] == "finished" and s["env_steps"] >= 6000 and s["resumes"] == 1
     episodes = [int(r["episode"]) for r in read_csv(d / "metrics.csv")]
     assert episodes == list(range(1, len(episodes) + 1))
+
+
+@pytest.mark.parametrize("env", [
+    ["env.id=CartPole-v1"],  # CartPole's NumPy vector env
+    ["env.id=Acrobot-v1", "env.num_envs=3", "train.checkpoint_every_episodes=2"],  # a sync vector env
+])
+def test_paused_and_resumed_run_is_bit_for_bit_the_uninterrupted_one(tmp_path, env):
+    from safetensors.torch import load_file
+
+    overrides = ["train.total_steps=6000", "train.stop_threshold=null", "train.stop_after_evals=null",
+                 "train.checkpoint_every_episodes=25", *env]
+    cfg = load_config("cartpole", overrides)
+    whole = run(cfg, tmp_path / "whole", progress=False).run_dir
+    first = run(cfg, tmp_path / "parts", progress=False, pause_at=3000)
+    assert first.summary["status"] == "interrupted" and 3000 <= first.summary["env_steps"] < 3008
+    second = resume(tmp_path / "parts", progress=False)
+    assert second.summary["status"] == "finished"
+    parts = second.run_dir
+
+    def weights(d):
+        latest = json.loads((d / "checkpoints" / "latest.json").read_text())["checkpoint"]
+        return load_file(str(d / "checkpoints" / latest / "weights.safetensors"))
+
+    a, b = weights(whole), weights(parts)
+    assert a.keys() == b.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), f"{k} differs after the resume"
+
+    def rows(d, name):
+        return [{k: v for k, v in r.items() if "wall" not in k} for r in read_csv(d / name)]
+
+    assert rows(whole, "metrics.csv") == rows(parts, "metrics.csv")
+    assert rows(whole, "evals.csv") == rows(parts, "evals.csv")

@@ -47,15 +47,19 @@ def elementwise_loss(pred: torch.Tensor, target: torch.Tensor, kind: str, huber_
     raise ValueError(f"agent.loss = {kind!r}: allowed are 'mse', 'huber'")
 
 
+def clip_divisor(grads: list[torch.Tensor], max_norm: float) -> torch.Tensor:
+    """max(1, (global L2 norm + 1e-6) / max_norm): dividing the gradients by it clips their norm to max_norm."""
+    total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+    return total.add_(1e-6).div_(max_norm).clamp_min_(1.0)
+
+
 @torch.no_grad()
 def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> None:
     """Scale the gradients so their global L2 norm is at most ``max_norm`` (torch's clip_grad_norm_, without its
     per-call bookkeeping, which costs more than the maths for small networks)."""
     grads = [p.grad for p in params if p.grad is not None]
-    if not grads:
-        return
-    total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
-    torch._foreach_mul_(grads, torch.clamp(max_norm / (total + 1e-6), max=1.0))
+    if grads:
+        torch._foreach_div_(grads, clip_divisor(grads, max_norm))
 
 
 def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor]) -> torch.optim.Optimizer:
@@ -235,10 +239,7 @@ class DQNAgent:
             return
         _, params, exp_avgs, exp_avg_sqs, steps, group = fast
         grads = [p.grad for p in params]
-        scale = None
-        if max_norm is not None:  # divide by max(1, norm / max_norm): clip_grad_norm_'s factor, inverted
-            total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
-            scale = total.add_(1e-6).div_(max_norm).clamp_min_(1.0)
+        scale = None if max_norm is None else clip_divisor(grads, max_norm)
         torch._foreach_add_(steps, 1)
         torch._fused_adam_(
             params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,

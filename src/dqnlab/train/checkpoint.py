@@ -5,6 +5,8 @@ A checkpoint is a folder ``checkpoints/step_<N>/`` holding
   ``state.safetensors``    optimizer tensors (``optim.*``) and torch's RNG state
   ``state.json``           counters, NumPy RNG state, optimizer hyperparameters, versions
   ``replay.npz``           the replay buffer (optional), read back with ``allow_pickle=False``
+  ``loop.npz``             the loop's current observations and episode tallies, and the environments' inner
+                           state where it is known (envs/snapshot.py), so a resume continues exactly
 It is written under a temporary name and renamed whole; then ``checkpoints/latest.json`` is replaced to point at
 it, and all but the newest ``keep`` are removed. Nothing here ever unpickles.
 """
@@ -106,7 +108,7 @@ def save_checkpoint(
     weights: dict[str, torch.Tensor],
     state_tensors: dict[str, torch.Tensor],
     state: dict[str, Any],
-    replay_arrays: dict[str, np.ndarray] | None,
+    npz: dict[str, dict[str, np.ndarray]],
     keep: int,
 ) -> Path:
     """Write one checkpoint folder atomically, point ``latest.json`` at it, prune old ones. Returns its path."""
@@ -120,11 +122,11 @@ def save_checkpoint(
     try:
         save_file(weights, str(tmp / "weights.safetensors"))
         save_file(state_tensors, str(tmp / "state.safetensors"))
-        if replay_arrays is not None:
-            with open(tmp / "replay.npz", "wb") as fh:
-                np.savez(fh, **replay_arrays)
+        for file_stem, arrays in npz.items():
+            with open(tmp / f"{file_stem}.npz", "wb") as fh:
+                np.savez(fh, **arrays)
         meta = {"format_version": FORMAT_VERSION, "dqnlab_version": __version__, "step": step,
-                "has_replay": replay_arrays is not None, **state}
+                "npz": sorted(npz), **state}
         (tmp / "state.json").write_text(json.dumps(meta, indent=1))
     except BaseException:  # a failed write (full disk...) leaves no half checkpoint behind
         shutil.rmtree(tmp, ignore_errors=True)
@@ -167,15 +169,16 @@ class Checkpoint:
         self.weights = _read_tensors(path / "weights.safetensors")
         self.state_tensors = _read_tensors(path / "state.safetensors")
 
-    def replay_arrays(self) -> dict[str, np.ndarray] | None:
-        if not self.meta.get("has_replay"):
+    def arrays(self, name: str) -> dict[str, np.ndarray] | None:
+        """The arrays of ``<name>.npz`` ('replay', 'loop'), or None if this checkpoint has none."""
+        if name not in self.meta.get("npz", []):
             return None
-        file = self.path / "replay.npz"
+        file = self.path / f"{name}.npz"
         try:
             with np.load(file, allow_pickle=False) as data:
                 return {k: data[k] for k in data.files}
         except (OSError, ValueError, EOFError) as err:
-            raise CheckpointError(f"{file}: damaged replay file ({err})") from None
+            raise CheckpointError(f"{file}: missing or damaged ({err})") from None
 
 
 def _read_meta(path: Path) -> dict[str, Any]:

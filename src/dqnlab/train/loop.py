@@ -29,7 +29,7 @@ from dqnlab import __version__
 from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.agent.explore import epsilon as epsilon_at
 from dqnlab.config import ConfigError, RunConfig, dump_yaml, load_config
-from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step_autoreset
+from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step_autoreset, snapshot
 from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
 from dqnlab.replay import UniformReplay
@@ -123,6 +123,10 @@ class Trainer:
         self.c = Counters(next_eval_at=cfg.train.eval_every)
         self.progress = Progress(cfg.train.total_steps, enabled=progress)
         self.save_replay = self._decide_save_replay()
+        self._obs: np.ndarray | None = None  # the loop's state between steps, for checkpoints
+        self._prev_done: np.ndarray | None = None
+        self._stats = EpisodeStats(self.num_envs)
+        self._resume_loop: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
 
     def _decide_save_replay(self) -> bool:
         if self.cfg.train.save_replay is not None:
@@ -147,11 +151,25 @@ class Trainer:
         }
         return weights, state_tensors, state
 
+    def _loop_arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any] | None]:
+        """The loop's own state between steps (observations, episode tallies) and the environments' snapshot."""
+        arrays = {"obs": self._obs, "prev_done": self._prev_done, "ep_returns": self._stats.returns,
+                  "ep_lengths": self._stats.lengths}
+        snap = snapshot.capture(self.envs)
+        if snap is None:
+            return arrays, None
+        arrays.update({f"env.{k}": v for k, v in snap[0].items()})
+        return arrays, snap[1]
+
     def save(self, status: str) -> Path:
         weights, state_tensors, state = self._state()
-        replay_arrays = self.replay.state_arrays() if self.save_replay else None
+        npz: dict[str, dict[str, np.ndarray]] = {}
+        if self.save_replay:
+            npz["replay"] = self.replay.state_arrays()
+        if self._obs is not None:
+            npz["loop"], state["env_snapshot"] = self._loop_arrays()
         path = ckpt.save_checkpoint(self.ckpt_dir, self.c.env_steps, weights, state_tensors, state,
-                                    replay_arrays, self.cfg.train.keep_checkpoints)
+                                    npz, self.cfg.train.keep_checkpoints)
         self.write_summary(status)
         return path
 
@@ -168,7 +186,11 @@ class Trainer:
             self.c = Counters(**meta["counters"])
         except (KeyError, ValueError, TypeError) as err:
             raise ckpt.CheckpointError(f"{src}: damaged training state ({err!r})") from None
-        arrays = checkpoint.replay_arrays()
+        arrays = checkpoint.arrays("replay")
+        loop = checkpoint.arrays("loop")
+        if loop is not None and arrays is not None and meta.get("env_snapshot") is not None:
+            # the buffer, the environments and the loop are all back: the run goes on exactly
+            self._resume_loop = (loop, meta["env_snapshot"])
         if arrays is not None:
             try:
                 self.replay.load_state_arrays(arrays)
@@ -300,18 +322,31 @@ class Trainer:
         if tc.checkpoint_every_episodes and c.episodes % tc.checkpoint_every_episodes == 0:
             self._due_checkpoint = True
 
-    def loop(self) -> dict[str, Any]:
+    def loop(self, pause_at: int | None = None) -> dict[str, Any]:
+        """Run to the configured end (or an early stop). ``pause_at``: stop once this many env steps are done,
+        as an interruption would (checkpoint, status 'interrupted'), so that ``resume`` continues."""
         cfg, tc, c = self.cfg, self.cfg.train, self.c
         agent, replay, rng = self.agent, self.replay, self.rng
         self.metrics_log = CsvLog(self.run_dir / "metrics.csv", METRICS_COLUMNS)
         self.evals_log = CsvLog(self.run_dir / "evals.csv", EVALS_COLUMNS)
-        stats = EpisodeStats(self.num_envs)
-        # Resumed runs start new episodes from seeds of their own, so no episode is replayed twice.
+        stats = self._stats
+        # A resume without an exact snapshot starts new episodes from seeds of its own, so no episode repeats.
         try:
             obs, _ = self.envs.reset(seed=cfg.seed + 7_919 * c.resumes)
         except Exception as err:  # noqa: BLE001 - any error of the user's environment
             raise self._environment_fault("reset", err) from err
         prev_done = np.zeros(self.num_envs, dtype=bool)
+        if self._resume_loop is not None:
+            loop_arrays, env_meta = self._resume_loop
+            env_arrays = {k[len("env."):]: v for k, v in loop_arrays.items() if k.startswith("env.")}
+            try:
+                snapshot.restore(self.envs, env_arrays, env_meta)
+                obs, prev_done = loop_arrays["obs"].copy(), loop_arrays["prev_done"].copy()
+                stats.returns[:], stats.lengths[:] = loop_arrays["ep_returns"], loop_arrays["ep_lengths"]
+            except (KeyError, ValueError) as err:
+                raise ckpt.CheckpointError(f"{self.ckpt_dir}: the saved loop state does not fit ({err})") from None
+            self._resume_loop = None
+        self._obs, self._prev_done = obs, prev_done
         self._t_start = time.perf_counter()
         t_mark = self._t_start
         self._due_checkpoint = False
@@ -320,8 +355,9 @@ class Trainer:
         with _StopFlag() as stop, self._write_guard():
             try:
                 while c.env_steps < tc.total_steps and c.stop_reason is None:
-                    if stop.requested:
-                        c.stop_reason = "interrupted (Ctrl-C / SIGTERM)"
+                    if stop.requested or (pause_at is not None and c.env_steps >= pause_at):
+                        c.stop_reason = ("interrupted (Ctrl-C / SIGTERM)" if stop.requested
+                                         else f"paused at env step {c.env_steps}")
                         status = "interrupted"
                         break
                     eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, agent.updates)
@@ -343,6 +379,7 @@ class Trainer:
                     for ret, length in zip(returns, lengths, strict=True):
                         self._episode_ended(ret, length, eps)
                     prev_done, obs = done, next_obs
+                    self._obs, self._prev_done = obs, prev_done
 
                     self._learn_due()
 
@@ -421,8 +458,9 @@ def _prepare_folder(run_dir: Path, overwrite: bool) -> None:
 
 
 def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, progress: bool = True,
-        overwrite: bool = False) -> RunResult:
-    """Train a config (a RunConfig, preset name or YAML path) into ``out_dir`` (default ``runs/<name>``)."""
+        overwrite: bool = False, pause_at: int | None = None) -> RunResult:
+    """Train a config (a RunConfig, preset name or YAML path) into ``out_dir`` (default ``runs/<name>``).
+    ``pause_at``: stop after that many env steps, checkpointed, for ``resume`` to continue (train in chunks)."""
     cfg = config if isinstance(config, RunConfig) else load_config(config)
     check_env(cfg.env)  # config errors before any file is written
     if cfg.train.device == "cuda":
@@ -430,10 +468,10 @@ def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, pr
     run_dir = Path(out_dir) if out_dir is not None else Path("runs") / cfg.name
     _prepare_folder(run_dir, overwrite)
     trainer = Trainer(cfg, run_dir, progress=progress)
-    return RunResult(run_dir, trainer.loop())
+    return RunResult(run_dir, trainer.loop(pause_at))
 
 
-def resume(run_dir: str | Path, *, progress: bool = True) -> RunResult:
+def resume(run_dir: str | Path, *, progress: bool = True, pause_at: int | None = None) -> RunResult:
     """Continue an interrupted run from its newest readable checkpoint to its configured end."""
     run_dir = Path(run_dir)
     cfg = read_run_config(run_dir)
@@ -449,7 +487,7 @@ def resume(run_dir: str | Path, *, progress: bool = True) -> RunResult:
     step, episodes = checkpoint.step, trainer.c.episodes
     truncate_csv(run_dir / "metrics.csv", METRICS_COLUMNS, lambda r: int(r["episode"]) <= episodes)
     truncate_csv(run_dir / "evals.csv", EVALS_COLUMNS, lambda r: int(r["step"]) <= step)
-    return RunResult(run_dir, trainer.loop())
+    return RunResult(run_dir, trainer.loop(pause_at))
 
 
 __all__ = ["run", "resume", "RunResult", "RunFolderError", "RunStopped", "ConfigError"]
