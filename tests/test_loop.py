@@ -171,7 +171,8 @@ def test_existing_run_folder_is_not_overwritten(tmp_path, tiny_overrides):
     assert _snapshot(d) == before
 
 
-def test_kill_9_leaves_a_run_that_resumes(tmp_path):
+@pytest.mark.parametrize("delay_s", [0.0, 0.9, 1.7])  # after start-up: at once, and at two points in training
+def test_kill_9_leaves_a_run_that_resumes(tmp_path, delay_s):
     import os
     import signal
     import subprocess
@@ -180,23 +181,24 @@ def test_kill_9_leaves_a_run_that_resumes(tmp_path):
 
     d = tmp_path / "r"
     cmd = [sys.executable, "-m", "dqnlab.cli", "train", "cartpole", "--out", str(d), "-q",
-           "--set", "train.total_steps=6000", "--set", "train.checkpoint_every_episodes=5",
+           "--set", "train.total_steps=20000", "--set", "train.checkpoint_every_episodes=5",
            "--set", "train.stop_threshold=null", "--set", "train.stop_after_evals=null"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     latest = d / "checkpoints" / "latest.json"
     deadline = time.time() + 60
     while not latest.exists() and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.01)
+        time.sleep(0.005)
+    time.sleep(delay_s)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert proc.returncode == -signal.SIGKILL, "the run must still have been going when killed"
     killed_at = json.loads(latest.read_text())["step"]
-    assert killed_at < 6000
+    assert killed_at < 20000
 
     result = runner.invoke(app, ["resume", str(d), "-q"])
     assert result.exit_code == 0, result.output
     s = json.loads((d / "summary.json").read_text())
-    assert s["status"] == "finished" and s["env_steps"] >= 6000 and s["resumes"] == 1
+    assert s["status"] == "finished" and s["env_steps"] >= 20000 and s["resumes"] == 1
     episodes = [int(r["episode"]) for r in read_csv(d / "metrics.csv")]
     assert episodes == list(range(1, len(episodes) + 1))
 

@@ -347,6 +347,9 @@ class Trainer:
                 raise ckpt.CheckpointError(f"{self.ckpt_dir}: the saved loop state does not fit ({err})") from None
             self._resume_loop = None
         self._obs, self._prev_done = obs, prev_done
+        if c.env_steps == 0:  # a checkpoint from the start, so that a kill at any moment leaves one to resume
+            with self._write_guard():
+                self.save("running")
         self._t_start = time.perf_counter()
         t_mark = self._t_start
         self._due_checkpoint = False
