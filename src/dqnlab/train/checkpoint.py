@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -168,6 +169,8 @@ class Checkpoint:
         self.step = int(self.meta["step"])
         self.weights = _read_tensors(path / "weights.safetensors")
         self.state_tensors = _read_tensors(path / "state.safetensors")
+        for name in self.meta.get("npz", []):  # a torn or foreign npz shows now, so an older checkpoint is used
+            _check_npz(path / f"{name}.npz")
 
     def arrays(self, name: str) -> dict[str, np.ndarray] | None:
         """The arrays of ``<name>.npz`` ('replay', 'loop'), or None if this checkpoint has none."""
@@ -177,7 +180,7 @@ class Checkpoint:
         try:
             with np.load(file, allow_pickle=False) as data:
                 return {k: data[k] for k in data.files}
-        except (OSError, ValueError, EOFError) as err:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
             raise CheckpointError(f"{file}: missing or damaged ({err})") from None
 
 
@@ -195,6 +198,16 @@ def _read_meta(path: Path) -> dict[str, Any]:
             f"{meta.get('dqnlab_version', '?')}); this dqnlab {__version__} reads format {FORMAT_VERSION}"
         )
     return meta
+
+
+def _check_npz(file: Path) -> None:
+    """Open the archive's directory (cheap, whatever its size) and each array's header, never unpickling."""
+    try:
+        with np.load(file, allow_pickle=False) as data:
+            for key in data.files:
+                data.zip.getinfo(f"{key}.npy")
+    except (OSError, ValueError, EOFError, KeyError, AttributeError, zipfile.BadZipFile) as err:
+        raise CheckpointError(f"{file}: missing or damaged ({err})") from None
 
 
 def _read_tensors(file: Path) -> dict[str, torch.Tensor]:
