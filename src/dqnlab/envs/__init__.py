@@ -37,6 +37,9 @@ def make_env(cfg: EnvConfig, render_mode: str | None = None, **extra: Any) -> gy
         raise ConfigError(f"env.kwargs = {cfg.kwargs!r}: {cfg.id} does not accept them ({err})") from None
     except gym.error.DependencyNotInstalled as err:
         raise ConfigError(f"env.id = {cfg.id!r}: needs a package that is not installed here ({err})") from None
+    except Exception as err:  # noqa: BLE001 - whatever the environment's constructor rejects
+        raise ConfigError(f"env = {cfg.id!r} with kwargs {cfg.kwargs!r}: the environment cannot be made "
+                          f"({type(err).__name__}: {err})") from None
 
 
 def make_vec_env(cfg: EnvConfig, num_envs: int | None = None) -> gym.vector.VectorEnv:
