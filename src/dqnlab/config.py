@@ -167,7 +167,9 @@ def _format_validation_error(err: ValidationError, model: type[BaseModel] = RunC
             continue
         msg = e["msg"].removeprefix("Value error, ")
         if loc:
-            lines.append(f"{loc} = {e.get('input')!r}: {msg}")
+            shown = repr(e.get("input"))
+            shown = shown if len(shown) <= 80 else shown[:77] + "..."
+            lines.append(f"{loc} = {shown}: {msg}")
         else:
             lines.append(msg)
     return "invalid config:\n  " + "\n  ".join(lines)
