@@ -71,3 +71,12 @@ def test_failed_write_stops_in_words_and_keeps_the_previous_checkpoint(tmp_path,
     monkeypatch.setattr(ckpt, "save_file", real)
     again = runner.invoke(app, ["resume", str(tmp_path / "r"), "-q"])
     assert again.exit_code == 0, again.output
+
+
+def test_environment_error_during_evaluation_is_caught_too(tmp_path, fault):
+    # the evaluation copies step too: arm the fault for a step that falls inside the first evaluation
+    fault.update(armed=True, at=1000 + 30, kind="raise")
+    result = runner.invoke(app, ["train", "cartpole", "--out", str(tmp_path / "r"), *FAULTY[:-1],
+                                 "--set", "env.num_envs=1", "-q"])
+    assert result.exit_code == 1, (result.output, result.exception)
+    assert "evaluation" in result.output and "simulator crashed" in result.output

@@ -224,7 +224,7 @@ class Trainer:
                     f"`dqnlab resume {self.run_dir}` continues from it."
         except OSError as write_err:
             saved = f"Writing a checkpoint failed too ({write_err}). {self._last_good()}"
-        return RunStopped(f"the environment raised in {where}() at env step {self.c.env_steps}: "
+        return RunStopped(f"the environment raised in {where} at env step {self.c.env_steps}: "
                           f"{type(err).__name__}: {err}. {saved}")
 
     @contextlib.contextmanager
@@ -270,8 +270,11 @@ class Trainer:
 
     def evaluate(self) -> float:
         cfg = self.cfg
-        result = self.evaluator.run(self.agent.greedy, eval_seed(cfg.seed, self.c.evals),
-                                    cfg.explore.eval_epsilon, self.n_actions)
+        try:
+            result = self.evaluator.run(self.agent.greedy, eval_seed(cfg.seed, self.c.evals),
+                                        cfg.explore.eval_epsilon, self.n_actions)
+        except Exception as err:  # noqa: BLE001 - any error of the user's environment
+            raise self._environment_fault("an evaluation episode's step or reset", err) from err
         c = self.c
         c.evals += 1
         mean = result.mean
@@ -334,7 +337,7 @@ class Trainer:
         try:
             obs, _ = self.envs.reset(seed=cfg.seed + 7_919 * c.resumes)
         except Exception as err:  # noqa: BLE001 - any error of the user's environment
-            raise self._environment_fault("reset", err) from err
+            raise self._environment_fault("reset()", err) from err
         prev_done = np.zeros(self.num_envs, dtype=bool)
         if self._resume_loop is not None:
             loop_arrays, env_meta = self._resume_loop
@@ -368,7 +371,7 @@ class Trainer:
                     try:
                         next_obs, reward, terminated, truncated, _ = self.envs.step(actions)
                     except Exception as err:  # noqa: BLE001 - any error of the user's environment
-                        raise self._environment_fault("step", err) from err
+                        raise self._environment_fault("step()", err) from err
                     done = terminated | truncated
                     valid = ~prev_done  # NEXT_STEP autoreset: that step is a reset, not a transition
                     if valid.all():
