@@ -116,7 +116,7 @@ class TrainConfig(_Section):
     checkpoint_every_episodes: int = Field(50, ge=0, description="0: only at the end")
     keep_checkpoints: int = Field(2, ge=1, description="checkpoints kept on disk (newest first)")
     save_replay: bool | None = Field(
-        None, description="store the replay buffer in checkpoints; null: only when it is under 1 GiB"
+        None, description="store the replay buffer in checkpoints; null: for vector observations under 1 GiB"
     )
     torch_threads: int = Field(1, ge=1, le=256, description="torch intra-op threads")
     device: Literal["cpu", "cuda", "auto"] = "cpu"

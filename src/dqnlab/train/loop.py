@@ -129,9 +129,15 @@ class Trainer:
         self._resume_loop: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
 
     def _decide_save_replay(self) -> bool:
+        """train.save_replay, or by default: yes for vector observations under 1 GiB, no for pixels, saying so."""
         if self.cfg.train.save_replay is not None:
             return self.cfg.train.save_replay
-        return self.replay.nbytes <= AUTO_REPLAY_LIMIT_BYTES
+        if self.replay.obs.dtype != np.uint8 and self.replay.nbytes <= AUTO_REPLAY_LIMIT_BYTES:
+            return True
+        self.progress.message(
+            f"note: checkpoints leave out the replay buffer (it would take {self.replay.nbytes / 2**30:.2f} GiB "
+            "once full); a resume refills it first. train.save_replay=true keeps it, and makes resume exact.")
+        return False
 
     # ------------------------------------------------------------------ checkpoint state
 
