@@ -142,7 +142,7 @@ def main() -> None:
                          f"{r['final_eval']:.1f} | {r['env_steps']} | {r['train_wall_s']:.1f} | {r['threads']} |")
     lines += _medians(results, args.seeds)
     if args.seeds > 3:
-        lines += ["The first three seeds alone (the 3-seed protocol; with so few seeds a median is mostly luck):", ""]
+        lines += ["The first three seeds alone (the 3-seed protocol; with so few seeds a median is mostly luck):"]
         lines += _medians({lib: rs[:3] for lib, rs in results.items()}, 3)
     text = "\n".join(lines)
     print("\n" + text)
@@ -154,7 +154,7 @@ def _medians(results: dict[str, list[dict]], n: int) -> list[str]:
            for lib, rs in results.items()}
     d, s = med["dqnlab"], med["sb3"]
     ending = {lib: sum(r["final_eval"] >= THRESHOLD for r in rs) for lib, rs in results.items()}
-    return ["| | dqnlab | SB3 | dqnlab / SB3 |", "|---|---|---|---|",
+    return ["", "| | dqnlab | SB3 | dqnlab / SB3 |", "|---|---|---|---|",
             f"| median env steps to >= 475 | {_fmt(d[0])} | {_fmt(s[0])} | {_ratio(d[0], s[0])} |",
             f"| median seconds to >= 475 | {_fmt(d[1], 2)} | {_fmt(s[1], 2)} | {_ratio(d[1], s[1])} |",
             f"| seeds ending >= 475 | {ending['dqnlab']}/{n} | {ending['sb3']}/{n} | |", ""]

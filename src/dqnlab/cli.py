@@ -41,6 +41,18 @@ def _user_errors():
     return (ConfigError, CheckpointError, RunFolderError)
 
 
+def _training(start):
+    """Run ``start()`` (a training or resume), turning its errors into messages and exit codes."""
+    try:
+        return start()
+    except _user_errors() as e:
+        _fail(str(e))
+    except RunStopped as e:
+        _fail(str(e), code=1)
+    except KeyboardInterrupt:
+        _fail("interrupted at once (second Ctrl-C); the last checkpoint on disk is kept", code=130)
+
+
 @app.command()
 def train(
     config: Annotated[str, typer.Argument(help="a preset name (see `dqnlab presets`) or a YAML file")],
@@ -54,15 +66,8 @@ def train(
     from dqnlab.config import load_config
     from dqnlab.train.loop import run
 
-    try:
-        cfg = load_config(config, set_ or [], seed)
-        result = run(cfg, out_dir, progress=not quiet, overwrite=overwrite)
-    except _user_errors() as e:
-        _fail(str(e))
-    except RunStopped as e:
-        _fail(str(e), code=1)
-    except KeyboardInterrupt:
-        _fail("interrupted at once (second Ctrl-C); the last checkpoint on disk is kept", code=130)
+    result = _training(lambda: run(load_config(config, set_ or [], seed), out_dir, progress=not quiet,
+                                   overwrite=overwrite))
     _print_summary(result.run_dir, result.summary)
 
 
@@ -74,14 +79,7 @@ def resume(
     """Continue an interrupted run from its newest checkpoint to its configured end."""
     from dqnlab.train.loop import resume as _resume
 
-    try:
-        result = _resume(run_dir, progress=not quiet)
-    except _user_errors() as e:
-        _fail(str(e))
-    except RunStopped as e:
-        _fail(str(e), code=1)
-    except KeyboardInterrupt:
-        _fail("interrupted at once (second Ctrl-C); the last checkpoint on disk is kept", code=130)
+    result = _training(lambda: _resume(run_dir, progress=not quiet))
     if result.note:
         out.print(f"{escape(str(run_dir))}: {result.note}", highlight=False)
     _print_summary(result.run_dir, result.summary)

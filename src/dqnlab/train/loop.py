@@ -445,10 +445,13 @@ class Trainer:
             loss = info.loss
             if not math.isfinite(loss):
                 self._try_summary("diverged")
+                advice = "lower agent.lr or clip harder (agent.max_grad_norm)"
+                if self.cfg.agent.loss == "mse":
+                    advice += ", or try agent.loss=huber"
                 raise RunStopped(
                     f"the run diverged: the loss became {loss} at env step {c.env_steps} (gradient step "
-                    f"{self.agent.updates}); nothing was saved after it. {self._last_good()} Lower agent.lr, "
-                    "clip harder (agent.max_grad_norm) or use agent.loss=huber."
+                    f"{self.agent.updates}); nothing was saved after it. {self._last_good()} To go on, "
+                    f"{advice}."
                 )
             c.last_loss = loss
 
