@@ -35,18 +35,69 @@ class EnvConfig(_Section):
     )
 
 
+NET_FAMILIES = ("mlp", "cnn")
+# The source studies' networks, by name (net.name); any field given beside the name overrides the preset's.
+NET_PRESETS: dict[str, dict[str, Any]] = {
+    # study 000: a trunk of 10-10 relu, then per action a hidden layer of 10 relu -> 1
+    "seed0-heads": {"family": "mlp", "hidden": [10, 10], "head": "per-action", "head_hidden": [10]},
+    # study 000: state and one-hot action in, one value out; same widths
+    "seed0-in-input": {"family": "mlp", "hidden": [10, 10, 10], "head": "action-in-input"},
+    # study 000: state in, one output per action; same widths
+    "seed0-in-output": {"family": "mlp", "hidden": [10, 10, 10], "head": "shared"},
+    # study 002: networks A, B, C
+    "seed2-a": {"family": "mlp", "hidden": [24], "head": "shared"},
+    "seed2-b": {"family": "mlp", "hidden": [24, 24], "head": "shared"},
+    "seed2-c": {"family": "mlp", "hidden": [12, 24, 48, 24, 12], "head": "shared", "dropout": 0.2},
+    # study 003: 100 LIDAR ranges -> 300 -> 300 -> 21, with L2 weight regularisation
+    "seed3-lidar": {"family": "mlp", "hidden": [300, 300], "head": "shared", "weight_decay": 1e-4},
+    # Mnih et al. 2015 (Nature): 32 8x8/4, 64 4x4/2, 64 3x3/1, 512
+    "nature-cnn": {"family": "cnn", "cnn": "nature", "head": "shared"},
+}
+
+
 class NetConfig(_Section):
     """The Q-network. Every network maps obs[B, ...] -> q[B, A]."""
 
-    name: Literal["mlp"] = Field("mlp", description="network family (the network issue adds more)")
-    hidden: list[int] = Field(default_factory=lambda: [64, 64], description="hidden layer widths")
+    name: str = Field("mlp", description="a family (mlp, cnn) or a named network (seed2-b, nature-cnn, ...)")
+    family: Literal["mlp", "cnn"] = Field("mlp", description="set by net.name")
+    hidden: list[int] = Field(default_factory=lambda: [64, 64], description="hidden layer widths (mlp trunk)")
     activation: Literal["relu", "tanh", "elu", "gelu", "silu"] = "relu"
+    head: Literal["shared", "per-action", "action-in-input", "dueling"] = Field(
+        "shared", description="shared: one output per action; per-action: a hidden layer of its own per action "
+        "(000); action-in-input: Q(s, a) from state and one-hot action (000); dueling: V(s) + A(s, a) - mean A")
+    head_hidden: list[int] = Field(default_factory=list, description="per-action / dueling: widths in each head")
+    dropout: float = Field(0.0, ge=0.0, lt=1.0, description="after each hidden layer while learning; off when "
+                           "acting and computing targets")
+    cnn: Literal["nature", "small"] = Field("nature", description="cnn: the Nature DQN, or a small one for crops")
+    weight_decay: float = Field(0.0, ge=0.0, description="L2 weight regularisation (003), by the optimizer")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_named_network(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        name = data.get("name", "mlp")
+        if not isinstance(name, str):
+            return data
+        if name in NET_PRESETS:
+            if "family" in data and data["family"] != NET_PRESETS[name]["family"]:
+                raise ValueError(f"net.family = {data['family']!r} contradicts net.name = {name!r}")
+            return {**NET_PRESETS[name], **data}
+        if name in NET_FAMILIES:
+            if "family" in data and data["family"] != name:
+                raise ValueError(f"net.family = {data['family']!r} contradicts net.name = {name!r}")
+            return {**data, "family": name}
+        raise ValueError(f"net.name = {name!r}: allowed are the families {', '.join(NET_FAMILIES)} and the "
+                         f"named networks {', '.join(NET_PRESETS)}")
 
     @model_validator(mode="after")
-    def _widths_positive(self) -> NetConfig:
-        for width in self.hidden:
+    def _consistent(self) -> NetConfig:
+        for width in [*self.hidden, *self.head_hidden]:
             if width < 1:
-                raise ValueError(f"every hidden width must be >= 1, got {self.hidden}")
+                raise ValueError(f"every hidden width must be >= 1, got {self.hidden} / {self.head_hidden}")
+        if self.family == "cnn" and self.head == "action-in-input":
+            raise ValueError("net.head = 'action-in-input' is for vector observations; with a cnn use "
+                             "'shared', 'per-action' or 'dueling'")
         return self
 
 
@@ -245,7 +296,10 @@ def _resolve_extends(data: dict[str, Any], depth: int = 0) -> dict[str, Any]:
     parent = data.pop("extends")
     if not isinstance(parent, str):
         raise ConfigError(f"extends = {parent!r}: must be a preset name; presets: {', '.join(preset_names())}")
-    return _deep_merge(_resolve_extends(_preset_data(parent), depth + 1), data)
+    base = _resolve_extends(_preset_data(parent), depth + 1)
+    if isinstance(data.get("net"), dict) and "name" in data["net"]:
+        base = {k: v for k, v in base.items() if k != "net"}  # naming a network replaces the parent's
+    return _deep_merge(base, data)
 
 
 def load_raw(source: str | Path) -> dict[str, Any]:
@@ -293,9 +347,13 @@ def _maybe_number(text: str) -> Any:
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """Apply ``--set`` items in order. ``--set net.name=seed2-b`` replaces the whole net section with that
+    named network (fields set beside it, before or after, still apply)."""
     data = copy.deepcopy(data)
-    for item in overrides:
-        path, value = parse_override(item)
+    parsed = [parse_override(item) for item in overrides]
+    if any(path == ["net", "name"] for path, _ in parsed) and isinstance(data.get("net"), dict):
+        data["net"] = {}
+    for item, (path, value) in zip(overrides, parsed, strict=True):
         node = data
         for part in path[:-1]:
             child = node.setdefault(part, {})

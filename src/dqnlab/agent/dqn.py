@@ -62,14 +62,15 @@ def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> None:
         torch._foreach_div_(grads, clip_divisor(grads, max_norm))
 
 
-def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor]) -> torch.optim.Optimizer:
-    """Adam or RMSprop; the fused Adam kernel where this torch build has it for the parameters' device."""
+def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: float = 0.0) -> torch.optim.Optimizer:
+    """Adam or RMSprop, with L2 weight decay (net.weight_decay); the fused Adam kernel where this torch build has
+    it for the parameters' device."""
     if cfg.optimizer == "rmsprop":
-        return torch.optim.RMSprop(params, lr=cfg.lr, eps=cfg.adam_eps)
+        return torch.optim.RMSprop(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
     try:
-        return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, fused=True)
+        return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay, fused=True)
     except (RuntimeError, TypeError):
-        return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps)
+        return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
 
 
 def _fused_adam_lists(opt: torch.optim.Optimizer) -> tuple | None:
@@ -137,7 +138,7 @@ class DQNAgent:
         self._online_tensors = [*self._params, *(b for b in self.online.buffers() if b.is_floating_point())]
         self._target_tensors = [*self.target.parameters(),
                                 *(b for b in self.target.buffers() if b.is_floating_point())]
-        self.optimizer = make_optimizer(agent_cfg, self._params)
+        self.optimizer = make_optimizer(agent_cfg, self._params, net_cfg.weight_decay)
         # Dropout and batch norm must be off while acting and computing targets; plain MLPs skip the switching.
         self._has_modes = any(isinstance(m, (nn.Dropout, nn.modules.batchnorm._BatchNorm))
                               for m in self.online.modules())

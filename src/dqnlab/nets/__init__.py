@@ -1,18 +1,46 @@
-"""Q-networks by name. ``build_qnet(cfg, obs_shape, n_actions)`` returns a module mapping obs[B, ...] -> q[B, A]."""
+"""Q-networks by name. ``build_qnet(cfg, obs_shape, n_actions)`` returns a module mapping obs[B, ...] -> q[B, A].
+
+A plain MLP with one output per action (no dropout) is ``MLPQNet``, whose gradients the agent computes in
+closed form; every other combination of trunk (mlp, cnn) and head (shared, per-action, dueling) is composed
+from ``heads.py``, and ``action-in-input`` is a network of its own.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
 
 from torch import nn
 
 from dqnlab.config import NetConfig
-from dqnlab.nets.mlp import build_mlp
+from dqnlab.nets.cnn import CNNTrunk
+from dqnlab.nets.heads import (
+    ActionInInputQNet,
+    DuelingHead,
+    MLPTrunk,
+    PerActionHead,
+    SharedHead,
+    TrunkHeadQNet,
+)
+from dqnlab.nets.mlp import MLPQNet
 
-NETS: dict[str, Callable[[NetConfig, tuple[int, ...], int], nn.Module]] = {
-    "mlp": build_mlp,
-}
+
+def _head(cfg: NetConfig, in_features: int, n_actions: int) -> nn.Module:
+    if cfg.head == "shared":
+        return SharedHead(in_features, n_actions)
+    if cfg.head == "per-action":
+        return PerActionHead(in_features, n_actions, list(cfg.head_hidden), cfg.activation)
+    return DuelingHead(in_features, n_actions, list(cfg.head_hidden), cfg.activation)
 
 
 def build_qnet(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn.Module:
-    return NETS[cfg.name](cfg, tuple(obs_shape), int(n_actions))
+    obs_shape, n_actions = tuple(obs_shape), int(n_actions)
+    if cfg.family == "cnn":
+        trunk: nn.Module = CNNTrunk(obs_shape, cfg.cnn)
+        return TrunkHeadQNet(trunk, _head(cfg, trunk.out_features, n_actions))
+    in_features = math.prod(obs_shape)
+    if cfg.head == "action-in-input":
+        return ActionInInputQNet(in_features, n_actions, list(cfg.hidden), cfg.activation, cfg.dropout)
+    if cfg.head == "shared" and cfg.dropout == 0:
+        return MLPQNet(in_features, list(cfg.hidden), n_actions, cfg.activation)
+    trunk = MLPTrunk(in_features, list(cfg.hidden), cfg.activation, cfg.dropout)
+    return TrunkHeadQNet(trunk, _head(cfg, trunk.out_features, n_actions))

@@ -32,6 +32,7 @@ from dqnlab.config import ConfigError, RunConfig, dump_yaml, load_config
 from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step_autoreset, snapshot
 from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
+from dqnlab.nets import build_qnet
 from dqnlab.replay import UniformReplay
 from dqnlab.train import checkpoint as ckpt
 from dqnlab.train.evaluate import Evaluator, eval_seed, read_run_config
@@ -477,7 +478,11 @@ def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, pr
     """Train a config (a RunConfig, preset name or YAML path) into ``out_dir`` (default ``runs/<name>``).
     ``pause_at``: stop after that many env steps, checkpointed, for ``resume`` to continue (train in chunks)."""
     cfg = config if isinstance(config, RunConfig) else load_config(config)
-    check_env(cfg.env)  # config errors before any file is written
+    obs_space, n_actions = check_env(cfg.env)  # config errors before any file is written
+    try:
+        build_qnet(cfg.net, obs_space.shape, n_actions)
+    except ValueError as err:
+        raise ConfigError(f"net: {err}") from None
     if cfg.train.device == "cuda":
         resolve_device("cuda")
     run_dir = Path(out_dir) if out_dir is not None else Path("runs") / cfg.name
