@@ -124,6 +124,12 @@ class ReplayConfig(_Section):
 
     capacity: int = Field(50_000, ge=1, le=100_000_000, description="transitions kept")
     batch_size: int = Field(64, ge=1, description="transitions per gradient step")
+    kind: Literal["uniform", "prioritized"] = Field(
+        "uniform", description="prioritized: proportional to |TD error|^alpha (Schaul et al. 2016)")
+    alpha: float = Field(0.6, ge=0.0, le=1.0, description="prioritized: how much the priorities count")
+    beta: float = Field(0.4, ge=0.0, le=1.0, description="prioritized: importance-weight exponent at the start, "
+                        "annealed to 1 over the run's gradient steps")
+    priority_eps: float = Field(1e-6, gt=0.0, description="prioritized: added to |TD| so none is never drawn")
 
 
 class ExploreConfig(_Section):

@@ -33,7 +33,7 @@ from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step
 from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
 from dqnlab.nets import build_qnet
-from dqnlab.replay import UniformReplay
+from dqnlab.replay import PrioritizedReplay, UniformReplay
 from dqnlab.train import checkpoint as ckpt
 from dqnlab.train.evaluate import Evaluator, eval_seed, read_run_config
 from dqnlab.train.log import EVALS_COLUMNS, METRICS_COLUMNS, CsvLog, Progress, truncate_csv
@@ -100,6 +100,16 @@ class _StopFlag:
             signal.signal(sig, old)
 
 
+def make_replay(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype) -> UniformReplay:
+    """The configured replay; prioritized replay anneals beta to 1 over the run's expected gradient steps."""
+    r, tc = cfg.replay, cfg.train
+    if r.kind == "uniform":
+        return UniformReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma)
+    updates = max(1, (tc.total_steps - tc.learning_starts) // tc.train_freq * tc.gradient_steps)
+    return PrioritizedReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, alpha=r.alpha, beta=r.beta,
+                             eps=r.priority_eps, beta_steps=updates)
+
+
 class Trainer:
     """One run: builds the parts from the config, then ``loop`` runs it. Internal to ``run``/``resume``."""
 
@@ -118,7 +128,7 @@ class Trainer:
         require_next_step_autoreset(self.envs)
         self.num_envs = self.envs.num_envs
         obs_dtype = np.uint8 if obs_space.dtype == np.uint8 else np.float32
-        self.replay = UniformReplay(cfg.replay.capacity, self.obs_shape, obs_dtype, cfg.agent.gamma)
+        self.replay = make_replay(cfg, self.obs_shape, obs_dtype)
         self.agent = DQNAgent(cfg.agent, cfg.net, self.obs_shape, self.n_actions, resolve_device(cfg.train.device))
         self.evaluator = Evaluator(cfg.env, cfg.train.eval_episodes)
         self.c = Counters(next_eval_at=cfg.train.eval_every)
@@ -440,8 +450,12 @@ class Trainer:
             c.skipped_updates += max(0, due - self.agent.updates)  # waived, not owed later in a burst
             return
         info = None
+        prioritized = isinstance(self.replay, PrioritizedReplay)
         while self.agent.updates < due:
-            info = self.agent.learn(self.replay.sample(batch_size, self.rng))
+            batch = self.replay.sample(batch_size, self.rng)
+            info = self.agent.learn(batch)
+            if prioritized:
+                self.replay.update_priorities(batch.indices, info.td_abs)
         if info is not None:  # read once per round: a non-finite loss stays non-finite
             loss = info.loss
             if not math.isfinite(loss):
