@@ -111,6 +111,10 @@ class AgentConfig(_Section):
     loss: Literal["mse", "huber"] = "huber"
     huber_delta: float = Field(1.0, gt=0.0)
     double: bool = Field(True, description="Double DQN: the online net picks the next action, the target rates it")
+    target: Literal["td", "nstep", "mc"] = Field(
+        "td", description="td: one-step Bellman target; nstep: n-step returns (agent.n_step); mc: the discounted "
+        "return of the rest of the episode (study 000), stored when the episode ends")
+    n_step: int = Field(3, ge=1, le=1000, description="nstep: the window")
     target_update: Literal["hard", "polyak"] = "hard"
     target_update_interval: int = Field(
         500, ge=1, description="hard: copy the online weights every this many gradient steps"

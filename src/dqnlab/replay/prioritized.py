@@ -56,8 +56,9 @@ class PrioritizedReplay(UniformReplay):
     """UniformReplay's storage with proportional sampling; ``update_priorities`` takes the learner's |TD|."""
 
     def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype: np.dtype, gamma: float,
-                 alpha: float = 0.6, beta: float = 0.4, eps: float = 1e-6, beta_steps: int = 100_000):
-        super().__init__(capacity, obs_shape, obs_dtype, gamma)
+                 alpha: float = 0.6, beta: float = 0.4, eps: float = 1e-6, beta_steps: int = 100_000,
+                 variable_discount: bool = False):
+        super().__init__(capacity, obs_shape, obs_dtype, gamma, variable_discount)
         self.alpha, self.beta0, self.eps = float(alpha), float(beta), float(eps)
         self.beta_steps = max(1, int(beta_steps))
         self.tree = SumTree(self.capacity)
@@ -68,10 +69,10 @@ class PrioritizedReplay(UniformReplay):
     def beta(self) -> float:
         return min(1.0, self.beta0 + (1.0 - self.beta0) * self.samples / self.beta_steps)
 
-    def add(self, obs, action, reward, next_obs, terminated, truncated) -> None:
+    def add(self, obs, action, reward, next_obs, terminated, truncated, discount=None) -> None:
         kept = min(len(action), self.capacity)  # the slots UniformReplay.add writes, from the current position
         slots = (self.pos + np.arange(kept)) % self.capacity
-        super().add(obs, action, reward, next_obs, terminated, truncated)
+        super().add(obs, action, reward, next_obs, terminated, truncated, discount)
         if kept:
             self.tree.update(slots, np.full(kept, self.max_priority**self.alpha))
 
@@ -87,7 +88,7 @@ class PrioritizedReplay(UniformReplay):
         weights = (weights / weights.max()).astype(np.float32)
         self.samples += 1
         return Batch(obs=self.obs[idx], action=self.action[idx], reward=self.reward[idx],
-                     discount=self._constants(batch_size)[0], terminated=self.terminated[idx],
+                     discount=self._discount_at(idx), terminated=self.terminated[idx],
                      next_obs=self.next_obs[idx], weights=weights, indices=idx)
 
     def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:

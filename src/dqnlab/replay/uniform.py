@@ -33,9 +33,15 @@ _FIELDS = ("obs", "next_obs", "action", "reward", "terminated", "truncated")
 class UniformReplay:
     """A ring of ``capacity`` transitions; ``add`` takes a batch of them (one per env copy) at once."""
 
-    def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype: np.dtype, gamma: float):
+    def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype: np.dtype, gamma: float,
+                 variable_discount: bool = False):
+        """``variable_discount``: store a discount per transition (n-step and Monte-Carlo folding give gamma^m);
+        otherwise every transition's is gamma."""
         self.capacity = int(capacity)
         self.gamma = float(gamma)
+        self._fields = _FIELDS + (("discount",) if variable_discount else ())
+        if variable_discount:
+            self.discount = np.zeros(self.capacity, dtype=np.float32)
         self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
         self.next_obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
         self.action = np.zeros(self.capacity, dtype=np.int64)
@@ -51,7 +57,7 @@ class UniformReplay:
 
     @property
     def nbytes(self) -> int:
-        return sum(getattr(self, f).nbytes for f in _FIELDS)
+        return sum(getattr(self, f).nbytes for f in self._fields)
 
     def add(
         self,
@@ -61,6 +67,7 @@ class UniformReplay:
         next_obs: np.ndarray,
         terminated: np.ndarray,
         truncated: np.ndarray,
+        discount: np.ndarray | None = None,
     ) -> None:
         """Store n transitions (arrays with a leading dimension n), wrapping around the ring."""
         n = len(action)
@@ -70,6 +77,7 @@ class UniformReplay:
             sl = slice(n - self.capacity, n)
             obs, action, reward, next_obs = obs[sl], action[sl], reward[sl], next_obs[sl]
             terminated, truncated = terminated[sl], truncated[sl]
+            discount = None if discount is None else discount[sl]
             n = self.capacity
         idx = (self.pos + np.arange(n)) % self.capacity
         self.obs[idx] = obs
@@ -78,6 +86,10 @@ class UniformReplay:
         self.reward[idx] = reward
         self.terminated[idx] = terminated
         self.truncated[idx] = truncated
+        if "discount" in self._fields:
+            self.discount[idx] = self.gamma if discount is None else discount
+        elif discount is not None:
+            raise ValueError("this replay stores no per-transition discount (made without variable_discount)")
         self.pos = int((self.pos + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
 
@@ -86,17 +98,22 @@ class UniformReplay:
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         idx = rng.integers(0, self.size, size=batch_size)
-        discount, weights = self._constants(batch_size)
+        _, weights = self._constants(batch_size)
         return Batch(
             obs=self.obs[idx],
             action=self.action[idx],
             reward=self.reward[idx],
-            discount=discount,
+            discount=self._discount_at(idx),
             terminated=self.terminated[idx],
             next_obs=self.next_obs[idx],
             weights=weights,
             indices=idx,
         )
+
+    def _discount_at(self, idx: np.ndarray) -> np.ndarray:
+        if "discount" in self._fields:
+            return self.discount[idx]
+        return self._constants(len(idx))[0]
 
     def _constants(self, batch_size: int) -> tuple[np.ndarray, np.ndarray]:
         """The discount (gamma) and weight (1) columns, the same for every uniform batch: made once and shared,
@@ -113,7 +130,7 @@ class UniformReplay:
     def state_arrays(self) -> dict[str, np.ndarray]:
         n = self.size
         # Only the filled part is saved; slots keep their ring positions.
-        arrays = {f: getattr(self, f)[:n] for f in _FIELDS}
+        arrays = {f: getattr(self, f)[:n] for f in self._fields}
         arrays["pos_size"] = np.array([self.pos, self.size], dtype=np.int64)
         return arrays
 
@@ -121,7 +138,7 @@ class UniformReplay:
         pos, size = (int(v) for v in arrays["pos_size"])
         if size > self.capacity:
             raise ValueError(f"saved replay holds {size} transitions, more than replay.capacity {self.capacity}")
-        for f in _FIELDS:
+        for f in self._fields:
             target = getattr(self, f)
             saved = arrays[f]
             if saved.shape[1:] != target.shape[1:] or len(saved) != size:

@@ -34,6 +34,7 @@ from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
 from dqnlab.nets import build_qnet
 from dqnlab.replay import PrioritizedReplay, UniformReplay
+from dqnlab.replay.nstep import NStepFolder
 from dqnlab.train import checkpoint as ckpt
 from dqnlab.train.evaluate import Evaluator, eval_seed, read_run_config
 from dqnlab.train.log import EVALS_COLUMNS, METRICS_COLUMNS, CsvLog, Progress, truncate_csv
@@ -103,11 +104,12 @@ class _StopFlag:
 def make_replay(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype) -> UniformReplay:
     """The configured replay; prioritized replay anneals beta to 1 over the run's expected gradient steps."""
     r, tc = cfg.replay, cfg.train
+    folded = cfg.agent.target != "td"  # n-step and Monte-Carlo transitions carry discounts of their own
     if r.kind == "uniform":
-        return UniformReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma)
+        return UniformReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, variable_discount=folded)
     updates = max(1, (tc.total_steps - tc.learning_starts) // tc.train_freq * tc.gradient_steps)
     return PrioritizedReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, alpha=r.alpha, beta=r.beta,
-                             eps=r.priority_eps, beta_steps=updates)
+                             eps=r.priority_eps, beta_steps=updates, variable_discount=folded)
 
 
 class Trainer:
@@ -129,6 +131,8 @@ class Trainer:
         self.num_envs = self.envs.num_envs
         obs_dtype = np.uint8 if obs_space.dtype == np.uint8 else np.float32
         self.replay = make_replay(cfg, self.obs_shape, obs_dtype)
+        self.folder = None if cfg.agent.target == "td" else NStepFolder(
+            self.envs.num_envs, cfg.agent.n_step if cfg.agent.target == "nstep" else None, cfg.agent.gamma)
         self.agent = DQNAgent(cfg.agent, cfg.net, self.obs_shape, self.n_actions, resolve_device(cfg.train.device))
         self.evaluator = Evaluator(cfg.env, cfg.train.eval_episodes)
         self.c = Counters(next_eval_at=cfg.train.eval_every)
@@ -172,6 +176,9 @@ class Trainer:
         """The loop's own state between steps (observations, episode tallies) and the environments' snapshot."""
         arrays = {"obs": self._obs, "prev_done": self._prev_done, "ep_returns": self._stats.returns,
                   "ep_lengths": self._stats.lengths}
+        if self.folder is not None:
+            arrays.update({f"nstep.{k}": v for k, v in
+                           self.folder.state_arrays(self.obs_shape, self.replay.obs.dtype).items()})
         snap = snapshot.capture(self.envs)
         if snap is None:
             return arrays, None
@@ -363,6 +370,9 @@ class Trainer:
                 snapshot.restore(self.envs, env_arrays, env_meta)
                 obs, prev_done = loop_arrays["obs"].copy(), loop_arrays["prev_done"].copy()
                 stats.returns[:], stats.lengths[:] = loop_arrays["ep_returns"], loop_arrays["ep_lengths"]
+                if self.folder is not None:
+                    self.folder.load_state_arrays(
+                        {k[len("nstep."):]: v for k, v in loop_arrays.items() if k.startswith("nstep.")})
             except (KeyError, ValueError) as err:
                 raise ckpt.CheckpointError(f"{self.ckpt_dir}: the saved loop state does not fit ({err})") from None
             self._resume_loop = None
@@ -391,7 +401,12 @@ class Trainer:
                         raise self._environment_fault("step()", err) from err
                     done = terminated | truncated
                     valid = ~prev_done  # NEXT_STEP autoreset: that step is a reset, not a transition
-                    if valid.all():
+                    if self.folder is not None:  # n-step / Monte Carlo: store what the windows close
+                        closed = self.folder.push(obs, actions, reward, next_obs, terminated, truncated, valid)
+                        if closed is not None:
+                            replay.add(**closed)
+                        c.env_steps += int(valid.sum())
+                    elif valid.all():
                         replay.add(obs, actions, reward, next_obs, terminated, truncated)
                         c.env_steps += self.num_envs
                     else:
