@@ -33,6 +33,9 @@ class EnvConfig(_Section):
     vectorization: Literal["auto", "sync", "async"] = Field(
         "auto", description="auto: the environment's own vector entry point where it has one, else sync"
     )
+    terminal_reward: float | None = Field(
+        None, description="the reward learned from an episode's terminating step (study 000: 0); the logged "
+        "returns keep the environment's own")
 
 
 NET_FAMILIES = ("mlp", "cnn")
@@ -179,6 +182,8 @@ class TrainConfig(_Section):
     save_replay: bool | None = Field(
         None, description="store the replay buffer in checkpoints; null: for vector observations under 1 GiB"
     )
+    record_values: bool = Field(False, description="write values.csv: per step of every training episode, the "
+                                "predicted Q of the action taken and the discounted return that followed (000)")
     torch_threads: int = Field(1, ge=1, le=256, description="torch intra-op threads")
     device: Literal["cpu", "cuda", "auto"] = "cpu"
 

@@ -175,6 +175,16 @@ class DQNAgent:
             return random_actions
         return np.where(explore, random_actions, self.greedy(obs))
 
+    def act_with_values(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """Epsilon-greedy actions and the predicted Q of each action taken (the network always runs)."""
+        n = len(obs)
+        explore = rng.random(n) < epsilon
+        random_actions = rng.integers(0, self.n_actions, size=n)
+        q = self.q_values(obs)
+        actions = np.where(explore, random_actions, q.argmax(axis=1))
+        return actions, q[np.arange(n), actions]
+
     # ------------------------------------------------------------------ learning
 
     def learn(self, batch: Batch) -> LearnInfo:

@@ -13,6 +13,7 @@ from dqnlab.io import atomic_write_text
 
 METRICS_COLUMNS = ["episode", "step", "return", "length", "epsilon", "loss", "wall_s"]
 EVALS_COLUMNS = ["step", "mean", "std", "min", "max", "episodes", "train_wall_s"]
+VALUES_COLUMNS = ["episode", "t", "q_taken", "return"]
 
 
 def _fmt(value: Any) -> str:

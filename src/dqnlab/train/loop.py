@@ -34,10 +34,10 @@ from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
 from dqnlab.nets import build_qnet
 from dqnlab.replay import PrioritizedReplay, UniformReplay
-from dqnlab.replay.nstep import NStepFolder
+from dqnlab.replay.nstep import NStepFolder, discounted_sums
 from dqnlab.train import checkpoint as ckpt
 from dqnlab.train.evaluate import Evaluator, eval_seed, read_run_config
-from dqnlab.train.log import EVALS_COLUMNS, METRICS_COLUMNS, CsvLog, Progress, truncate_csv
+from dqnlab.train.log import EVALS_COLUMNS, METRICS_COLUMNS, VALUES_COLUMNS, CsvLog, Progress, truncate_csv
 
 AUTO_REPLAY_LIMIT_BYTES = 1 << 30
 
@@ -99,6 +99,35 @@ class _StopFlag:
     def __exit__(self, *exc) -> None:
         for sig, old in self._old.items():
             signal.signal(sig, old)
+
+
+class ValueRecorder:
+    """values.csv for study 000's plot: per step, the predicted Q of the action taken and the discounted return
+    that followed, written when the episode ends. Episodes in flight at a resume are left out (their start is
+    not known)."""
+
+    def __init__(self, path: Path, num_envs: int, gamma: float, skip_in_flight: bool):
+        self.log = CsvLog(path, VALUES_COLUMNS)
+        self.gamma = gamma
+        self.q: list[list[float]] = [[] for _ in range(num_envs)]
+        self.r: list[list[float]] = [[] for _ in range(num_envs)]
+        self.skip = np.full(num_envs, skip_in_flight)
+
+    def push(self, q_taken, reward, done, valid, episodes_before: int) -> None:
+        ended = 0
+        for i in np.flatnonzero(valid):
+            self.q[i].append(float(q_taken[i]))
+            self.r[i].append(float(reward[i]))
+            if done[i]:
+                ended += 1
+                if not self.skip[i]:
+                    returns = discounted_sums(np.array(self.r[i]), self.gamma)
+                    for t, (q, g) in enumerate(zip(self.q[i], returns, strict=True)):
+                        self.log.write({"episode": episodes_before + ended, "t": t, "q_taken": q, "return": g})
+                self.q[i], self.r[i], self.skip[i] = [], [], False
+
+    def close(self) -> None:
+        self.log.close()
 
 
 def make_replay(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype) -> UniformReplay:
@@ -357,6 +386,8 @@ class Trainer:
         self.metrics_log = CsvLog(self.run_dir / "metrics.csv", METRICS_COLUMNS)
         self.evals_log = CsvLog(self.run_dir / "evals.csv", EVALS_COLUMNS)
         stats = self._stats
+        values = ValueRecorder(self.run_dir / "values.csv", self.num_envs, cfg.agent.gamma,
+                               skip_in_flight=c.env_steps > 0) if tc.record_values else None
         # A resume without an exact snapshot starts new episodes from seeds of its own, so no episode repeats.
         try:
             obs, _ = self.envs.reset(seed=cfg.seed + 7_919 * c.resumes)
@@ -394,13 +425,19 @@ class Trainer:
                         status = "interrupted"
                         break
                     eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, agent.updates)
-                    actions = agent.act(obs, eps, rng)
+                    if values is None:
+                        actions = agent.act(obs, eps, rng)
+                    else:
+                        actions, q_taken = agent.act_with_values(obs, eps, rng)
                     try:
                         next_obs, reward, terminated, truncated, _ = self.envs.step(actions)
                     except Exception as err:  # noqa: BLE001 - any error of the user's environment
                         raise self._environment_fault("step()", err) from err
+                    env_reward = reward
                     done = terminated | truncated
                     valid = ~prev_done  # NEXT_STEP autoreset: that step is a reset, not a transition
+                    if cfg.env.terminal_reward is not None:  # what is learned; the logged returns stay the env's
+                        reward = np.where(terminated, np.float32(cfg.env.terminal_reward), reward)
                     if self.folder is not None:  # n-step / Monte Carlo: store what the windows close
                         closed = self.folder.push(obs, actions, reward, next_obs, terminated, truncated, valid)
                         if closed is not None:
@@ -413,7 +450,9 @@ class Trainer:
                         replay.add(obs[valid], actions[valid], reward[valid], next_obs[valid],
                                    terminated[valid], truncated[valid])
                         c.env_steps += int(valid.sum())
-                    ended, returns, lengths = stats.update(reward, done, valid)
+                    if values is not None:
+                        values.push(q_taken, reward, done, valid, c.episodes)
+                    ended, returns, lengths = stats.update(env_reward, done, valid)
                     for ret, length in zip(returns, lengths, strict=True):
                         self._episode_ended(ret, length, eps)
                     prev_done, obs = done, next_obs
@@ -448,6 +487,8 @@ class Trainer:
         self.progress.close()
         self.metrics_log.close()
         self.evals_log.close()
+        if values is not None:
+            values.close()
         self.envs.close()
         self.evaluator.close()
         return self.write_summary(status)
@@ -536,6 +577,8 @@ def resume(run_dir: str | Path, *, progress: bool = True, pause_at: int | None =
     step, episodes = checkpoint.step, trainer.c.episodes
     truncate_csv(run_dir / "metrics.csv", METRICS_COLUMNS, lambda r: int(r["episode"]) <= episodes)
     truncate_csv(run_dir / "evals.csv", EVALS_COLUMNS, lambda r: int(r["step"]) <= step)
+    if (run_dir / "values.csv").exists():
+        truncate_csv(run_dir / "values.csv", VALUES_COLUMNS, lambda r: int(r["episode"]) <= episodes)
     return RunResult(run_dir, trainer.loop(pause_at))
 
 
