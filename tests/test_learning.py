@@ -16,3 +16,20 @@ def test_cartpole_preset_reaches_475(tmp_path):
     # the policy the run ends with holds on episodes it has never seen
     fresh = evaluate_run(result.run_dir, episodes=20, seed=2024)
     assert fresh.mean >= 475, fresh.returns
+
+
+VARIANTS = {
+    "dueling": ["net.head=dueling", "net.head_hidden=[64]"],
+    "per-action": ["net.head=per-action", "net.head_hidden=[64]"],
+    "action-in-input": ["net.head=action-in-input"],
+    "dqn-no-double": ["agent.double=false"],
+    "nstep-3": ["agent.target=nstep", "agent.n_step=3"],
+    "prioritized": ["replay.kind=prioritized"],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_each_variant_learns_cartpole_with_the_presets_settings(tmp_path, variant):
+    result = run(load_config("cartpole", VARIANTS[variant], seed=0), tmp_path / variant, progress=False)
+    assert result.summary["final_eval_mean"] >= 475, result.summary
