@@ -76,3 +76,23 @@ def test_folded_runs_train_and_resume_exactly(tmp_path, target):
 
     wa, wb = weights(whole.run_dir), weights(parts)
     assert all(torch.equal(wa[k], wb[k]) for k in wa)
+
+
+def test_n_step_folding_works_with_prioritized_replay(tmp_path):
+    from dqnlab.replay import PrioritizedReplay
+    from dqnlab.train.loop import Trainer
+
+    cfg = load_config("cartpole", ["agent.target=nstep", "agent.n_step=3", "replay.kind=prioritized",
+                                   "train.total_steps=2000", "train.stop_threshold=null",
+                                   "train.stop_after_evals=null"])
+    (tmp_path / "r").mkdir()
+    trainer = Trainer(cfg, tmp_path / "r", progress=False)
+    trainer.loop()
+    rb = trainer.replay
+    assert isinstance(rb, PrioritizedReplay) and trainer.agent.updates > 0
+    d = rb.discount[: len(rb)]
+    gamma = cfg.agent.gamma
+    powers = np.array([gamma**k for k in (1, 2, 3)], dtype=np.float32)
+    assert np.isclose(d[:, None], powers[None, :]).any(axis=1).all()  # every discount is gamma^1..3
+    assert np.isclose(d, powers[2]).any()
+    assert rb.tree.total > 0 and rb.max_priority != 1.0  # priorities came from the learner
