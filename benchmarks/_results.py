@@ -7,8 +7,10 @@ from pathlib import Path
 RESULTS = Path(__file__).with_name("RESULTS.md")
 
 
-def write_section(heading: str, text: str) -> None:
-    """``text`` starts with ``heading`` (a '## ' line); an older section under the same heading is replaced."""
+def publish(heading: str, text: str) -> None:
+    """Print ``text`` and write it to RESULTS.md as the section under ``heading`` (a '## ' line that ``text``
+    starts with), replacing an older one."""
+    print("\n" + text)
     old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
     if heading in old:
         head, rest = old.split(heading, 1)

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _results import write_section  # noqa: E402
+from _results import publish  # noqa: E402
 
 THRESHOLD = 475.0
 EVAL_EVERY = 1_000
@@ -145,8 +145,7 @@ def main() -> None:
         lines += ["The first three seeds alone (the 3-seed protocol; with so few seeds a median is mostly luck):"]
         lines += _medians({lib: rs[:3] for lib, rs in results.items()}, 3)
     text = "\n".join(lines)
-    print("\n" + text)
-    write_section(SECTION, text)
+    publish(SECTION, text)
 
 
 def _medians(results: dict[str, list[dict]], n: int) -> list[str]:

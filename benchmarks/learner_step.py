@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _results import write_section  # noqa: E402
+from _results import publish  # noqa: E402
 
 from dqnlab.agent.dqn import DQNAgent  # noqa: E402
 from dqnlab.config import AgentConfig, EnvConfig, NetConfig  # noqa: E402
@@ -90,8 +90,7 @@ def main() -> None:
         "no learning:", "",
         "| copies | env steps / s |", "|---|---|", *coll, "",
     ])
-    print("\n" + text)
-    write_section(SECTION, text)
+    publish(SECTION, text)
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
-from _results import write_section  # noqa: E402
+from _results import publish  # noqa: E402
 from typer.testing import CliRunner  # noqa: E402
 
 import conftest  # noqa: E402  (the tests' faulty environments, registered with Gymnasium)
@@ -218,8 +218,7 @@ def main() -> None:
         "(seeded). Survived: the user got a message, not a traceback; the resumed run finished with every episode "
         "and evaluation row in order; for payloads, nothing ran; for configs, exit 0 or 2.", "",
         "| fault | injected | survived | what the user saw (one example) |", "|---|---|---|---|", *rows, ""])
-    print("\n" + text)
-    write_section(SECTION, text)
+    publish(SECTION, text)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _results import write_section  # noqa: E402
+from _results import publish  # noqa: E402
 
 from dqnlab.config import load_config  # noqa: E402
 from dqnlab.train.log import read_csv  # noqa: E402
@@ -62,8 +62,7 @@ def main() -> None:
         "can be checked against the observed return directly (values.csv, last 20% of the steps).", "",
         "| network | seed | episodes | env steps | best eval | final eval | mean abs(Q - return) | "
         "corr(Q, return) |", "|---|---|---|---|---|---|---|---|", *rows, ""])
-    print("\n" + text)
-    write_section(SECTION, text)
+    publish(SECTION, text)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _results import write_section  # noqa: E402
+from _results import publish  # noqa: E402
 
 from dqnlab.agent.dqn import DQNAgent  # noqa: E402
 from dqnlab.config import load_config  # noqa: E402
@@ -84,8 +84,7 @@ def main() -> None:
         "final evals |", "|---|---|---|---|---|---|", *rows, "",
         "Learner updates per second, batch 64, CartPole shapes, 1 torch thread:", "",
         "| head | updates / s |", "|---|---|", *head_rows, ""])
-    print("\n" + text)
-    write_section(SECTION, text)
+    publish(SECTION, text)
 
 
 if __name__ == "__main__":
