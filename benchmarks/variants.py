@@ -18,25 +18,19 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
 from _results import publish  # noqa: E402
 
 from dqnlab.agent.dqn import DQNAgent  # noqa: E402
 from dqnlab.config import load_config  # noqa: E402
 from dqnlab.replay import UniformReplay  # noqa: E402
 from dqnlab.train.loop import run  # noqa: E402
+from test_learning import VARIANTS as LEARNING_VARIANTS  # noqa: E402
 
 SECTION = "## Variants: heads, targets and replay on CartPole-v1"
-VARIANTS = {
-    "shared head (the preset)": [],
-    "dueling head": ["net.head=dueling", "net.head_hidden=[64]"],
-    "per-action head": ["net.head=per-action", "net.head_hidden=[64]"],
-    "action-in-input": ["net.head=action-in-input"],
-    "DQN (no Double)": ["agent.double=false"],
-    "n-step 3": ["agent.target=nstep", "agent.n_step=3"],
-    "prioritized replay": ["replay.kind=prioritized"],
-}
-HEADS = {"shared": [], "dueling": ["net.head=dueling", "net.head_hidden=[64]"],
-         "per-action": ["net.head=per-action", "net.head_hidden=[64]"], "action-in-input": ["net.head=action-in-input"]}
+# The variants the learning tests check at seed 0, measured here over several seeds.
+VARIANTS = {"shared head (the preset)": [], **LEARNING_VARIANTS}
+HEADS = {"shared": [], **{h: LEARNING_VARIANTS[h] for h in ("dueling", "per-action", "action-in-input")}}
 
 
 def updates_per_s(overrides: list[str]) -> float:

@@ -82,16 +82,13 @@ class NetConfig(_Section):
         name = data.get("name", "mlp")
         if not isinstance(name, str):
             return data
-        if name in NET_PRESETS:
-            if "family" in data and data["family"] != NET_PRESETS[name]["family"]:
-                raise ValueError(f"net.family = {data['family']!r} contradicts net.name = {name!r}")
-            return {**NET_PRESETS[name], **data}
-        if name in NET_FAMILIES:
-            if "family" in data and data["family"] != name:
-                raise ValueError(f"net.family = {data['family']!r} contradicts net.name = {name!r}")
-            return {**data, "family": name}
-        raise ValueError(f"net.name = {name!r}: allowed are the families {', '.join(NET_FAMILIES)} and the "
-                         f"named networks {', '.join(NET_PRESETS)}")
+        if name not in NET_PRESETS and name not in NET_FAMILIES:
+            raise ValueError(f"net.name = {name!r}: allowed are the families {', '.join(NET_FAMILIES)} and the "
+                             f"named networks {', '.join(NET_PRESETS)}")
+        preset = NET_PRESETS.get(name, {"family": name})
+        if "family" in data and data["family"] != preset["family"]:
+            raise ValueError(f"net.family = {data['family']!r} contradicts net.name = {name!r}")
+        return {**preset, **data}
 
     @model_validator(mode="after")
     def _consistent(self) -> NetConfig:

@@ -149,14 +149,21 @@ def _prune(ckpt_dir: Path, keep: int) -> None:
 # ---------------------------------------------------------------- reading
 
 
+def latest_name(ckpt_dir: Path) -> str | None:
+    """The checkpoint folder latest.json names, or None if there is no readable latest.json."""
+    try:
+        name = json.loads((ckpt_dir / LATEST).read_text())["checkpoint"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return name if isinstance(name, str) else None
+
+
 def _candidates(ckpt_dir: Path) -> list[Path]:
     """Checkpoint folders, the one latest.json names first, then the rest newest first."""
     folders = sorted((p for p in ckpt_dir.iterdir() if p.is_dir() and p.name.startswith("step_")), reverse=True)
-    try:
-        named = json.loads((ckpt_dir / LATEST).read_text())["checkpoint"]
+    named = latest_name(ckpt_dir)
+    if named is not None:
         folders.sort(key=lambda p: p.name != named)
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
     return folders
 
 

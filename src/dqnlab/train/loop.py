@@ -161,7 +161,7 @@ class Trainer:
         obs_dtype = np.uint8 if obs_space.dtype == np.uint8 else np.float32
         self.replay = make_replay(cfg, self.obs_shape, obs_dtype)
         self.folder = None if cfg.agent.target == "td" else NStepFolder(
-            self.envs.num_envs, cfg.agent.n_step if cfg.agent.target == "nstep" else None, cfg.agent.gamma)
+            self.num_envs, cfg.agent.n_step if cfg.agent.target == "nstep" else None, cfg.agent.gamma)
         self.agent = DQNAgent(cfg.agent, cfg.net, self.obs_shape, self.n_actions, resolve_device(cfg.train.device))
         self.evaluator = Evaluator(cfg.env, cfg.train.eval_episodes)
         self.c = Counters(next_eval_at=cfg.train.eval_every)
@@ -257,9 +257,8 @@ class Trainer:
     # ------------------------------------------------------------------ faults
 
     def _last_good(self) -> str:
-        try:
-            latest = json.loads((self.ckpt_dir / ckpt.LATEST).read_text())["checkpoint"]
-        except (OSError, ValueError, KeyError, TypeError):
+        latest = ckpt.latest_name(self.ckpt_dir)
+        if latest is None:
             return "No checkpoint was written before it."
         return f"The last good checkpoint is {self.ckpt_dir / latest}."
 
