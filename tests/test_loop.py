@@ -57,7 +57,10 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     # the budget is met in whole vector steps
     assert 1500 <= s["env_steps"] < 1500 + n and s["status"] == "finished" and s["solved_at_step"] is None
     metrics = read_csv(d / "metrics.csv")
-    assert list(metrics[0]) == ["episode", "step", "return", "length", "epsilon", "loss", "wall_s"]
+    assert list(metrics[0]) == ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score",
+                                "train_return", "max_position"]
+    # CartPole: no shaping, so the score and the trained-on return are the return; no car position
+    assert all(r["score"] == r["return"] == r["train_return"] and r["max_position"] == "" for r in metrics)
     assert [int(r["episode"]) for r in metrics] == list(range(1, len(metrics) + 1))
     assert sum(int(r["length"]) for r in metrics) <= s["env_steps"]
     evals = read_csv(d / "evals.csv")
@@ -65,6 +68,7 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     assert len(steps) == 3 and 500 <= steps[0] < 500 + n and 1000 <= steps[1] < 1000 + n
     assert steps[2] == s["env_steps"]
     assert float(evals[-1]["mean"]) == pytest.approx(s["final_eval_mean"])
+    assert float(evals[-1]["score_mean"]) == pytest.approx(s["final_eval_score"]) == s["final_eval_mean"]
     ckpt = sorted(p.name for p in (d / "checkpoints").iterdir() if p.name.startswith("step_"))
     assert ckpt and ckpt[-1] == f"step_{s['env_steps']:010d}" and len(ckpt) <= 2
     files = {p.name for p in (d / "checkpoints" / ckpt[-1]).iterdir()}

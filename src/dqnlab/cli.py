@@ -94,7 +94,8 @@ def eval_(
     best: Annotated[bool, typer.Option(help="the best-evaluated weights instead of the last")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
 ) -> None:
-    """Evaluate a trained run greedily: mean, std, min and max of the returns."""
+    """Evaluate a trained run greedily: mean, std, min and max of the returns (and study 002's score, on
+    MountainCar-v0)."""
     from dqnlab.train.evaluate import evaluate_run
 
     try:
@@ -107,8 +108,9 @@ def eval_(
         return
     out.print(
         f"{escape(str(run_dir))}: {d['episodes']} episodes  mean {d['mean_return']:.2f}  std {d['std_return']:.2f}  "
-        f"min {d['min_return']:.2f}  max {d['max_return']:.2f}",
-        highlight=False,
+        f"min {d['min_return']:.2f}  max {d['max_return']:.2f}"
+        + (f"  score {d['mean_score']:.2f}" if d["scores"] != d["returns"] else ""),
+        highlight=False, soft_wrap=True,
     )
 
 
@@ -159,7 +161,10 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         f"[bold]{s['status']}[/]: {escape(str(run_dir))}  ({escape(str(s['stop_reason']))})\n"
         f"  env steps {s['env_steps']}  episodes {s['episodes']}  wall {num(s['wall_s'])} s  "
         f"({num(s['steps_per_s'], '.0f')} steps/s)\n"
-        f"  final eval {num(s['final_eval_mean'])}  best eval {num(s['best_eval_mean'])}  "
+        f"  final eval {num(s['final_eval_mean'])}"
+        + (f" (score {num(s['final_eval_score'], '.2f')})"
+           if s.get("final_eval_score") not in (None, s["final_eval_mean"]) else "")
+        + f"  best eval {num(s['best_eval_mean'])}  "
         f"solved at step {s['solved_at_step'] if s['solved_at_step'] is not None else '-'}",
         highlight=False,
     )

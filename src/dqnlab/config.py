@@ -36,6 +36,16 @@ class EnvConfig(_Section):
     terminal_reward: float | None = Field(
         None, description="the reward learned from an episode's terminating step (study 000: 0); the logged "
         "returns keep the environment's own")
+    reward: Literal["env", "seed2-speed"] = Field(
+        "env", description="env: the environment's reward; seed2-speed: study 002's MountainCar-v0 reward, "
+        "200 |velocity| per step plus 10 on the flag (the logged return stays the environment's)")
+
+    @model_validator(mode="after")
+    def _reward_fits_env(self) -> EnvConfig:
+        if self.reward == "seed2-speed" and self.id != "MountainCar-v0":
+            raise ValueError(f"env.reward = 'seed2-speed' is study 002's MountainCar-v0 reward; env.id is "
+                             f"{self.id!r} (allowed there: 'env')")
+        return self
 
 
 NET_FAMILIES = ("mlp", "cnn")
@@ -167,7 +177,10 @@ class TrainConfig(_Section):
     max_episodes: int | None = Field(None, ge=1, description="stop after this many training episodes")
     eval_every: int = Field(5_000, ge=0, description="env steps between greedy evaluations; 0: none")
     eval_episodes: int = Field(10, ge=1, description="episodes per evaluation")
-    stop_threshold: float | None = Field(None, description="early stop once the score reaches this")
+    stop_threshold: float | None = Field(None, description="early stop once the stop metric reaches this")
+    stop_metric: Literal["return", "score"] = Field(
+        "return", description="what stop_threshold is compared with: the return, or the score (study 002's on "
+        "MountainCar-v0: mean scaled speed + 10 for the flag; the return elsewhere)")
     stop_after_evals: int | None = Field(
         None, ge=1, description="stop when stop_threshold holds for this many evaluations in a row"
     )

@@ -1,30 +1,106 @@
-"""Episode statistics for a vector environment, tracked in NumPy arrays."""
+"""Episode statistics for a vector environment, tracked in NumPy arrays, and the scores an episode is judged by.
+
+Every episode has a ``return`` (the environment's own reward, summed), a ``train_return`` (the reward the agent
+learned from, summed: it differs under reward shaping) and a ``score``: study 002's score on MountainCar-v0 (below),
+the return everywhere else. The records keep the three apart, so that a run trained on a shaped reward is still
+judged by the game's own measure.
+
+Study 002's MountainCar: "the score of a game was the average overall speed of the car plus [10] if it made it to
+the top of the mountain", with the speed scaled so that "the maximum average speed the car could acquire through a
+game was around 6". dqnlab scales |velocity| by ``SPEED_SCALE`` = 200 (MountainCar's top speed is 0.07; the
+energy-pumping policy, push the way the car moves, averages 4.5 over its ~120-step episodes, at most 5.6 over 20
+seeds: "around 6"; 002's learned A and B scored 13.8 and 13.3, i.e. 3.3-3.8 of speed plus the flag), and adds
+``FLAG_BONUS`` = 10 on the step that reaches the flag. The shaped reward (``env.reward = seed2-speed``) is the
+same per-step quantity: 200 |v| on every step, plus 10 on the flag.
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+SPEED_SCALE = 200.0
+FLAG_BONUS = 10.0
+SCORED_ENVS = ("MountainCar-v0",)  # envs whose score is not their return
+
+
+def seed2_speed_reward(next_obs: np.ndarray, terminated: np.ndarray) -> np.ndarray:
+    """Study 002's MountainCar reward per step: 200 |velocity| after the step, plus 10 on reaching the flag."""
+    return (SPEED_SCALE * np.abs(next_obs[:, 1]) + FLAG_BONUS * terminated).astype(np.float32)
+
+
+@dataclass
+class Ended:
+    """The episodes that ended on one vector step: which copies, and each episode's tallies."""
+
+    index: np.ndarray
+    returns: np.ndarray
+    lengths: np.ndarray
+    train_returns: np.ndarray
+    scores: np.ndarray
+    max_positions: np.ndarray | None  # MountainCar: the highest car position of the episode (002's figures)
+
+    def rows(self) -> list[dict[str, float | int | None]]:
+        mp = self.max_positions
+        return [{"return": float(self.returns[i]), "length": int(self.lengths[i]),
+                 "train_return": float(self.train_returns[i]), "score": float(self.scores[i]),
+                 "max_position": None if mp is None else float(mp[i])} for i in range(len(self.index))]
 
 
 class EpisodeStats:
-    """Running return and length of each copy's current episode; ``update`` hands back the episodes that ended."""
+    """Running tallies of each copy's current episode; ``update`` hands back the episodes that ended."""
 
-    def __init__(self, num_envs: int):
+    ARRAYS = ("returns", "lengths", "train_returns", "speed_sums", "max_positions")
+
+    def __init__(self, num_envs: int, env_id: str = ""):
+        self.mountaincar = env_id in SCORED_ENVS
         self.returns = np.zeros(num_envs, dtype=np.float64)
         self.lengths = np.zeros(num_envs, dtype=np.int64)
+        self.train_returns = np.zeros(num_envs, dtype=np.float64)
+        self.speed_sums = np.zeros(num_envs, dtype=np.float64)
+        self.max_positions = np.full(num_envs, -np.inf)
 
-    def update(
-        self, reward: np.ndarray, done: np.ndarray, valid: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def update(self, reward: np.ndarray, done: np.ndarray, valid: np.ndarray, *,
+               train_reward: np.ndarray | None = None, next_obs: np.ndarray | None = None,
+               terminated: np.ndarray | None = None) -> Ended:
         """Add one vector step. ``valid`` is False for the reset step of NEXT_STEP autoreset, which belongs to no
-        episode. Returns (env indices, returns, lengths) of the episodes that ended on this step."""
+        episode. ``train_reward``: the reward learned from, where it differs from ``reward``; ``next_obs`` and
+        ``terminated`` are needed for MountainCar's score."""
         self.returns += np.where(valid, reward, 0.0)
+        self.train_returns += np.where(valid, reward if train_reward is None else train_reward, 0.0)
         self.lengths += valid
+        if self.mountaincar:
+            self.speed_sums += np.where(valid, SPEED_SCALE * np.abs(next_obs[:, 1]), 0.0)
+            self.max_positions = np.where(valid, np.maximum(self.max_positions, next_obs[:, 0]), self.max_positions)
         ended = np.flatnonzero(done & valid)
-        out = (ended, self.returns[ended].copy(), self.lengths[ended].copy())
-        self.returns[ended] = 0.0
-        self.lengths[ended] = 0
+        lengths = self.lengths[ended].copy()
+        returns = self.returns[ended].copy()
+        if self.mountaincar:
+            flag = np.asarray(terminated)[ended]
+            scores = self.speed_sums[ended] / np.maximum(lengths, 1) + FLAG_BONUS * flag
+            max_pos = self.max_positions[ended].copy()
+        else:
+            scores, max_pos = returns.copy(), None
+        out = Ended(ended, returns, lengths, self.train_returns[ended].copy(), scores, max_pos)
+        self._clear(ended)
         return out
 
+    def _clear(self, index) -> None:
+        self.returns[index] = 0.0
+        self.lengths[index] = 0
+        self.train_returns[index] = 0.0
+        self.speed_sums[index] = 0.0
+        self.max_positions[index] = -np.inf
+
     def reset(self) -> None:
-        self.returns[:] = 0.0
-        self.lengths[:] = 0
+        self._clear(slice(None))
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name).copy() for name in self.ARRAYS}
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Tallies saved by ``state_arrays``; checkpoints older than the score keep only returns and lengths."""
+        for name in self.ARRAYS:
+            if name in arrays:
+                getattr(self, name)[:] = arrays[name]

@@ -1,4 +1,5 @@
-"""Greedy evaluation: run K episodes in parallel copies of the environment and report their returns."""
+"""Greedy evaluation: run K episodes in parallel copies of the environment and report their returns and scores
+(study 002's score on MountainCar-v0, the return elsewhere; see ``dqnlab.envs.stats``)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import torch
 
 from dqnlab.config import EnvConfig, RunConfig, from_yaml_text
-from dqnlab.envs import make_vec_env, require_next_step_autoreset
+from dqnlab.envs import EpisodeStats, make_vec_env, require_next_step_autoreset
 from dqnlab.train.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors
 
 MAX_PARALLEL = 16  # copies stepped together while evaluating
@@ -22,6 +23,7 @@ class EvalResult:
     returns: list[float]
     lengths: list[int]
     seed: int
+    scores: list[float]
 
     @property
     def mean(self) -> float:
@@ -31,6 +33,10 @@ class EvalResult:
     def std(self) -> float:
         return float(np.std(self.returns))
 
+    @property
+    def score_mean(self) -> float:
+        return float(np.mean(self.scores))
+
     def as_dict(self) -> dict:
         r = np.asarray(self.returns)
         return {
@@ -39,9 +45,11 @@ class EvalResult:
             "min_return": float(r.min()),
             "max_return": float(r.max()),
             "mean_length": float(np.mean(self.lengths)),
+            "mean_score": self.score_mean,
+            "std_score": float(np.std(self.scores)),
             "episodes": len(self.returns),
             "seed": self.seed,
-            **{k: v for k, v in asdict(self).items() if k in ("returns", "lengths")},
+            **{k: v for k, v in asdict(self).items() if k in ("returns", "lengths", "scores")},
         }
 
 
@@ -50,6 +58,7 @@ class Evaluator:
 
     def __init__(self, env_cfg: EnvConfig, episodes: int):
         self.episodes = episodes
+        self.env_id = env_cfg.id
         self.copies = min(episodes, MAX_PARALLEL)
         self.envs: gym.vector.VectorEnv = make_vec_env(env_cfg, self.copies)
         require_next_step_autoreset(self.envs)
@@ -68,20 +77,23 @@ class Evaluator:
         rng = np.random.default_rng(seed)
         returns: list[float] = []
         lengths: list[int] = []
+        scores: list[float] = []
         round_seed = seed
         while len(returns) < self.episodes:
             need = min(self.copies, self.episodes - len(returns))
-            r, n = self._round(act, round_seed, epsilon, n_actions, rng)
+            r, n, sc = self._round(act, round_seed, epsilon, n_actions, rng)
             returns += r[:need].tolist()
             lengths += n[:need].tolist()
+            scores += sc[:need].tolist()
             round_seed += self.copies
-        return EvalResult(returns=returns, lengths=lengths, seed=seed)
+        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores)
 
-    def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray]:
+    def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One episode in each copy: (returns, lengths, scores) by copy."""
         obs, _ = self.envs.reset(seed=seed)
         k = self.copies
-        ret = np.zeros(k)
-        length = np.zeros(k, dtype=np.int64)
+        stats = EpisodeStats(k, self.env_id)
+        out = np.zeros((3, k))
         running = np.ones(k, dtype=bool)
         while running.any():
             actions = np.asarray(act(obs))
@@ -89,10 +101,11 @@ class Evaluator:
                 explore = rng.random(k) < epsilon
                 actions = np.where(explore, rng.integers(0, n_actions, size=k), actions)
             obs, reward, terminated, truncated, _ = self.envs.step(actions.astype(np.int64))
-            ret += np.where(running, reward, 0.0)
-            length += running
-            running &= ~(terminated | truncated)
-        return ret, length
+            done = terminated | truncated
+            ended = stats.update(reward, done, running, next_obs=obs, terminated=terminated)
+            out[:, ended.index] = ended.returns, ended.lengths, ended.scores
+            running &= ~done
+        return out[0], out[1].astype(np.int64), out[2]
 
 
 # ---------------------------------------------------------------- a trained run, loaded

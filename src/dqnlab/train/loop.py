@@ -4,9 +4,12 @@
 config, and everything it learns lands in the run folder:
 
     config.yaml    the resolved config
-    metrics.csv    a row per training episode: episode, step, return, length, epsilon, loss, wall_s
-    evals.csv      a row per greedy evaluation: step, mean, std, min, max, episodes, train_wall_s
-    summary.json   env_steps, wall_s, steps_per_s, final_eval_mean, best_eval_mean, solved_at_step, status...
+    metrics.csv    a row per training episode: episode, step, return, length, epsilon, loss, wall_s, score,
+                   train_return (the reward learned from, when shaped), max_position (MountainCar)
+    evals.csv      a row per greedy evaluation: step, mean, std, min, max, episodes, train_wall_s, score_mean,
+                   score_std (return and score kept apart; see dqnlab.envs.stats)
+    summary.json   env_steps, wall_s, steps_per_s, final_eval_mean, final_eval_score, best_eval_mean,
+                   solved_at_step, status...
     checkpoints/   step_<N>/ (see checkpoint.py), latest.json, best.safetensors + best.json
 """
 
@@ -30,6 +33,7 @@ from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.agent.explore import epsilon as epsilon_at
 from dqnlab.config import ConfigError, RunConfig, dump_yaml, load_config
 from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step_autoreset, snapshot
+from dqnlab.envs.stats import seed2_speed_reward
 from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
 from dqnlab.nets import build_qnet
@@ -60,6 +64,7 @@ class Counters:
     best_eval_mean: float | None = None
     best_eval_step: int | None = None
     last_eval_mean: float | None = None
+    last_eval_score: float | None = None
     last_eval_step: int | None = None
     solved_at_step: int | None = None
     solved_at_train_s: float | None = None
@@ -169,7 +174,7 @@ class Trainer:
         self.save_replay = self._decide_save_replay()
         self._obs: np.ndarray | None = None  # the loop's state between steps, for checkpoints
         self._prev_done: np.ndarray | None = None
-        self._stats = EpisodeStats(self.num_envs)
+        self._stats = EpisodeStats(self.num_envs, cfg.env.id)
         self._resume_loop: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
 
     def _decide_save_replay(self) -> bool:
@@ -203,8 +208,8 @@ class Trainer:
 
     def _loop_arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any] | None]:
         """The loop's own state between steps (observations, episode tallies) and the environments' snapshot."""
-        arrays = {"obs": self._obs, "prev_done": self._prev_done, "ep_returns": self._stats.returns,
-                  "ep_lengths": self._stats.lengths}
+        arrays = {"obs": self._obs, "prev_done": self._prev_done,
+                  **{f"ep.{k}": v for k, v in self._stats.state_arrays().items()}}
         if self.folder is not None:
             arrays.update({f"nstep.{k}": v for k, v in
                            self.folder.state_arrays(self.obs_shape, self.replay.obs.dtype).items()})
@@ -306,11 +311,13 @@ class Trainer:
             "train_wall_s": round(c.train_wall_s, 3),
             "steps_per_s": round(c.env_steps / c.train_wall_s, 1) if c.train_wall_s > 0 else None,
             "final_eval_mean": c.last_eval_mean,
+            "final_eval_score": c.last_eval_score,
             "final_eval_step": c.last_eval_step,
             "best_eval_mean": c.best_eval_mean,
             "best_eval_step": c.best_eval_step,
             "solved_at_step": c.solved_at_step,
             "solved_at_train_s": c.solved_at_train_s,
+            "stop_metric": self.cfg.train.stop_metric,
             "stop_reason": c.stop_reason,
             "resumes": c.resumes,
             "dqnlab_version": __version__,
@@ -330,23 +337,26 @@ class Trainer:
         c = self.c
         c.evals += 1
         mean = result.mean
-        c.last_eval_mean, c.last_eval_step = mean, c.env_steps
+        c.last_eval_mean, c.last_eval_score, c.last_eval_step = mean, result.score_mean, c.env_steps
         r = np.asarray(result.returns)
         self.evals_log.write({"step": c.env_steps, "mean": mean, "std": float(r.std()), "min": float(r.min()),
-                              "max": float(r.max()), "episodes": len(r), "train_wall_s": round(c.train_wall_s, 3)})
-        if c.best_eval_mean is None or mean > c.best_eval_mean:
-            c.best_eval_mean, c.best_eval_step = mean, c.env_steps
-            self._save_best(mean)
+                              "max": float(r.max()), "episodes": len(r), "train_wall_s": round(c.train_wall_s, 3),
+                              "score_mean": result.score_mean, "score_std": float(np.std(result.scores))})
+        judged = result.score_mean if cfg.train.stop_metric == "score" else mean  # what "best" and "solved" mean
+        if c.best_eval_mean is None or judged > c.best_eval_mean:
+            c.best_eval_mean, c.best_eval_step = judged, c.env_steps
+            self._save_best(judged)
         threshold = cfg.train.stop_threshold
         if threshold is not None:
-            if mean >= threshold:
+            if judged >= threshold:
                 c.eval_streak += 1
                 if c.solved_at_step is None:
                     c.solved_at_step, c.solved_at_train_s = c.env_steps, round(c.train_wall_s, 3)
             else:
                 c.eval_streak = 0
             if cfg.train.stop_after_evals and c.eval_streak >= cfg.train.stop_after_evals:
-                c.stop_reason = f"eval mean >= {threshold} for {c.eval_streak} evaluations in a row"
+                c.stop_reason = (f"eval mean {cfg.train.stop_metric} >= {threshold} for {c.eval_streak} "
+                                 "evaluations in a row")
         return mean
 
     def _save_best(self, mean: float) -> None:
@@ -359,19 +369,22 @@ class Trainer:
 
     # ------------------------------------------------------------------ the loop
 
-    def _episode_ended(self, ret: float, length: int, eps: float) -> None:
+    def _episode_ended(self, row: dict[str, Any], eps: float) -> None:
+        """``row``: the episode's return, length, train_return, score, max_position (EpisodeStats)."""
         c, tc = self.c, self.cfg.train
         c.episodes += 1
-        c.recent_returns.append(float(ret))
+        c.recent_returns.append(row["return"])
         if len(c.recent_returns) > 200:
             del c.recent_returns[:100]
-        self.metrics_log.write({"episode": c.episodes, "step": c.env_steps, "return": float(ret),
-                                "length": int(length), "epsilon": round(eps, 5), "loss": c.last_loss,
+        self.metrics_log.write({**row, "episode": c.episodes, "step": c.env_steps, "epsilon": round(eps, 5),
+                                "loss": c.last_loss,
                                 "wall_s": round(c.wall_s + time.perf_counter() - self._t_start, 3)})
         if tc.stop_threshold is not None and tc.stop_after_episodes:
-            c.episode_streak = c.episode_streak + 1 if ret >= tc.stop_threshold else 0
+            won = row[tc.stop_metric] >= tc.stop_threshold
+            c.episode_streak = c.episode_streak + 1 if won else 0
             if c.episode_streak >= tc.stop_after_episodes:
-                c.stop_reason = f"return >= {tc.stop_threshold} for {c.episode_streak} episodes in a row"
+                c.stop_reason = (f"{tc.stop_metric} >= {tc.stop_threshold} for {c.episode_streak} episodes "
+                                 "in a row")
         if tc.max_episodes is not None and c.episodes >= tc.max_episodes:
             c.stop_reason = c.stop_reason or f"reached train.max_episodes = {tc.max_episodes}"
         if tc.checkpoint_every_episodes and c.episodes % tc.checkpoint_every_episodes == 0:
@@ -399,7 +412,10 @@ class Trainer:
             try:
                 snapshot.restore(self.envs, env_arrays, env_meta)
                 obs, prev_done = loop_arrays["obs"].copy(), loop_arrays["prev_done"].copy()
-                stats.returns[:], stats.lengths[:] = loop_arrays["ep_returns"], loop_arrays["ep_lengths"]
+                tallies = {k[len("ep."):]: v for k, v in loop_arrays.items() if k.startswith("ep.")}
+                if not tallies:  # a checkpoint from before the score was kept
+                    tallies = {"returns": loop_arrays["ep_returns"], "lengths": loop_arrays["ep_lengths"]}
+                stats.load_state_arrays(tallies)
                 if self.folder is not None:
                     self.folder.load_state_arrays(
                         {k[len("nstep."):]: v for k, v in loop_arrays.items() if k.startswith("nstep.")})
@@ -435,7 +451,9 @@ class Trainer:
                     env_reward = reward
                     done = terminated | truncated
                     valid = ~prev_done  # NEXT_STEP autoreset: that step is a reset, not a transition
-                    if cfg.env.terminal_reward is not None:  # what is learned; the logged returns stay the env's
+                    if cfg.env.reward == "seed2-speed":  # what is learned; the logged returns stay the env's
+                        reward = seed2_speed_reward(next_obs, terminated)
+                    if cfg.env.terminal_reward is not None:
                         reward = np.where(terminated, np.float32(cfg.env.terminal_reward), reward)
                     if self.folder is not None:  # n-step / Monte Carlo: store what the windows close
                         closed = self.folder.push(obs, actions, reward, next_obs, terminated, truncated, valid)
@@ -451,9 +469,10 @@ class Trainer:
                         c.env_steps += int(valid.sum())
                     if values is not None:
                         values.push(q_taken, reward, done, valid, c.episodes)
-                    ended, returns, lengths = stats.update(env_reward, done, valid)
-                    for ret, length in zip(returns, lengths, strict=True):
-                        self._episode_ended(ret, length, eps)
+                    ended = stats.update(env_reward, done, valid, train_reward=reward, next_obs=next_obs,
+                                         terminated=terminated)
+                    for row in ended.rows():
+                        self._episode_ended(row, eps)
                     prev_done, obs = done, next_obs
                     self._obs, self._prev_done = obs, prev_done
 
@@ -465,7 +484,8 @@ class Trainer:
                         while c.next_eval_at <= c.env_steps:
                             c.next_eval_at += tc.eval_every
                         mean = self.evaluate()
-                        self.progress.message(f"eval at step {c.env_steps}: mean return {mean:.1f}")
+                        scored = f", score {c.last_eval_score:.2f}" if stats.mountaincar else ""
+                        self.progress.message(f"eval at step {c.env_steps}: mean return {mean:.1f}{scored}")
                     if self._due_checkpoint:
                         self._due_checkpoint = False
                         self.save("running")

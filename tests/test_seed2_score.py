@@ -1,0 +1,124 @@
+"""Study 002's MountainCar: the speed-shaped reward and the score, against values computed by hand."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from dqnlab.config import ConfigError, EnvConfig, load_config
+from dqnlab.envs.stats import FLAG_BONUS, SPEED_SCALE, EpisodeStats, seed2_speed_reward
+from dqnlab.train.evaluate import Evaluator
+from dqnlab.train.log import read_csv
+from dqnlab.train.loop import run
+
+
+def pump(obs: np.ndarray) -> np.ndarray:
+    """Push the way the car moves: reaches the flag in about 120 steps."""
+    return np.where(obs[:, 1] >= 0, 2, 0)
+
+
+def scripted_episode(seed: int, policy) -> tuple[list[float], bool, float]:
+    """By hand, one env: the speed term of every step, whether the flag was reached, the highest position."""
+    env = gym.make("MountainCar-v0")
+    obs, _ = env.reset(seed=seed)
+    speeds, top = [], -np.inf
+    while True:
+        obs, _, terminated, truncated, _ = env.step(int(policy(obs[None])[0]))
+        speeds.append(SPEED_SCALE * abs(float(obs[1])))
+        top = max(top, float(obs[0]))
+        if terminated or truncated:
+            return speeds, bool(terminated), top
+
+
+@pytest.mark.parametrize("policy, flag", [(pump, True), (lambda obs: np.ones(len(obs), dtype=int), False)])
+def test_reward_and_score_by_hand(policy, flag):
+    speeds, reached, top = scripted_episode(3, policy)
+    assert reached is flag  # pumping reaches the flag; doing nothing does not, and the episode runs 200 steps
+    expected_score = float(np.mean(speeds)) + (FLAG_BONUS if flag else 0.0)
+    env = gym.make("MountainCar-v0")
+    obs, _ = env.reset(seed=3)
+    stats = EpisodeStats(1, "MountainCar-v0")
+    shaped = []
+    while True:
+        obs, reward, terminated, truncated, _ = env.step(int(policy(obs[None])[0]))
+        r = seed2_speed_reward(obs[None], np.array([terminated]))
+        shaped.append(float(r[0]))
+        ended = stats.update(np.array([reward]), np.array([terminated or truncated]), np.array([True]),
+                             train_reward=r, next_obs=obs[None], terminated=np.array([terminated]))
+        if terminated or truncated:
+            break
+    # 200 |v| on every step, and 10 more on the step that reaches the flag
+    assert shaped[:-1] == pytest.approx(speeds[:-1], rel=1e-6)
+    assert shaped[-1] == pytest.approx(speeds[-1] + (FLAG_BONUS if flag else 0.0), rel=1e-6)
+    row = ended.rows()[0]
+    assert row["return"] == -len(speeds)  # the environment's own reward: -1 a step
+    assert row["train_return"] == pytest.approx(sum(shaped), rel=1e-6)
+    assert row["score"] == pytest.approx(expected_score, rel=1e-6)
+    assert row["max_position"] == pytest.approx(top)
+    if flag:
+        assert 10 < row["score"] < 10 + 6  # "around 6 at most" of speed, plus the flag
+
+
+def test_evaluator_reports_score_beside_return():
+    evaluator = Evaluator(EnvConfig(id="MountainCar-v0"), episodes=4)
+    try:
+        result = evaluator.run(pump, seed=100)
+    finally:
+        evaluator.close()
+    for i in range(4):  # copy i starts from seed 100 + i
+        speeds, reached, _ = scripted_episode(100 + i, pump)
+        assert result.returns[i] == -len(speeds) and reached
+        assert result.scores[i] == pytest.approx(np.mean(speeds) + FLAG_BONUS, rel=1e-6)
+    d = result.as_dict()
+    assert d["mean_score"] == pytest.approx(np.mean(result.scores)) and d["mean_return"] < 0
+
+
+def test_score_is_the_return_elsewhere():
+    evaluator = Evaluator(EnvConfig(id="CartPole-v1"), episodes=3)
+    try:
+        result = evaluator.run(lambda obs: np.zeros(len(obs), dtype=int), seed=5)
+    finally:
+        evaluator.close()
+    assert result.scores == result.returns
+
+
+def test_shaped_run_keeps_reward_and_score_apart(tmp_path):
+    cfg = load_config("cartpole", ["env.id=MountainCar-v0", "env.num_envs=2", "env.reward=seed2-speed",
+                                   "train.total_steps=1000", "train.learning_starts=200", "train.eval_every=0",
+                                   "train.eval_episodes=2", "train.stop_threshold=null", "train.stop_after_evals=null"])
+    s = run(cfg, tmp_path / "run", progress=False).summary
+    rows = read_csv(tmp_path / "run" / "metrics.csv")
+    assert len(rows) >= 4
+    for r in rows:
+        length, ret, train, score = int(r["length"]), float(r["return"]), float(r["train_return"]), float(r["score"])
+        flag = ret > -200
+        assert train > 0 > ret  # it learned from speed; the logged return is the game's -1 a step
+        # score = mean speed + 10 on the flag; train_return = summed speed + 10 on the flag
+        assert score == pytest.approx((train - FLAG_BONUS * flag) / length + FLAG_BONUS * flag, rel=1e-4)
+        assert -1.2 <= float(r["max_position"]) <= 0.6
+    evals = read_csv(tmp_path / "run" / "evals.csv")
+    assert float(evals[-1]["score_mean"]) == pytest.approx(s["final_eval_score"], rel=1e-5)
+    assert float(evals[-1]["mean"]) == pytest.approx(s["final_eval_mean"]) and s["final_eval_mean"] < 0
+
+
+def test_seed2_speed_is_only_for_mountaincar():
+    with pytest.raises(ConfigError, match=r"env.reward = 'seed2-speed'.*'CartPole-v1'"):
+        load_config("cartpole", ["env.reward=seed2-speed"])
+    with pytest.raises(ConfigError, match=r"env.reward = 'speed': Input should be 'env' or 'seed2-speed'"):
+        load_config("cartpole", ["env.reward=speed"])
+
+
+@pytest.mark.parametrize("metric", ["score", "return"])
+def test_stop_metric(tmp_path, metric):
+    """On MountainCar the score is >= 0 (speed) and the return < 0 (-1 a step): a threshold of 0 held for two
+    episodes stops a score-judged run after two episodes, and never a return-judged one."""
+    cfg = load_config("cartpole", ["env.id=MountainCar-v0", "env.num_envs=1", f"train.stop_metric={metric}",
+                                   "train.stop_threshold=0", "train.stop_after_episodes=2", "train.total_steps=800",
+                                   "train.eval_every=0", "train.stop_after_evals=null"])
+    s = run(cfg, tmp_path / "run", progress=False).summary
+    assert s["stop_metric"] == metric
+    if metric == "score":
+        assert s["episodes"] == 2 and s["stop_reason"] == "score >= 0.0 for 2 episodes in a row"
+    else:
+        assert s["episodes"] == 4 and s["stop_reason"] == "reached train.total_steps = 800"
