@@ -18,9 +18,10 @@ from dqnlab.errors import RunStopped
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
-    help="dqnlab: train, evaluate and resume deep Q-learning agents. Run `dqnlab COMMAND --help` for details.",
+    help="dqnlab: train, evaluate, resume and compare deep Q-learning agents. Run `dqnlab COMMAND --help` for "
+    "details.",
 )
-out = Console()
+out = Console(soft_wrap=True)
 err = Console(stderr=True)
 
 SetOpt = Annotated[
@@ -61,12 +62,15 @@ def train(
     set_: SetOpt = None,
     overwrite: Annotated[bool, typer.Option(help="replace an existing run folder")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress line")] = False,
+    tensorboard: Annotated[bool, typer.Option(help="also write TensorBoard event files (run folder's tb/)")]
+    = False,
 ) -> None:
     """Train an agent from a preset or a YAML config, into a run folder."""
     from dqnlab.config import load_config
     from dqnlab.train.loop import run
 
-    result = _training(lambda: run(load_config(config, set_ or [], seed), out_dir, progress=not quiet,
+    overrides = [*(set_ or []), *(["train.tensorboard=true"] if tensorboard else [])]
+    result = _training(lambda: run(load_config(config, overrides, seed), out_dir, progress=not quiet,
                                    overwrite=overwrite))
     _print_summary(result.run_dir, result.summary)
 
@@ -112,6 +116,92 @@ def eval_(
         + (f"  score {d['mean_score']:.2f}" if d["scores"] != d["returns"] else ""),
         highlight=False, soft_wrap=True,
     )
+
+
+@app.command()
+def compare(
+    grid: Annotated[str, typer.Argument(help="a grid file (YAML) or a shipped grid: seed0, seed2, classic")],
+    backend: Annotated[str, typer.Option(help="where trials run: local (a process pool) or ray")] = "local",
+    workers: Annotated[int | None, typer.Option(min=1, help="trials at once (default: the CPU count)")] = None,
+    address: Annotated[str | None, typer.Option(help="ray: the cluster to join (default: start a local Ray)")]
+    = None,
+    out_dir: Annotated[Path | None, typer.Option("--out", help="grid folder (default runs/<grid name>)")] = None,
+    overwrite: Annotated[bool, typer.Option(help="discard this grid folder's results and start afresh")] = False,
+    report: Annotated[bool, typer.Option(help="write report.html with the table and plots at the end")] = True,
+) -> None:
+    """Run a grid of trials in parallel; finished trials are kept, so running it again does only what is left.
+    Writes table.md, table.csv, trials.csv and report.html in the grid folder."""
+    from dqnlab.experiments import load_grid
+    from dqnlab.experiments.backends import make_backend
+    from dqnlab.experiments.runner import run_grid
+
+    try:
+        spec = load_grid(grid)
+        pool = make_backend(backend, workers, address)
+    except _user_errors() as e:
+        _fail(str(e))
+    total = len(spec.trials)
+    seen = {"n": 0}
+
+    def on_event(kind, trial, record):
+        if kind == "start":
+            return
+        if kind in ("finished", "skipped", "failed"):
+            seen["n"] += 1
+        where = f"[{seen['n']}/{total}] {escape(trial.id)}"
+        if kind == "finished":
+            s = record["summary"]
+            score = s.get("final_eval_score")
+            out.print(f"{where}: finished in {record['wall_s']:.1f} s, final score "
+                      f"{'-' if score is None else format(score, '.2f')}, {s['episodes']} episodes, "
+                      f"{s['env_steps']} env steps", highlight=False)
+        elif kind == "skipped":
+            out.print(f"{where}: finished before, kept", highlight=False)
+        elif kind == "retry":
+            out.print(f"{where}: [yellow]failed, retrying once[/]: {escape(trial.error.splitlines()[0])}",
+                      highlight=False)
+        elif kind == "failed":
+            out.print(f"{where}: [red]failed twice[/]: {escape(trial.error.splitlines()[0])}", highlight=False)
+        elif kind == "interrupted":
+            out.print(f"{where}: interrupted after a checkpoint", highlight=False)
+
+    try:
+        result = run_grid(spec, out_dir, pool, overwrite=overwrite, on_event=on_event)
+    except _user_errors() as e:
+        _fail(str(e))
+    counts = ", ".join(f"{n} {k}" for k, n in sorted(result.counts.items()))
+    out.print(f"[bold]{spec.name}[/]: {counts} in {result.wall_s:.1f} s; {escape(str(result.out_dir / 'table.md'))}",
+              highlight=False)
+    if (result.out_dir / "table.md").exists():
+        sys.stdout.write((result.out_dir / "table.md").read_text())
+        sys.stdout.flush()
+    if report and result.counts.get("finished"):
+        from dqnlab.report.html import write_report
+
+        out.print(f"report: {escape(str(write_report(result.out_dir)))}", highlight=False)
+    if result.interrupted:
+        out.print(f"interrupted: run `dqnlab compare {escape(grid)}"
+                  f"{'' if out_dir is None else ' --out ' + escape(str(out_dir))}` again to finish", highlight=False)
+        raise typer.Exit(130)
+    if result.counts.get("failed"):
+        raise typer.Exit(1)
+
+
+@app.command("report")
+def report_(
+    folder: Annotated[Path, typer.Argument(help="a run folder or a grid folder")],
+    trial_reports: Annotated[bool, typer.Option(help="grid: also a report per trial, linked from the grid's")]
+    = False,
+) -> None:
+    """Write report.html (config, summary, table, every plot; self-contained, opens offline) into a run or grid
+    folder."""
+    from dqnlab.report.html import write_report
+
+    try:
+        path = write_report(folder, trial_reports=trial_reports)
+    except _user_errors() as e:
+        _fail(str(e))
+    out.print(f"report: {escape(str(path))}", highlight=False)
 
 
 @app.command()

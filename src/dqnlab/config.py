@@ -194,6 +194,8 @@ class TrainConfig(_Section):
     )
     record_values: bool = Field(False, description="write values.csv: per step of every training episode, the "
                                 "predicted Q of the action taken and the discounted return that followed (000)")
+    tensorboard: bool = Field(False, description="also write TensorBoard event files under tb/ (needs the "
+                              "tensorboard extra)")
     torch_threads: int = Field(1, ge=1, le=256, description="torch intra-op threads")
     device: Literal["cpu", "cuda", "auto"] = "cpu"
 
@@ -374,18 +376,22 @@ def _maybe_number(text: str) -> Any:
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
     """Apply ``--set`` items in order. ``--set net.name=seed2-b`` replaces the whole net section with that
     named network (fields set beside it, before or after, still apply)."""
+    return apply_pairs(data, [(f"--set {item!r}", *parse_override(item)) for item in overrides])
+
+
+def apply_pairs(data: dict[str, Any], pairs: list[tuple[str, list[str], Any]]) -> dict[str, Any]:
+    """Apply (what to call it in an error, key path, value) overrides in order, as ``apply_overrides``."""
     data = copy.deepcopy(data)
-    parsed = [parse_override(item) for item in overrides]
-    if any(path == ["net", "name"] for path, _ in parsed) and isinstance(data.get("net"), dict):
+    if any(path == ["net", "name"] for _, path, _ in pairs) and isinstance(data.get("net"), dict):
         data["net"] = {}
-    for item, (path, value) in zip(overrides, parsed, strict=True):
+    for item, path, value in pairs:
         node = data
         for part in path[:-1]:
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
-                raise ConfigError(f"--set {item!r}: '{part}' is a value, not a section")
+                raise ConfigError(f"{item}: '{part}' is a value, not a section")
             node = child
-        node[path[-1]] = value
+        node[path[-1]] = copy.deepcopy(value)
     return data
 
 

@@ -176,6 +176,7 @@ class Trainer:
         self._prev_done: np.ndarray | None = None
         self._stats = EpisodeStats(self.num_envs, cfg.env.id)
         self._resume_loop: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
+        self.tb = None  # TensorBoardLog, with train.tensorboard
 
     def _decide_save_replay(self) -> bool:
         """train.save_replay, or by default: yes for vector observations under 1 GiB, no for pixels, saying so."""
@@ -339,9 +340,12 @@ class Trainer:
         mean = result.mean
         c.last_eval_mean, c.last_eval_score, c.last_eval_step = mean, result.score_mean, c.env_steps
         r = np.asarray(result.returns)
-        self.evals_log.write({"step": c.env_steps, "mean": mean, "std": float(r.std()), "min": float(r.min()),
-                              "max": float(r.max()), "episodes": len(r), "train_wall_s": round(c.train_wall_s, 3),
-                              "score_mean": result.score_mean, "score_std": float(np.std(result.scores))})
+        row = {"step": c.env_steps, "mean": mean, "std": float(r.std()), "min": float(r.min()),
+               "max": float(r.max()), "episodes": len(r), "train_wall_s": round(c.train_wall_s, 3),
+               "score_mean": result.score_mean, "score_std": float(np.std(result.scores))}
+        self.evals_log.write(row)
+        if self.tb is not None:
+            self.tb.evaluation(row)
         judged = result.score_mean if cfg.train.stop_metric == "score" else mean  # what "best" and "solved" mean
         if c.best_eval_mean is None or judged > c.best_eval_mean:
             c.best_eval_mean, c.best_eval_step = judged, c.env_steps
@@ -376,9 +380,11 @@ class Trainer:
         c.recent_returns.append(row["return"])
         if len(c.recent_returns) > 200:
             del c.recent_returns[:100]
-        self.metrics_log.write({**row, "episode": c.episodes, "step": c.env_steps, "epsilon": round(eps, 5),
-                                "loss": c.last_loss,
-                                "wall_s": round(c.wall_s + time.perf_counter() - self._t_start, 3)})
+        row = {**row, "episode": c.episodes, "step": c.env_steps, "epsilon": round(eps, 5), "loss": c.last_loss,
+               "wall_s": round(c.wall_s + time.perf_counter() - self._t_start, 3)}
+        self.metrics_log.write(row)
+        if self.tb is not None:
+            self.tb.episode(row)
         if tc.stop_threshold is not None and tc.stop_after_episodes:
             won = row[tc.stop_metric] >= tc.stop_threshold
             c.episode_streak = c.episode_streak + 1 if won else 0
@@ -397,6 +403,10 @@ class Trainer:
         agent, replay, rng = self.agent, self.replay, self.rng
         self.metrics_log = CsvLog(self.run_dir / "metrics.csv", METRICS_COLUMNS)
         self.evals_log = CsvLog(self.run_dir / "evals.csv", EVALS_COLUMNS)
+        if tc.tensorboard:
+            from dqnlab.train.tensorboard import TensorBoardLog
+
+            self.tb = TensorBoardLog(self.run_dir)
         stats = self._stats
         values = ValueRecorder(self.run_dir / "values.csv", self.num_envs, cfg.agent.gamma,
                                skip_in_flight=c.env_steps > 0) if tc.record_values else None
@@ -506,6 +516,8 @@ class Trainer:
         self.progress.close()
         self.metrics_log.close()
         self.evals_log.close()
+        if self.tb is not None:
+            self.tb.close()
         if values is not None:
             values.close()
         self.envs.close()
@@ -574,6 +586,10 @@ def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, pr
         raise ConfigError(f"net: {err}") from None
     if cfg.train.device == "cuda":
         resolve_device("cuda")
+    if cfg.train.tensorboard:
+        from dqnlab.train.tensorboard import require_tensorboard
+
+        require_tensorboard()
     run_dir = Path(out_dir) if out_dir is not None else Path("runs") / cfg.name
     _prepare_folder(run_dir, overwrite)
     trainer = Trainer(cfg, run_dir, progress=progress)

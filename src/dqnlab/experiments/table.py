@@ -1,0 +1,152 @@
+"""The grid's results as tables, read from the grid folder's files (never from live objects).
+
+``trials.csv``: one row per trial. ``table.md`` / ``table.csv``: rows and columns are two axes of the grid (002's
+Table 1: games x networks), each cell pools the other axes (the seeds): mean +- std of the final score, the
+interquartile mean with a 95% bootstrap interval (rliable's practice), the published number beside it, and the
+episodes and env steps the trials took to their stop. A failed trial is never dropped: its cell says how many of its
+trials failed, and the failures are listed below the table with their errors.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from dqnlab.experiments.trial import read_done
+from dqnlab.io import atomic_write_text
+from dqnlab.report.stats import summarize
+
+TRIAL_COLUMNS = ["id", "status", "final_score", "final_return", "episodes", "env_steps", "solved_at_step",
+                 "wall_s", "stop_reason", "error"]
+
+
+def _fmt(x: float | None, digits: int = 2) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.{digits}f}" if abs(x) < 1000 else f"{x:,.0f}"
+
+
+def trial_rows(grid_dir: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """grid.json and, per trial, its state joined with its summary (``done.json``)."""
+    grid = json.loads((grid_dir / "grid.json").read_text())
+    rows = []
+    for t in grid["trials"]:
+        done = read_done(grid_dir / t["run_dir"]) if t["status"] == "finished" else None
+        s = done["summary"] if done else {}
+        rows.append({**t, "final_score": s.get("final_eval_score"), "final_return": s.get("final_eval_mean"),
+                     "episodes": s.get("episodes"), "env_steps": s.get("env_steps"),
+                     "solved_at_step": s.get("solved_at_step"), "wall_s": s.get("wall_s"),
+                     "stop_reason": s.get("stop_reason")})
+    return grid, rows
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def _table_spec(grid_dir: Path, grid: dict[str, Any]) -> dict[str, Any]:
+    import yaml
+
+    from dqnlab.experiments.grid import GridFile
+
+    spec = GridFile.model_validate(yaml.safe_load((grid_dir / "grid.yaml").read_text())).table
+    axes = grid["axes"]
+    rows = spec.rows or axes[0]
+    cols = spec.cols or next((a for a in axes if a not in (rows, "seed")), None)
+    return {"rows": rows, "cols": cols, "metric": spec.metric, "ref": spec.reference,
+            "ref_label": spec.reference_label}
+
+
+def write_tables(grid_dir: str | Path) -> dict[str, Any]:
+    """Write trials.csv, table.csv and table.md into a grid folder; returns the cells (for tests, reports)."""
+    grid_dir = Path(grid_dir)
+    grid, rows = trial_rows(grid_dir)
+    _write_csv(grid_dir / "trials.csv", ["id", *grid["axes"], *TRIAL_COLUMNS[1:]],
+               [[r["id"], *(r["labels"][a] for a in grid["axes"]), r["status"], r["final_score"], r["final_return"],
+                 r["episodes"], r["env_steps"], r["solved_at_step"], r["wall_s"], r["stop_reason"],
+                 (r["error"] or "").split("\n", 1)[0]] for r in rows])
+    spec = _table_spec(grid_dir, grid)
+    key = "final_score" if spec["metric"] == "score" else "final_return"
+    row_labels = list(dict.fromkeys(r["labels"][spec["rows"]] for r in rows))
+    col_labels = list(dict.fromkeys(r["labels"][spec["cols"]] for r in rows)) if spec["cols"] else ["all"]
+    cells: dict[tuple[str, str], dict[str, Any]] = {}
+    for rl in row_labels:
+        for cl in col_labels:
+            group = [r for r in rows if r["labels"][spec["rows"]] == rl
+                     and (spec["cols"] is None or r["labels"][spec["cols"]] == cl)]
+            done = [r for r in group if r["status"] == "finished" and r[key] is not None]
+            cell: dict[str, Any] = {"n": len(group), "finished": len(done),
+                                    "failed": sum(r["status"] == "failed" for r in group),
+                                    "ref": spec["ref"].get(rl, {}).get(cl)}
+            if done:
+                cell.update(summarize([r[key] for r in done]))
+                cell["episodes"] = sum(r["episodes"] for r in done) / len(done)
+                cell["env_steps"] = sum(r["env_steps"] for r in done) / len(done)
+                cell["wall_s"] = sum(r["wall_s"] for r in done) / len(done)
+            cells[(rl, cl)] = cell
+    _write_csv(grid_dir / "table.csv",
+               [spec["rows"], *(f"{cl} {k}" for cl in col_labels for k in
+                                ("mean", "std", "iqm", "ci_low", "ci_high", spec["ref_label"], "episodes",
+                                 "env_steps", "finished", "failed"))],
+               [[rl, *(cells[(rl, cl)].get(k) for cl in col_labels for k in
+                       ("mean", "std", "iqm", "ci_low", "ci_high", "ref", "episodes", "env_steps", "finished",
+                        "failed"))] for rl in row_labels])
+    atomic_write_text(grid_dir / "table.md", _markdown(grid, spec, row_labels, col_labels, cells, rows))
+    return {"spec": spec, "cells": cells, "rows": row_labels, "cols": col_labels}
+
+
+def _cell_text(cell: dict[str, Any], ref_label: str) -> str:
+    if "mean" not in cell:
+        text = "-"
+    else:
+        text = f"{_fmt(cell['mean'])} ± {_fmt(cell['std'])}"
+    if cell["ref"] is not None:
+        text += f" ({ref_label}: {_fmt(cell['ref'])})"
+    missing = cell["n"] - cell["finished"]
+    if cell["failed"]:
+        text += f" **{cell['failed']} of {cell['n']} failed**"
+    elif missing:
+        text += f" ({missing} of {cell['n']} not run yet)"
+    return text
+
+
+def _markdown(grid, spec, row_labels, col_labels, cells, rows) -> str:
+    what = "final score" if spec["metric"] == "score" else "final greedy return"
+    out = [f"# {grid['name']}", ""]
+    if grid.get("description"):
+        out += [grid["description"], ""]
+    refs = f"; {spec['ref_label']}'s published number in brackets" if spec["ref"] else ""
+    out += [f"{what.capitalize()} (mean ± std over the trials of each cell; the final evaluation's mean over its "
+            f"episodes{refs}).", ""]
+    out += ["| " + " | ".join([spec["rows"], *col_labels]) + " |", "|" + "---|" * (len(col_labels) + 1)]
+    for rl in row_labels:
+        out.append("| " + " | ".join([rl, *(_cell_text(cells[(rl, cl)], spec["ref_label"])
+                                            for cl in col_labels)]) + " |")
+    out += ["", "Interquartile mean [95% bootstrap interval], episodes and env steps to the stop (means):", ""]
+    out += ["| " + " | ".join([spec["rows"], *col_labels]) + " |", "|" + "---|" * (len(col_labels) + 1)]
+    for rl in row_labels:
+        parts = []
+        for cl in col_labels:
+            c = cells[(rl, cl)]
+            parts.append("-" if "iqm" not in c else
+                         f"{_fmt(c['iqm'])} [{_fmt(c['ci_low'])}, {_fmt(c['ci_high'])}]; "
+                         f"{c['episodes']:.0f} episodes, {c['env_steps']:,.0f} steps")
+        out.append("| " + " | ".join([rl, *parts]) + " |")
+    failed = [r for r in rows if r["status"] == "failed"]
+    if failed:
+        out += ["", "## Failed trials", ""]
+        out += [f"- `{r['id']}` after {r['attempts']} attempts: {(r['error'] or '').split(chr(10), 1)[0]}"
+                for r in failed]
+    pending = [r for r in rows if r["status"] not in ("finished", "failed")]
+    if pending:
+        out += ["", f"{len(pending)} trial(s) not finished yet ({', '.join(r['id'] for r in pending[:5])}"
+                f"{', ...' if len(pending) > 5 else ''}): run the grid again to finish them."]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,380 @@
+"""PNG figures of run folders, drawn with Matplotlib's Agg canvas (no display, no pyplot, no global state).
+
+Each function takes run folders and an output path, writes one PNG (``seed0``: several) and returns its path.
+Missing files, empty files and missing optional columns give a figure that says "no data" rather than an error.
+
+What each figure shows:
+
+- ``training_curve``: one run's score per training episode (``score``, else ``return``) and its trailing mean over
+  ``window`` episodes.
+- ``group_band`` / ``training_band``: per group of runs (seeds), the mean over runs of each run's trailing mean per
+  episode index, with a min-max (or +-1 std) band across the runs. Runs end at different episodes: each episode
+  index is averaged over the runs that reached it, and the figure marks where that number drops.
+- ``eval_curve``: the greedy evaluations' mean return against env steps, one line per run (and the mean score,
+  dashed on a right-hand axis of its own, where it differs from the return).
+- ``mountaincar``: study 002's two panels: the car's highest position per episode, with the flag at 0.5, and the
+  steps per episode, with the 200-step time limit.
+- ``seed0``: study 000's three figures: episode length per episode; the predicted Q of the action taken against the
+  observed discounted return (from values.csv, with the y = x line); epsilon and the loss over env steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import yaml
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from dqnlab.train.log import read_csv
+
+FLAG_POSITION = 0.5  # MountainCar-v0's goal
+TIME_LIMIT = 200  # MountainCar-v0's episode limit
+MAX_SCATTER_POINTS = 20_000  # values.csv of a long run has millions of rows; a fixed subsample is drawn
+
+Band = Literal["minmax", "std"]
+
+
+# ---------------------------------------------------------------- reading
+
+
+def _column(rows: list[dict[str, str]], name: str) -> np.ndarray:
+    """A CSV column as floats; empty, missing or unreadable cells are NaN."""
+    out = np.full(len(rows), np.nan)
+    for i, row in enumerate(rows):
+        cell = row.get(name)
+        if cell:
+            try:
+                out[i] = float(cell)
+            except ValueError:
+                pass
+    return out
+
+
+def _has_data(values: np.ndarray) -> bool:
+    return bool(values.size) and bool(np.isfinite(values).any())
+
+
+def _score(rows: list[dict[str, str]]) -> tuple[np.ndarray, str]:
+    """The per-episode score where the run logs one, else its return; and which it is."""
+    score = _column(rows, "score")
+    if _has_data(score):
+        return score, "score"
+    return _column(rows, "return"), "return"
+
+
+def metrics(run_dir: Path) -> list[dict[str, str]]:
+    return read_csv(Path(run_dir) / "metrics.csv")
+
+
+def evals(run_dir: Path) -> list[dict[str, str]]:
+    return read_csv(Path(run_dir) / "evals.csv")
+
+
+def has_max_position(run_dir: Path) -> bool:
+    """Whether metrics.csv has any highest-position data (MountainCar runs)."""
+    return _has_data(_column(metrics(run_dir), "max_position"))
+
+
+def trailing_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """Mean of the last ``window`` finite values up to each index (fewer at the start); NaN where none."""
+    if window < 1:
+        raise ValueError(f"window must be >= 1, got {window}")
+    x = np.asarray(values, dtype=np.float64)
+    ok = np.isfinite(x)
+    csum = np.concatenate([[0.0], np.cumsum(np.where(ok, x, 0.0))])
+    ccount = np.concatenate([[0], np.cumsum(ok)])
+    hi = np.arange(1, x.size + 1)
+    lo = np.maximum(hi - window, 0)
+    count = ccount[hi] - ccount[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, (csum[hi] - csum[lo]) / np.maximum(count, 1), np.nan)
+
+
+def run_label(run_dir: Path, others: Sequence[Path] = ()) -> str:
+    """The folder's name, or its last two parts where another run folder has the same name."""
+    run_dir = Path(run_dir)
+    if sum(Path(o).name == run_dir.name for o in others) > 1:
+        return "/".join(run_dir.parts[-2:])
+    return run_dir.name
+
+
+def run_title(run_dir: Path) -> str:
+    """The run's configured name, with its folder's name where the two differ."""
+    run_dir = Path(run_dir)
+    try:
+        config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    except (OSError, yaml.YAMLError):
+        config = None
+    name = str(config.get("name") or "") if isinstance(config, dict) else ""
+    if not name or name == run_dir.name:
+        return run_dir.name
+    return f"{name} ({run_dir.name})"
+
+
+# ---------------------------------------------------------------- drawing
+
+
+def _figure(rows: int = 1, height: float = 4.0, width: float = 8.0) -> tuple[Figure, list[Axes]]:
+    fig = Figure(figsize=(width, height * rows), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = [fig.add_subplot(rows, 1, i + 1) for i in range(rows)]
+    return fig, axes
+
+
+def _no_data(ax: Axes, what: str) -> None:
+    ax.text(0.5, 0.5, f"no data: {what}", ha="center", va="center", transform=ax.transAxes, color="0.4")
+
+
+def _save(fig: Figure, out: Path) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, format="png")
+    return out
+
+
+# ---------------------------------------------------------------- one run
+
+
+def training_curve(run_dir: Path, out: Path, window: int = 20) -> Path:
+    """Score (or return) per training episode, and its trailing mean over ``window`` episodes."""
+    rows = metrics(run_dir)
+    fig, (ax,) = _figure()
+    y, what = _score(rows)
+    if _has_data(y):
+        x = _column(rows, "episode")
+        ax.plot(x, y, color="tab:blue", alpha=0.3, lw=0.8, label=f"{what} per episode")
+        ax.plot(x, trailing_mean(y, window), color="tab:blue", lw=2, label=f"trailing mean of {window}")
+        ax.legend(loc="best")
+    else:
+        _no_data(ax, "metrics.csv has no episodes")
+    ax.set_xlabel("training episode")
+    ax.set_ylabel(what)
+    ax.set_title(f"{run_title(run_dir)}: training {what}")
+    ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
+def eval_curve(run_dirs: Sequence[Path], out: Path, labels: Sequence[str] | None = None,
+               title: str | None = None) -> Path:
+    """Greedy evaluation mean return against env steps, one line per run; the mean score dashed beside it where
+    evals.csv has a ``score_mean`` that differs from ``mean``."""
+    run_dirs = [Path(r) for r in run_dirs]
+    labels = list(labels) if labels is not None else [run_label(r, run_dirs) for r in run_dirs]
+    fig, (ax,) = _figure()
+    colors = [f"C{i % 10}" for i in range(len(run_dirs))]
+    score_ax: Axes | None = None  # the score has a scale of its own (MountainCar: ~1 against -200): right axis
+    drawn = 0
+    for run_dir, label, color in zip(run_dirs, labels, colors, strict=True):
+        rows = evals(run_dir)
+        step, mean = _column(rows, "step"), _column(rows, "mean")
+        if not _has_data(mean):
+            continue
+        drawn += 1
+        ax.plot(step, mean, marker="o", ms=3, color=color, label=f"{label}: mean return")
+        score = _column(rows, "score_mean")
+        both = np.isfinite(score) & np.isfinite(mean)
+        if both.any() and not np.allclose(score[both], mean[both]):
+            score_ax = score_ax or ax.twinx()
+            score_ax.plot(step, score, ls="--", marker="x", ms=3, color=color,
+                          label=f"{label}: mean score (right axis)")
+    if drawn:
+        handles, names = ax.get_legend_handles_labels()
+        if score_ax is not None:
+            more = score_ax.get_legend_handles_labels()
+            handles, names = handles + more[0], names + more[1]
+            score_ax.set_ylabel("greedy evaluation mean score")
+        ax.legend(handles, names, loc="best", fontsize="small" if len(names) > 4 else None)
+    else:
+        _no_data(ax, "no evaluations in evals.csv")
+    ax.set_xlabel("env step")
+    ax.set_ylabel("greedy evaluation mean return")
+    ax.set_title(title or "greedy evaluations")
+    ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
+def mountaincar(run_dir: Path, out: Path) -> Path:
+    """Study 002: the car's highest position per episode (flag at 0.5) and steps per episode (limit 200)."""
+    rows = metrics(run_dir)
+    episode = _column(rows, "episode")
+    fig, (top, bottom) = _figure(rows=2, height=3.2)
+    pos = _column(rows, "max_position")
+    if _has_data(pos):
+        top.plot(episode, pos, color="tab:green", lw=0.9, label="highest position")
+    else:
+        _no_data(top, "metrics.csv has no max_position")
+    top.axhline(FLAG_POSITION, color="tab:red", ls="--", lw=1, label=f"flag ({FLAG_POSITION})")
+    top.set_ylabel("highest car position")
+    top.set_title(f"{run_title(run_dir)}: MountainCar, per training episode")
+    top.legend(loc="lower right")
+    length = _column(rows, "length")
+    if _has_data(length):
+        bottom.plot(episode, length, color="tab:purple", lw=0.9, label="steps")
+    else:
+        _no_data(bottom, "metrics.csv has no episodes")
+    bottom.axhline(TIME_LIMIT, color="tab:red", ls="--", lw=1, label=f"time limit ({TIME_LIMIT})")
+    bottom.set_ylabel("steps per episode")
+    bottom.set_xlabel("training episode")
+    bottom.legend(loc="lower left")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
+def seed0(run_dir: Path, out_dir: Path) -> list[Path]:
+    """Study 000's figures, written into ``out_dir``: ``seed0_length.png`` (episode length per episode),
+    ``seed0_values.png`` (predicted Q of the action taken against the observed discounted return, with y = x;
+    only where values.csv exists) and ``seed0_epsilon_loss.png`` (epsilon and loss over env steps)."""
+    run_dir, out_dir = Path(run_dir), Path(out_dir)
+    rows = metrics(run_dir)
+    name = run_title(run_dir)
+    written = []
+
+    fig, (ax,) = _figure()
+    length = _column(rows, "length")
+    if _has_data(length):
+        ax.plot(_column(rows, "episode"), length, color="tab:blue", lw=0.9)
+    else:
+        _no_data(ax, "metrics.csv has no episodes")
+    ax.set_xlabel("training episode")
+    ax.set_ylabel("episode length (steps)")
+    ax.set_title(f"{name}: episode length")
+    ax.grid(alpha=0.3)
+    written.append(_save(fig, out_dir / "seed0_length.png"))
+
+    values_path = run_dir / "values.csv"
+    if values_path.exists():
+        written.append(_values_scatter(read_csv(values_path), name, out_dir / "seed0_values.png"))
+
+    fig, (top, bottom) = _figure(rows=2, height=3.0)
+    step = _column(rows, "step")
+    eps, loss = _column(rows, "epsilon"), _column(rows, "loss")
+    if _has_data(eps):
+        top.plot(step, eps, color="tab:orange")
+    else:
+        _no_data(top, "no epsilon in metrics.csv")
+    top.set_ylabel("epsilon")
+    top.set_title(f"{name}: exploration and loss (at each episode's end)")
+    if _has_data(loss):
+        bottom.plot(step, loss, color="tab:red", lw=0.9)
+        if np.nanmin(loss) > 0:
+            bottom.set_yscale("log")
+    else:
+        _no_data(bottom, "no loss yet (learning had not started)")
+    bottom.set_ylabel("loss (last gradient step)")
+    bottom.set_xlabel("env step")
+    for a in (top, bottom):
+        a.grid(alpha=0.3)
+    written.append(_save(fig, out_dir / "seed0_epsilon_loss.png"))
+    return written
+
+
+def _values_scatter(rows: list[dict[str, str]], name: str, out: Path) -> Path:
+    fig, (ax,) = _figure(width=6.5, height=6.0)
+    q, g, episode = _column(rows, "q_taken"), _column(rows, "return"), _column(rows, "episode")
+    ok = np.isfinite(q) & np.isfinite(g)
+    q, g, episode = q[ok], g[ok], episode[ok]
+    if q.size:
+        note = ""
+        if q.size > MAX_SCATTER_POINTS:
+            keep = np.sort(np.random.default_rng(0).choice(q.size, MAX_SCATTER_POINTS, replace=False))
+            note = f" ({MAX_SCATTER_POINTS:,} of {q.size:,} steps, drawn at random)"
+            q, g, episode = q[keep], g[keep], episode[keep]
+        points = ax.scatter(g, q, c=episode, cmap="viridis", s=4, alpha=0.5, linewidths=0)
+        fig.colorbar(points, ax=ax, label="training episode")
+        lo, hi = float(min(q.min(), g.min())), float(max(q.max(), g.max()))
+        ax.plot([lo, hi], [lo, hi], color="k", ls="--", lw=1, label="y = x (a perfect prediction)")
+        ax.legend(loc="upper left")
+        ax.set_title(f"{name}: predicted vs observed value{note}", fontsize="medium")
+    else:
+        _no_data(ax, "values.csv has no rows")
+        ax.set_title(f"{name}: predicted vs observed value")
+    ax.set_xlabel("observed discounted return")
+    ax.set_ylabel("predicted Q of the action taken")
+    ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
+# ---------------------------------------------------------------- groups of runs
+
+
+def _band_series(run_dirs: Sequence[Path], window: int) -> tuple[np.ndarray, np.ndarray, str]:
+    """A (runs x episodes) array of trailing means, NaN past each run's end; per-run lengths; score or return."""
+    series, whats = [], set()
+    for run_dir in run_dirs:
+        y, what = _score(metrics(run_dir))
+        if _has_data(y):
+            series.append(trailing_mean(y, window))
+            whats.add(what)
+    if not series:
+        return np.empty((0, 0)), np.empty(0, dtype=int), "return"
+    n = max(s.size for s in series)
+    grid = np.full((len(series), n), np.nan)
+    for i, s in enumerate(series):
+        grid[i, :s.size] = s
+    return grid, np.array([s.size for s in series]), "score" if whats == {"score"} else "return"
+
+
+def group_band(groups: Mapping[str, Sequence[Path]], out: Path, window: int = 20, band: Band = "minmax",
+               title: str | None = None) -> Path:
+    """One line and band per group of runs (seeds) on one axes: at each episode index, the mean over the runs
+    that reached it of their trailing mean over ``window`` episodes, and the min-max (``band="minmax"``) or +-1
+    std (``band="std"``) across those runs. Dotted vertical lines mark where a group's run count drops."""
+    if band not in ("minmax", "std"):
+        raise ValueError(f"band must be 'minmax' or 'std', got {band!r}")
+    fig, (ax,) = _figure()
+    drawn, whats, notes = 0, set(), []
+    for i, (label, run_dirs) in enumerate(groups.items()):
+        color = f"C{i % 10}"
+        grid, lengths, what = _band_series([Path(r) for r in run_dirs], window)
+        if not lengths.size:
+            continue
+        drawn += 1
+        whats.add(what)
+        x = np.arange(1, grid.shape[1] + 1)
+        count = np.isfinite(grid).sum(axis=0)
+        with np.errstate(invalid="ignore"):
+            mean = np.nanmean(grid, axis=0)
+            if band == "minmax":
+                lo, hi = np.nanmin(grid, axis=0), np.nanmax(grid, axis=0)
+            else:
+                sd = np.nanstd(grid, axis=0)
+                lo, hi = mean - sd, mean + sd
+        ax.plot(x, mean, color=color, lw=2, label=f"{label}: mean of {lengths.size} run(s)")
+        if lengths.size > 1:
+            spread = "min-max" if band == "minmax" else "+-1 std"
+            ax.fill_between(x, lo, hi, color=color, alpha=0.2, lw=0, label=f"{label}: {spread} over runs")
+        drops = sorted(set(lengths.tolist()))[:-1]
+        for end in drops:
+            ax.axvline(end + 0.5, color=color, ls=":", lw=1)
+        if drops:
+            left = ", ".join(f"{int(count[e])} after ep {e}" for e in drops)
+            notes.append(f"{label}: {lengths.size} runs to ep {min(lengths)}, then {left}")
+    what = "score" if whats == {"score"} else "return"
+    if drawn:
+        ax.legend(loc="best", fontsize="small" if drawn > 3 else None)
+    else:
+        _no_data(ax, "no run has episodes in metrics.csv")
+    caption = f"trailing mean of {window} episodes; each episode averaged over the runs that reached it"
+    if notes:
+        caption += "\n" + "\n".join(notes[:6]) + ("\n..." if len(notes) > 6 else "")
+    ax.set_title((title + "\n" if title else "") + caption, fontsize="small")
+    ax.set_xlabel("training episode")
+    ax.set_ylabel(what)
+    ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
+def training_band(run_dirs: Sequence[Path], out: Path, label: str, window: int = 20, band: Band = "minmax",
+                  title: str | None = None) -> Path:
+    """``group_band`` for one group: the seeds of one setting."""
+    return group_band({label: run_dirs}, out, window=window, band=band, title=title)
+
+
+__all__ = ["training_curve", "training_band", "group_band", "eval_curve", "mountaincar", "seed0",
+           "trailing_mean", "has_max_position", "FLAG_POSITION", "TIME_LIMIT"]
