@@ -331,3 +331,47 @@ def test_tensorboard_missing_is_a_config_error(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match=r"pip install 'dqnlab\[tensorboard\]'"):
         TensorBoardLog(tmp_path)
     assert not (tmp_path / "tb").exists()
+
+
+def test_training_with_tensorboard_writes_every_episode(tmp_path):
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from dqnlab.train.log import read_csv
+
+    out = tmp_path / "run"
+    run(load_config("cartpole", ["train.total_steps=2000", "train.eval_every=1000", "train.tensorboard=true"]),
+        out, progress=False)
+    acc = EventAccumulator(str(out / "tb"))
+    acc.Reload()
+    metrics, evals = read_csv(out / "metrics.csv"), read_csv(out / "evals.csv")
+    assert [(e.step, e.value) for e in acc.Scalars("episode/return")] == \
+        [(int(r["step"]), float(r["return"])) for r in metrics]
+    assert [e.step for e in acc.Scalars("eval/mean")] == [int(r["step"]) for r in evals]
+
+
+def test_compare_and_report_commands(tmp_path):
+    """The commands a user types: a grid runs, writes its table and report; `dqnlab report` rewrites it, and a
+    folder that is neither a run nor a grid is refused with exit status 2."""
+    import yaml
+
+    grid = tmp_path / "g.yaml"
+    grid.write_text(yaml.safe_dump({
+        "name": "g", "base": "cartpole", "axes": {"net.name": ["seed2-a", "seed2-b"], "seed": [0]},
+        "set": {"train.total_steps": 1500, "train.eval_every": 500, "train.stop_threshold": None,
+                "train.stop_after_evals": None}, "table": {"rows": "net.name"}}))
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "dqnlab", "compare", str(grid), "--out", str(out),
+                           "--workers", "2"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "2 finished" in done.stdout and "| seed2-a |" in done.stdout and (out / "report.html").is_file()
+    html = (out / "report.html").read_text()
+    assert count_img(html) >= 2 and "seed2-a" in html
+    again = subprocess.run([sys.executable, "-m", "dqnlab", "report", str(out), "--trial-reports"],
+                           capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert (out / "trials" / "seed2-a" / "s0" / "report.html").is_file()
+    bad = subprocess.run([sys.executable, "-m", "dqnlab", "report", str(tmp_path)], capture_output=True, text=True)
+    assert bad.returncode == 2 and "error:" in bad.stderr
+    unknown = subprocess.run([sys.executable, "-m", "dqnlab", "compare", "nope"], capture_output=True, text=True)
+    assert unknown.returncode == 2 and "unknown grid 'nope'" in unknown.stderr
