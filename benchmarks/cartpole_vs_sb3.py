@@ -13,14 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
+import _peers as peers  # noqa: E402
 from _results import publish  # noqa: E402
 
 THRESHOLD = 475.0
@@ -37,67 +36,19 @@ SECTION = "## CartPole-v1: dqnlab `cartpole` vs Stable-Baselines3 DQN (zoo hyper
 
 
 def run_dqnlab(seed: int) -> dict:
-    from dqnlab.config import load_config
-    from dqnlab.train.log import read_csv
-    from dqnlab.train.loop import run
-
-    cfg = load_config("cartpole", [f"train.eval_every={EVAL_EVERY}", f"train.eval_episodes={EVAL_EPISODES}"], seed)
-    with tempfile.TemporaryDirectory() as tmp:
-        result = run(cfg, Path(tmp) / "run", progress=False)
-        evals = [(int(r["step"]), float(r["train_wall_s"]), float(r["mean"]))
-                 for r in read_csv(Path(tmp) / "run" / "evals.csv")]
-    s = result.summary
-    return {"evals": evals, "final_eval": s["final_eval_mean"], "env_steps": s["env_steps"],
-            "train_wall_s": s["train_wall_s"], "threads": cfg.train.torch_threads}
+    return peers.run_dqnlab("cartpole", seed, [f"train.eval_every={EVAL_EVERY}",
+                                               f"train.eval_episodes={EVAL_EPISODES}"])
 
 
 def run_sb3(seed: int) -> dict:
-    import gymnasium as gym
-    import torch
-    from stable_baselines3 import DQN
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    from dqnlab.config import EnvConfig
-    from dqnlab.train.evaluate import Evaluator, eval_seed
-
-    evaluator = Evaluator(EnvConfig(id="CartPole-v1"), EVAL_EPISODES)
-
-    class Eval(BaseCallback):
-        def __init__(self):
-            super().__init__()
-            self.evals: list[tuple[int, float, float]] = []
-            self.eval_s = 0.0
-            self.t0 = time.perf_counter()
-
-        def _on_step(self) -> bool:
-            if self.num_timesteps % EVAL_EVERY == 0:
-                t = time.perf_counter()
-                train_s = t - self.t0 - self.eval_s
-                res = evaluator.run(lambda obs: self.model.predict(obs, deterministic=True)[0],
-                                    eval_seed(seed, len(self.evals)))
-                self.eval_s += time.perf_counter() - t
-                self.evals.append((self.num_timesteps, train_s, res.mean))
-            return True
-
-    env = gym.make("CartPole-v1")
-    model = DQN("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **SB3_ZOO)
-    cb = Eval()
-    cb.t0 = time.perf_counter()
-    model.learn(total_timesteps=SB3_STEPS, callback=cb)
-    return {"evals": cb.evals, "final_eval": cb.evals[-1][2], "env_steps": SB3_STEPS,
-            "train_wall_s": time.perf_counter() - cb.t0 - cb.eval_s, "threads": torch.get_num_threads()}
+    return peers.run_sb3("CartPole-v1", seed, SB3_ZOO, SB3_STEPS, EVAL_EVERY, EVAL_EPISODES)
 
 
 def first_solved(evals: list) -> tuple[int | None, float | None]:
-    for step, wall, mean in evals:
-        if mean >= THRESHOLD:
-            return step, wall
-    return None, None
+    return peers.first_solved(evals, THRESHOLD)
 
 
-def _median(values: list) -> float | None:
-    values = [v for v in values if v is not None]
-    return statistics.median(values) if values else None
+_median, _fmt, _ratio, _cpu_count = peers.median, peers.fmt, peers.ratio, peers.cpu_count
 
 
 def main() -> None:
@@ -157,22 +108,6 @@ def _medians(results: dict[str, list[dict]], n: int) -> list[str]:
             f"| median env steps to >= 475 | {_fmt(d[0])} | {_fmt(s[0])} | {_ratio(d[0], s[0])} |",
             f"| median seconds to >= 475 | {_fmt(d[1], 2)} | {_fmt(s[1], 2)} | {_ratio(d[1], s[1])} |",
             f"| seeds ending >= 475 | {ending['dqnlab']}/{n} | {ending['sb3']}/{n} | |", ""]
-
-
-def _fmt(v, nd=0) -> str:
-    if v is None:
-        return "never"
-    return f"{v:.{nd}f}" if nd else f"{v:,.0f}"
-
-
-def _ratio(a, b) -> str:
-    return "-" if a is None or b is None else f"{a / b:.3f}"
-
-
-def _cpu_count() -> int:
-    import os
-
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
 if __name__ == "__main__":

@@ -1,0 +1,107 @@
+"""Shared by the benchmarks that race dqnlab against Stable-Baselines3: one run of each, evaluated the same way
+(the same evaluator, seeds and cadence, the evaluation time left out of the clock), and the helpers to
+summarise them. Each run is meant to be called in a fresh process (see ``run_in_subprocess``)."""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def run_dqnlab(preset: str, seed: int, overrides: list[str]) -> dict:
+    from dqnlab.config import load_config
+    from dqnlab.train.log import read_csv
+    from dqnlab.train.loop import run
+
+    cfg = load_config(preset, overrides, seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        result = run(cfg, Path(tmp) / "run", progress=False)
+        evals = [(int(r["step"]), float(r["train_wall_s"]), float(r["mean"]))
+                 for r in read_csv(Path(tmp) / "run" / "evals.csv")]
+    s = result.summary
+    return {"evals": evals, "final_eval": s["final_eval_mean"], "env_steps": s["env_steps"],
+            "train_wall_s": s["train_wall_s"], "threads": cfg.train.torch_threads}
+
+
+def run_sb3(env_id: str, seed: int, hyper: dict, total_steps: int, eval_every: int, eval_episodes: int,
+            stop_threshold: float | None = None, stop_after: int = 0) -> dict:
+    """SB3's DQN on ``env_id`` with ``hyper``; greedy evaluations by dqnlab's evaluator every ``eval_every``
+    steps. With ``stop_threshold``, it stops as dqnlab's preset does (``stop_after`` evaluations in a row)."""
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from dqnlab.config import EnvConfig
+    from dqnlab.train.evaluate import Evaluator, eval_seed
+
+    evaluator = Evaluator(EnvConfig(id=env_id), eval_episodes)
+
+    class Eval(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.evals: list[tuple[int, float, float]] = []
+            self.eval_s = 0.0
+            self.t0 = time.perf_counter()
+            self.streak = 0
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps % eval_every == 0:
+                t = time.perf_counter()
+                train_s = t - self.t0 - self.eval_s
+                res = evaluator.run(lambda obs: self.model.predict(obs, deterministic=True)[0],
+                                    eval_seed(seed, len(self.evals)))
+                self.eval_s += time.perf_counter() - t
+                self.evals.append((self.num_timesteps, train_s, res.mean))
+                if stop_threshold is not None:
+                    self.streak = self.streak + 1 if res.mean >= stop_threshold else 0
+                    return not (stop_after and self.streak >= stop_after)
+            return True
+
+    env = gym.make(env_id)
+    model = DQN("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **hyper)
+    cb = Eval()
+    cb.t0 = time.perf_counter()
+    model.learn(total_timesteps=total_steps, callback=cb)
+    return {"evals": cb.evals, "final_eval": cb.evals[-1][2], "env_steps": model.num_timesteps,
+            "train_wall_s": time.perf_counter() - cb.t0 - cb.eval_s, "threads": torch.get_num_threads()}
+
+
+def run_in_subprocess(script: str, args: list[str]) -> dict:
+    """Run ``script --one ...`` in a fresh process and read the JSON line it prints last."""
+    proc = subprocess.run([sys.executable, script, *args], capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        sys.exit(f"{' '.join(args)} failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def first_solved(evals: list, threshold: float) -> tuple[int | None, float | None]:
+    for step, wall, mean in evals:
+        if mean >= threshold:
+            return step, wall
+    return None, None
+
+
+def median(values: list) -> float | None:
+    values = [v for v in values if v is not None]
+    return statistics.median(values) if values else None
+
+
+def fmt(v, nd=0) -> str:
+    if v is None:
+        return "never"
+    return f"{v:.{nd}f}" if nd else f"{v:,.0f}"
+
+
+def ratio(a, b) -> str:
+    return "-" if a is None or b is None else f"{a / b:.3f}"
+
+
+def cpu_count() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()

@@ -1,0 +1,102 @@
+"""dqnlab's tuned `mountaincar` and `acrobot` presets against Stable-Baselines3's DQN with the rl-baselines3-zoo
+hyperparameters, side by side in one run.
+
+Both are evaluated the same way: 10 greedy episodes every 2,000 env steps by the same evaluator and seeds, the
+evaluation time left out of the clock. Per seed: env steps and training seconds until an evaluation first reaches
+Gymnasium's solved level (MountainCar-v0 -110, Acrobot-v1 -100), and the final evaluation. SB3 runs its zoo
+budget; dqnlab its preset (which stops once the level holds). Runs alternate (dqnlab s0, SB3 s0, dqnlab s1, ...),
+each in a fresh process. Results go to benchmarks/RESULTS.md.
+
+    EXTRAS=bench ./setup.sh && .venv/bin/python benchmarks/classic_vs_sb3.py [--seeds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+import _peers as peers  # noqa: E402
+from _results import publish  # noqa: E402
+
+EVAL_EVERY = 2_000
+EVAL_EPISODES = 10
+# rl-baselines3-zoo hyperparams/dqn.yml
+GAMES = {
+    "MountainCar-v0": {"preset": "mountaincar", "solved": -110.0, "sb3_steps": 120_000, "sb3": dict(
+        learning_rate=4e-3, batch_size=128, buffer_size=10_000, learning_starts=1_000, gamma=0.98,
+        target_update_interval=600, train_freq=16, gradient_steps=8, exploration_fraction=0.2,
+        exploration_final_eps=0.07, policy_kwargs=dict(net_arch=[256, 256]))},
+    "Acrobot-v1": {"preset": "acrobot", "solved": -100.0, "sb3_steps": 100_000, "sb3": dict(
+        learning_rate=6.3e-4, batch_size=128, buffer_size=50_000, learning_starts=0, gamma=0.99,
+        target_update_interval=250, train_freq=4, gradient_steps=-1, exploration_fraction=0.12,
+        exploration_final_eps=0.1, policy_kwargs=dict(net_arch=[256, 256]))},
+}
+SECTION = "## MountainCar-v0 and Acrobot-v1: dqnlab's tuned presets vs Stable-Baselines3 DQN (zoo hyperparameters)"
+
+
+def one(lib: str, game: str, seed: int) -> dict:
+    g = GAMES[game]
+    if lib == "dqnlab":
+        return peers.run_dqnlab(g["preset"], seed, [f"train.eval_every={EVAL_EVERY}",
+                                                    f"train.eval_episodes={EVAL_EPISODES}"])
+    return peers.run_sb3(game, seed, g["sb3"], g["sb3_steps"], EVAL_EVERY, EVAL_EPISODES)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--games", nargs="+", default=list(GAMES), choices=list(GAMES))
+    ap.add_argument("--one", choices=["dqnlab", "sb3"], help=argparse.SUPPRESS)
+    ap.add_argument("--game", help=argparse.SUPPRESS)
+    ap.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.one:
+        print(json.dumps(one(args.one, args.game, args.seed)))
+        return
+    lines = [SECTION, "",
+             f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
+             f"{peers.cpu_count()} cores; `python benchmarks/classic_vs_sb3.py --seeds {args.seeds}`. Greedy "
+             f"evaluation of {EVAL_EPISODES} episodes every {EVAL_EVERY:,} env steps, same evaluator and seeds "
+             "for both, evaluation time not counted; seconds are training seconds (collecting and learning) "
+             "until the first evaluation at the solved level. SB3 runs its zoo budget, dqnlab its preset.", ""]
+    for game in args.games:
+        g = GAMES[game]
+        results: dict[str, list[dict]] = {"dqnlab": [], "sb3": []}
+        for seed in range(args.seeds):
+            for lib in ("dqnlab", "sb3"):
+                r = peers.run_in_subprocess(__file__, ["--one", lib, "--game", game, "--seed", str(seed)])
+                r["seed"] = seed
+                r["solved_step"], r["solved_s"] = peers.first_solved(r["evals"], g["solved"])
+                results[lib].append(r)
+                print(f"{game} {lib:7s} seed {seed}: first >= {g['solved']:.0f} at step {r['solved_step']} "
+                      f"({r['solved_s'] and round(r['solved_s'], 2)} s), final eval {r['final_eval']:.1f}, "
+                      f"{r['env_steps']} steps in {r['train_wall_s']:.1f} s", flush=True)
+        lines += [f"### {game} (solved: {g['solved']:.0f}; dqnlab preset `{g['preset']}`)", "",
+                  f"| library | seed | env steps to >= {g['solved']:.0f} | seconds to it | final eval | "
+                  "env steps run | train seconds |", "|---|---|---|---|---|---|---|"]
+        for lib, rs in results.items():
+            for r in rs:
+                lines.append(f"| {lib} | {r['seed']} | {peers.fmt(r['solved_step'])} | "
+                             f"{peers.fmt(r['solved_s'], 2)} | {r['final_eval']:.1f} | {r['env_steps']} | "
+                             f"{r['train_wall_s']:.1f} |")
+        med = {lib: (peers.median([r["solved_step"] for r in rs]), peers.median([r["solved_s"] for r in rs]),
+                     peers.median([r["final_eval"] for r in rs])) for lib, rs in results.items()}
+        d, s = med["dqnlab"], med["sb3"]
+        lines += ["", "| | dqnlab | SB3 | dqnlab / SB3 |", "|---|---|---|---|",
+                  f"| median env steps to solved | {peers.fmt(d[0])} | {peers.fmt(s[0])} | "
+                  f"{peers.ratio(d[0], s[0])} |",
+                  f"| median seconds to solved | {peers.fmt(d[1], 2)} | {peers.fmt(s[1], 2)} | "
+                  f"{peers.ratio(d[1], s[1])} |",
+                  f"| median final eval | {d[2]:.1f} | {s[2]:.1f} | |",
+                  f"| seeds solved | {sum(r['solved_step'] is not None for r in results['dqnlab'])}/{args.seeds} | "
+                  f"{sum(r['solved_step'] is not None for r in results['sb3'])}/{args.seeds} | |", ""]
+    publish(SECTION, "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
