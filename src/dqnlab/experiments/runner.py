@@ -113,7 +113,7 @@ def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None,
     from dqnlab.experiments.trial import FAILED, run_trial
 
     t0 = time.perf_counter()
-    out = Path(out_dir) if out_dir is not None else Path("runs") / grid.name
+    out = (Path(out_dir) if out_dir is not None else Path("runs") / grid.name).absolute()  # workers may be elsewhere
     backend = backend or LocalBackend()
     states = prepare(grid, out, overwrite)
     by_id = {t.id: t for t in grid.trials}

@@ -124,6 +124,33 @@ def _csv_table(path: Path) -> str | None:
     return _table(header, [[_text_cell(c) for c in r + [""] * (width - len(r))] for r in body])
 
 
+def _markdown_body(text: str) -> str:
+    """table.md as HTML: its pipe tables as tables, its other lines as paragraphs (headings left to the page,
+    ``**bold**`` and backticks shown plainly)."""
+    out: list[str] = []
+    block: list[list[str]] = []
+
+    def flush() -> None:
+        if block:
+            header, *body = block
+            out.append(_table(header, [[_text_cell(c) for c in r] for r in body]))
+            block.clear()
+
+    for line in text.splitlines():
+        line = line.strip()
+        if line.startswith("|"):
+            cells = [c.strip().replace("**", "") for c in line.strip("|").split("|")]
+            if not all(set(c) <= set("-: ") for c in cells):
+                block.append(cells)
+            continue
+        flush()
+        if line and not line.startswith("# "):
+            tag = "h3" if line.startswith("## ") else "p"
+            out.append(f"<{tag}>{escape(line.lstrip('#- ').replace('**', '').replace('`', ''))}</{tag}>")
+    flush()
+    return "\n".join(out)
+
+
 def _text_cell(text: str) -> str:
     try:
         float(text)
@@ -229,12 +256,14 @@ def _grid_body(grid_dir: Path, tmp: Path, window: int, trial_reports: bool) -> t
 
     parts.append("<h2>Results</h2>")
     table = _csv_table(grid_dir / "table.csv")
-    if table is not None:
+    if (grid_dir / "table.md").exists():
+        parts.append(_markdown_body((grid_dir / "table.md").read_text()))
+        if table is not None:
+            parts.append(f"<details><summary>every number (table.csv)</summary>{table}</details>")
+    elif table is not None:
         parts.append(table)
-    elif (grid_dir / "table.md").exists():
-        parts.append(f"<pre>{escape((grid_dir / 'table.md').read_text())}</pre>")
     else:
-        parts.append('<p class="note">no table.csv yet</p>')
+        parts.append('<p class="note">no table yet</p>')
 
     failures = [t for t in trials if t.get("status") in FAILED_STATUSES]
     if failures:
