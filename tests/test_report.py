@@ -228,9 +228,10 @@ def test_run_report_mountaincar_recording_and_escaping(tmp_path):
     (mc / "recording.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42")
     html = write_report(mc).read_text()
     assert "&lt;script&gt;alert(1)&lt;/script&gt; &amp; co" in html and "<script>alert" not in html
-    assert "MountainCar (study 002)" in html and "study 000" not in html
+    assert "MountainCar (study 002)" in html and "study 000" in html and "train.record_values=true adds" in html
     assert 'src="data:image/gif;base64,' in html and '<video controls muted loop src="data:video/mp4;base64,' in html
-    assert count_img(html) == 4  # training, evaluations, MountainCar, the GIF
+    # training, evaluations, MountainCar, 000's length and epsilon/loss (no values.csv: no scatter), the GIF
+    assert count_img(html) == 6
 
 
 def test_report_of_a_folder_that_is_neither(tmp_path):

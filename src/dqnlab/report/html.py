@@ -198,7 +198,7 @@ def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
         parts.append(_figure(plots.mountaincar(run_dir, tmp / "mountaincar.png"),
                              "highest car position per episode (flag at 0.5) and steps per episode (limit 200)"))
 
-    if (run_dir / "values.csv").exists():
+    if plots.metrics(run_dir):  # study 000's plots for any run; the value scatter where values.csv exists
         captions = {
             "seed0_length.png": "episode length per training episode",
             "seed0_values.png": "predicted Q of the action taken against the observed discounted return; "
@@ -206,7 +206,9 @@ def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
             "seed0_epsilon_loss.png": "epsilon and the loss at each episode's end, over env steps",
         }
         pngs = plots.seed0(run_dir, tmp / "seed0")
-        parts.append("<h2>Values and exploration (study 000)</h2>")
+        if not (run_dir / "values.csv").exists():
+            captions["seed0_length.png"] += " (train.record_values=true adds the predicted Q against the return)"
+        parts.append("<h2>Episode lengths, values and exploration (study 000)</h2>")
         parts.append(f'<div class="figures">{"".join(_figure(p, captions[p.name]) for p in pngs)}</div>')
 
     gif, mp4 = run_dir / "recording.gif", run_dir / "recording.mp4"
