@@ -38,6 +38,7 @@ def trial_rows(grid_dir: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         done = read_done(grid_dir / t["run_dir"]) if t["status"] == "finished" else None
         s = done["summary"] if done else {}
         rows.append({**t, "final_score": s.get("final_eval_score"), "final_return": s.get("final_eval_mean"),
+                     "final_min": s.get("final_eval_min"),
                      "episodes": s.get("episodes"), "env_steps": s.get("env_steps"),
                      "solved_at_step": s.get("solved_at_step"), "wall_s": s.get("wall_s"),
                      "stop_reason": s.get("stop_reason")})
@@ -91,6 +92,10 @@ def write_tables(grid_dir: str | Path) -> dict[str, Any]:
                 cell["episodes"] = sum(r["episodes"] for r in done) / len(done)
                 cell["env_steps"] = sum(r["env_steps"] for r in done) / len(done)
                 cell["wall_s"] = sum(r["wall_s"] for r in done) / len(done)
+                returns = summarize([r["final_return"] for r in done])
+                cell["return_mean"], cell["return_std"] = returns["mean"], returns["std"]
+                worst = [r["final_min"] for r in done if r["final_min"] is not None]
+                cell["return_worst"] = min(worst) if worst else None
             cells[(rl, cl)] = cell
     _write_csv(grid_dir / "table.csv",
                [spec["rows"], *(f"{cl} {k}" for cl in col_labels for k in
@@ -140,6 +145,17 @@ def _markdown(grid, spec, row_labels, col_labels, cells, rows) -> str:
                          f"{_fmt(c['iqm'])} [{_fmt(c['ci_low'])}, {_fmt(c['ci_high'])}]; "
                          f"{c['episodes']:.0f} episodes, {c['env_steps']:,.0f} steps")
         out.append("| " + " | ".join([rl, *parts]) + " |")
+    if spec["metric"] == "score" and any(r["final_score"] != r["final_return"] for r in rows):
+        out += ["", "Final greedy return (the environment's own reward; mean ± std; the worst evaluation episode "
+                "of any trial in brackets):", ""]
+        out += ["| " + " | ".join([spec["rows"], *col_labels]) + " |", "|" + "---|" * (len(col_labels) + 1)]
+        for rl in row_labels:
+            parts = []
+            for cl in col_labels:
+                c = cells[(rl, cl)]
+                parts.append("-" if "return_mean" not in c else
+                             f"{_fmt(c['return_mean'])} ± {_fmt(c['return_std'])} (worst {_fmt(c['return_worst'])})")
+            out.append("| " + " | ".join([rl, *parts]) + " |")
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
         out += ["", "## Failed trials", ""]

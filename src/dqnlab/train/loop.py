@@ -65,6 +65,7 @@ class Counters:
     best_eval_step: int | None = None
     last_eval_mean: float | None = None
     last_eval_score: float | None = None
+    last_eval_min: float | None = None  # the worst episode of the last evaluation
     last_eval_step: int | None = None
     solved_at_step: int | None = None
     solved_at_train_s: float | None = None
@@ -313,6 +314,7 @@ class Trainer:
             "steps_per_s": round(c.env_steps / c.train_wall_s, 1) if c.train_wall_s > 0 else None,
             "final_eval_mean": c.last_eval_mean,
             "final_eval_score": c.last_eval_score,
+            "final_eval_min": c.last_eval_min,
             "final_eval_step": c.last_eval_step,
             "best_eval_mean": c.best_eval_mean,
             "best_eval_step": c.best_eval_step,
@@ -338,8 +340,9 @@ class Trainer:
         c = self.c
         c.evals += 1
         mean = result.mean
-        c.last_eval_mean, c.last_eval_score, c.last_eval_step = mean, result.score_mean, c.env_steps
         r = np.asarray(result.returns)
+        c.last_eval_mean, c.last_eval_score, c.last_eval_step = mean, result.score_mean, c.env_steps
+        c.last_eval_min = float(r.min())
         row = {"step": c.env_steps, "mean": mean, "std": float(r.std()), "min": float(r.min()),
                "max": float(r.max()), "episodes": len(r), "train_wall_s": round(c.train_wall_s, 3),
                "score_mean": result.score_mean, "score_std": float(np.std(result.scores))}
