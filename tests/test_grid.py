@@ -236,3 +236,13 @@ def test_local_and_ray_backends_give_identical_results(tmp_path):
             assert a == b and a, (t.id, name)
     assert write_tables(local)["cells"].keys() == write_tables(remote)["cells"].keys()
     assert (local / "table.csv").read_text() == (remote / "table.csv").read_text()
+
+
+def test_grid_json_records_each_invocation(tmp_path):
+    g = load_grid(grid_file(tmp_path, axes={"seed": [0]}))
+    out = tmp_path / "out"
+    run_grid(g, out, LocalBackend(1))
+    run_grid(g, out, LocalBackend(1))
+    runs = json.loads((out / "grid.json").read_text())["runs"]
+    assert [(r["backend"], r["workers"], r["trials_run"]) for r in runs] == [("local", 1, 1), ("local", 1, 0)]
+    assert runs[0]["wall_s"] > runs[1]["wall_s"] >= 0

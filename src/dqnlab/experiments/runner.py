@@ -3,7 +3,8 @@
 The grid folder::
 
     grid.yaml      the grid file as given
-    grid.json      every trial: id, labels, run folder, status (finished / failed / interrupted / pending), error
+    grid.json      every trial: id, labels, run folder, status (finished / failed / interrupted / pending), error;
+                   and every invocation ("runs"): when, backend, workers, trials run, wall seconds
     trials/<id>/   an ordinary run folder per trial, with done.json once it has finished (failed.json if not)
     trials.csv     one row per trial: labels, status, final score and return, episodes, env steps, wall time
     table.md       the results laid out as the grid's table (002's Table 1), with published numbers beside
@@ -14,6 +15,7 @@ Reports read these files (DESIGN convention 11): ``dqnlab report DIR`` works on 
 
 from __future__ import annotations
 
+import json
 import shutil
 import time
 from collections.abc import Callable
@@ -96,10 +98,19 @@ def prepare(grid: Grid, out_dir: Path, overwrite: bool) -> list[TrialState]:
     return states
 
 
-def write_state(grid: Grid, out_dir: Path, states: list[TrialState]) -> None:
+def write_state(grid: Grid, out_dir: Path, states: list[TrialState], runs: list[dict[str, Any]]) -> None:
     atomic_write_json(out_dir / "grid.json", {
         "name": grid.name, "description": grid.description, "source": grid.source, "axes": grid.axes,
-        "rows": grid.table.rows, "cols": grid.table.cols, "trials": [s.as_json() for s in states]})
+        "rows": grid.table.rows, "cols": grid.table.cols, "runs": runs, "trials": [s.as_json() for s in states]})
+
+
+def _previous_runs(out_dir: Path) -> list[dict[str, Any]]:
+    """The invocations recorded so far (when, which backend, how many workers, how long, how many trials)."""
+    try:
+        runs = json.loads((out_dir / "grid.json").read_text()).get("runs", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    return runs if isinstance(runs, list) else []
 
 
 def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None, *, overwrite: bool = False,
@@ -116,12 +127,16 @@ def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None,
     out = (Path(out_dir) if out_dir is not None else Path("runs") / grid.name).absolute()  # workers may be elsewhere
     backend = backend or LocalBackend()
     states = prepare(grid, out, overwrite)
+    runs = _previous_runs(out)
+    this_run = {"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "backend": getattr(backend, "name", "?"),
+                "workers": getattr(backend, "workers", None), "trials_run": 0, "wall_s": None}
+    runs.append(this_run)
     by_id = {t.id: t for t in grid.trials}
     notify = on_event or (lambda kind, trial, record: None)
     for s in states:
         if s.skipped:
             notify("skipped", s, None)
-    write_state(grid, out, states)
+    write_state(grid, out, states, runs)
     todo = [s for s in states if s.status != "finished"]
     while todo and not backend.stop_requested:
         specs = []
@@ -133,6 +148,7 @@ def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None,
         retry = []
         for index, outcome in backend.map(run_trial, specs):
             s = todo[index]
+            this_run["trials_run"] += 1
             if outcome.ok and outcome.value["status"] == "finished":
                 s.status, s.error = "finished", None
                 notify("finished", s, outcome.value)
@@ -149,12 +165,13 @@ def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None,
                 run_dir.mkdir(parents=True, exist_ok=True)
                 atomic_write_json(run_dir / FAILED, {"id": s.id, "error": s.error, "attempts": s.attempts})
                 notify("failed", s, None)
-            write_state(grid, out, states)
+            write_state(grid, out, states, runs)
         todo = retry
     for s in states:
         if s.status == "retrying":  # stopped before the retry ran
             s.status = "interrupted"
-    write_state(grid, out, states)
+    this_run["wall_s"] = round(time.perf_counter() - t0, 3)
+    write_state(grid, out, states, runs)
     write_tables(out)
     counts: dict[str, int] = {}
     for s in states:
