@@ -20,7 +20,7 @@ import base64
 import csv
 import io
 import json
-import tempfile
+import re
 from html import escape
 from pathlib import Path
 from typing import Any
@@ -33,6 +33,7 @@ from dqnlab.io import atomic_write_text
 from dqnlab.report import plots
 
 REPORT_NAME = "report.html"
+PLOTS_DIR = "plots"
 FAILED_STATUSES = ("failed", "interrupted")
 
 CSS = """
@@ -301,8 +302,9 @@ def _grid_body(grid_dir: Path, tmp: Path, window: int, trial_reports: bool) -> t
             continue
         band_groups[label] = dirs
         seeds = [", ".join(f"{a}={t['labels'].get(a)}" for a in pooled) or str(t.get("id")) for t, _ in done]
-        band = plots.training_band(dirs, tmp / f"band_{i}.png", label=label, window=window, title=label)
-        ev = plots.eval_curve(dirs, tmp / f"evals_{i}.png", labels=seeds, title=f"{label}: greedy evaluations")
+        slug = re.sub(r"[^A-Za-z0-9._-]+", "_", label).strip("_") or str(i)
+        band = plots.training_band(dirs, tmp / f"training_{slug}.png", label=label, window=window, title=label)
+        ev = plots.eval_curve(dirs, tmp / f"evals_{slug}.png", labels=seeds, title=f"{label}: greedy evaluations")
         band_caption = f"{label}: mean over trials of the trailing mean ({window} episodes), min-max band over trials"
         ev_caption = f"{label}: greedy evaluation mean against env steps, one line per trial"
         parts.append(f'<div class="figures">{_figure(band, band_caption)}{_figure(ev, ev_caption)}</div>')
@@ -336,15 +338,15 @@ def write_report(path: str | Path, *, window: int = 20, trial_reports: bool = Fa
     """Write ``report.html`` into ``path``, a grid folder (``grid.json``) or a run folder (``config.yaml``), and
     return its path. ``trial_reports``: for a grid, write each trial's own report first, so the grid links them."""
     folder = Path(path)
-    with tempfile.TemporaryDirectory(prefix="dqnlab-report-") as tmp:
-        if (folder / "grid.json").exists():
-            title, body = _grid_body(folder, Path(tmp), window, trial_reports)
-        elif (folder / "config.yaml").exists():
-            title, body = _run_body(folder, Path(tmp), window)
-        else:
-            raise RunFolderError(f"{folder} is neither a run folder (no config.yaml) nor a grid folder (no grid.json)")
-        out = folder / REPORT_NAME
-        atomic_write_text(out, _page(title, body))
+    plots_dir = folder / PLOTS_DIR  # the PNGs stay beside the page, for papers and slides; the page embeds them
+    if (folder / "grid.json").exists():
+        title, body = _grid_body(folder, plots_dir, window, trial_reports)
+    elif (folder / "config.yaml").exists():
+        title, body = _run_body(folder, plots_dir, window)
+    else:
+        raise RunFolderError(f"{folder} is neither a run folder (no config.yaml) nor a grid folder (no grid.json)")
+    out = folder / REPORT_NAME
+    atomic_write_text(out, _page(title, body))
     return out
 
 

@@ -1,0 +1,78 @@
+"""The shipped grids, run and tabled: `seed2` (study 002's protocol) and `classic` (dqnlab's tuned presets), each
+beside 002's Table 1, with the grid's wall time; with --speedup, the grid is run three times from scratch (the
+local pool with 1 worker, with 2, and Ray with 2) to measure what parallel trials buy on this machine.
+
+    .venv/bin/python benchmarks/grids.py seed2 [--workers 2] [--out DIR]
+    .venv/bin/python benchmarks/grids.py classic --speedup
+
+An --out folder that already holds the grid's finished trials is tabled as it is (its recorded invocations give
+the wall time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+import _peers as peers  # noqa: E402
+from _results import publish  # noqa: E402
+
+from dqnlab.experiments import load_grid  # noqa: E402
+from dqnlab.experiments.backends import make_backend  # noqa: E402
+from dqnlab.experiments.runner import run_grid  # noqa: E402
+
+
+def run(name: str, out: Path, backend: str, workers: int) -> float:
+    t0 = time.perf_counter()
+    result = run_grid(load_grid(name), out, make_backend(backend, workers),
+                      on_event=lambda kind, trial, rec: print(f"  {kind}: {trial.id}", flush=True))
+    if result.counts.get("finished", 0) != len(result.trials):
+        print(f"warning: {result.counts}", flush=True)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("grid", choices=["seed2", "classic", "seed0"])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", type=Path, help="grid folder (default: a temporary one)")
+    ap.add_argument("--speedup", action="store_true", help="also 1 worker and Ray, each from scratch")
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix=f"dqnlab-{args.grid}-"))
+    out = args.out or tmp / f"local{args.workers}"
+    run(args.grid, out, "local", args.workers)
+    grid = json.loads((out / "grid.json").read_text())
+    runs = grid.get("runs", [])
+    wall = sum(r["wall_s"] or 0 for r in runs)
+    how = "; ".join(f"{r['backend']} x{r['workers']}: {r['trials_run']} trials in {r['wall_s']:.0f} s"
+                    for r in runs if r.get("trials_run"))
+    lines = [f"## Grid `{args.grid}`", "",
+             f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
+             f"{peers.cpu_count()} cores; `python benchmarks/grids.py {args.grid}"
+             f"{' --speedup' if args.speedup else ''}`. {len(grid['trials'])} trials; wall time {wall:.0f} s "
+             f"({how}).", ""]
+    md = (out / "table.md").read_text().split("\n", 2)[2]  # without its title
+    lines += [md.strip(), ""]
+    if args.speedup:
+        walls = {"local, 2 workers": wall}
+        walls["local, 1 worker"] = run(args.grid, tmp / "local1", "local", 1)
+        walls["ray, 2 workers"] = run(args.grid, tmp / "ray2", "ray", 2)
+        base = walls["local, 1 worker"]
+        lines += ["Wall time of the whole grid, each from scratch in the same session:", "",
+                  "| backend | wall s | speed-up over 1 worker |", "|---|---|---|"]
+        lines += [f"| {k} | {v:.1f} | {base / v:.2f}x |" for k, v in walls.items()]
+        same = (tmp / "local1" / "table.csv").read_text() == (out / "table.csv").read_text() == \
+            (tmp / "ray2" / "table.csv").read_text()
+        lines += ["", f"The three tables are {'identical' if same else 'NOT identical'} (same seeds, one torch "
+                  "thread per trial).", ""]
+    publish(f"## Grid `{args.grid}`", "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
