@@ -90,7 +90,7 @@ def test_bad_grids_name_the_trial_and_field(tmp_path, spec, message):
 
 def test_unknown_grid_names_the_shipped_ones():
     with pytest.raises(ConfigError, match=r"unknown grid 'nope': give a YAML file, or one of the shipped grids: "
-                                          r".*seed0, seed2"):
+                                          r"classic, seed0, seed2"):
         load_grid("nope")
 
 
@@ -246,3 +246,17 @@ def test_grid_json_records_each_invocation(tmp_path):
     runs = json.loads((out / "grid.json").read_text())["runs"]
     assert [(r["backend"], r["workers"], r["trials_run"]) for r in runs] == [("local", 1, 1), ("local", 1, 0)]
     assert runs[0]["wall_s"] > runs[1]["wall_s"] >= 0
+
+
+def test_where_rules_set_per_cell_overrides(tmp_path):
+    g = load_grid(grid_file(tmp_path, axes={"net.name": ["seed2-a", "seed2-b"], "seed": [0, 1]}, where=[
+        {"match": {"net.name": "seed2-a"}, "set": {"agent.lr": 0.01}},
+        {"match": {"net.name": "seed2-b", "seed": 1}, "set": {"agent.lr": 0.02, "train.total_steps": 999}}]))
+    lr = {t.id: (t.config.agent.lr, t.config.train.total_steps) for t in g.trials}
+    assert lr == {"seed2-a/s0": (0.01, 1200), "seed2-a/s1": (0.01, 1200), "seed2-b/s0": (0.0023, 1200),
+                  "seed2-b/s1": (0.02, 999)}
+    with pytest.raises(ConfigError, match=r"where\[0\] matches no trial .*labels are: net.name: seed2-a, seed2-b"):
+        load_grid(grid_file(tmp_path, axes={"net.name": ["seed2-a", "seed2-b"]},
+                            where=[{"match": {"net.name": "seed2-z"}, "set": {}}]))
+    with pytest.raises(ConfigError, match=r"where\[0\].match: 'game' is not an axis"):
+        load_grid(grid_file(tmp_path, axes={"seed": [0]}, where=[{"match": {"game": "x"}, "set": {}}]))

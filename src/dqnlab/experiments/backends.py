@@ -47,10 +47,6 @@ def _child(fn: Callable[[Any], Any], item: Any, conn) -> None:
         conn.close()
 
 
-def _first_line(error: str) -> str:
-    return error.split("\n", 1)[0]
-
-
 class LocalBackend:
     name = "local"
 
@@ -132,10 +128,15 @@ class RayBackend:
         ray = self.ray
         started = False
         if not ray.is_initialized():
-            if self.address:
-                ray.init(address=self.address, log_to_driver=False)
-            else:
-                ray.init(num_cpus=self.workers or os.cpu_count(), include_dashboard=False, log_to_driver=False)
+            try:
+                if self.address:
+                    ray.init(address=self.address, log_to_driver=False)
+                else:
+                    ray.init(num_cpus=self.workers or os.cpu_count(), include_dashboard=False,
+                             log_to_driver=False)
+            except (ConnectionError, RuntimeError, ValueError) as err:
+                where = f"the Ray cluster at --address {self.address}" if self.address else "a local Ray"
+                raise ConfigError(f"--backend ray: could not start or reach {where}: {err}") from None
             started = True
         try:
             task = ray.remote(num_cpus=1, max_retries=0)(fn)  # retries are the grid's, the same for every backend

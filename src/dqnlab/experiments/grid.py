@@ -13,6 +13,9 @@ A grid file (YAML)::
         MountainCar-v0: {preset: seed2-mountaincar}
       net.name: [seed2-a, seed2-b]  # a field and its values; the label is the value
       seed: [0, 1, 2]               # seeds are labelled s0, s1, ...
+    where:                          # optional: overrides for the trials whose labels match (per-cell settings)
+      - match: {game: MountainCar-v0, net.name: seed2-a}
+        set: {agent.lr: 0.002}
     table:                          # optional: how `table.md` / `table.csv` lay the results out
       rows: game
       cols: net.name
@@ -56,6 +59,14 @@ class TableSpec(BaseModel):
         default_factory=dict, description="published numbers by row label, then column label")
 
 
+class WhereRule(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    match: dict[str, str | int | float | bool] = Field(
+        description="axis -> label (or value); the rule applies to the trials with all of them")
+    set: dict[str, Any] = Field(description="overrides for those trials, applied after the axes'")
+
+
 class GridFile(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -65,12 +76,17 @@ class GridFile(BaseModel):
     set: dict[str, Any] = Field(default_factory=dict, description="overrides for every trial")
     axes: dict[str, list[Any] | dict[str, dict[str, Any]]] = Field(
         description="axis name -> list of values (the name is a config field) or label -> overrides")
+    where: list[WhereRule] = Field(default_factory=list, description="per-cell overrides")
     table: TableSpec = Field(default_factory=TableSpec)
 
     @model_validator(mode="after")
     def _table_axes_exist(self) -> GridFile:
         if not self.axes:
             raise ValueError("axes: a grid needs at least one axis")
+        for i, rule in enumerate(self.where):
+            for axis in rule.match:
+                if axis not in self.axes:
+                    raise ValueError(f"where[{i}].match: {axis!r} is not an axis; axes are {', '.join(self.axes)}")
         for side in ("rows", "cols"):
             name = getattr(self.table, side)
             if name is not None and name not in self.axes:
@@ -145,6 +161,11 @@ def _label(value: Any, axis: str) -> str:
     return _LABEL_OK.sub("_", text.replace("/", "_")) or "_"
 
 
+def _matches(rule: WhereRule, labels: dict[str, str]) -> bool:
+    """Whether a trial's labels are all the rule's (a seed may be given as 3 or as its label s3)."""
+    return all(labels.get(axis) in (str(value), _label(value, axis)) for axis, value in rule.match.items())
+
+
 def _axis_cells(name: str, values: list[Any] | dict[str, dict[str, Any]]) -> list[tuple[str, dict[str, Any]]]:
     """(label, overrides) for each value of an axis."""
     if isinstance(values, dict):
@@ -177,6 +198,7 @@ def load_grid(source: str | Path) -> Grid:
     per_axis = [_axis_cells(name, spec.axes[name]) for name in axes]
     trials: list[Trial] = []
     seen: dict[str, str] = {}
+    matched: set[int] = set()
     for combo in itertools.product(*per_axis):
         labels = {name: label for name, (label, _) in zip(axes, combo, strict=True)}
         trial_id = "/".join(labels.values())
@@ -187,7 +209,16 @@ def load_grid(source: str | Path) -> Grid:
         overrides: dict[str, Any] = dict(spec.set)
         for _, over in combo:
             overrides.update(over)
+        for i, rule in enumerate(spec.where):
+            if _matches(rule, labels):
+                overrides.update(rule.set)
+                matched.add(i)
         trials.append(Trial(trial_id, labels, _trial_config(spec, trial_id, overrides, where)))
+    unused = [i for i in range(len(spec.where)) if i not in matched]
+    if unused:
+        raise ConfigError(f"{where}: where[{unused[0]}] matches no trial ({spec.where[unused[0]].match}); the "
+                          "labels are: " + "; ".join(f"{a}: {', '.join(dict.fromkeys(lab for lab, _ in cells))}"
+                                                     for a, cells in zip(axes, per_axis, strict=True)))
     return Grid(spec.name, spec.description, axes, trials, spec.table, where, text)
 
 
