@@ -33,3 +33,19 @@ VARIANTS = {
 def test_each_variant_learns_cartpole_with_the_presets_settings(tmp_path, variant):
     result = run(load_config("cartpole", VARIANTS[variant], seed=0), tmp_path / variant, progress=False)
     assert result.summary["final_eval_mean"] >= 475, result.summary
+
+
+# The tuned presets of the classic grid, at seed 0: each reaches Gymnasium's solved level and stops on it.
+SOLVED = {"mountaincar": (-110, 60_000), "acrobot": (-100, 30_000), "lunarlander": (200, 300_000)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", list(SOLVED))
+def test_tuned_preset_reaches_gymnasiums_solved_level(tmp_path, preset):
+    level, within = SOLVED[preset]
+    result = run(load_config(preset, seed=0), tmp_path / preset, progress=False)
+    s = result.summary
+    assert s["solved_at_step"] is not None and s["solved_at_step"] <= within, s
+    assert s["final_eval_mean"] >= level, s
+    if preset == "mountaincar":  # the flag in every evaluation episode
+        assert s["final_eval_min"] > -200, s
