@@ -374,5 +374,8 @@ def test_compare_and_report_commands(tmp_path):
     assert (out / "trials" / "seed2-a" / "s0" / "report.html").is_file()
     bad = subprocess.run([sys.executable, "-m", "dqnlab", "report", str(tmp_path)], capture_output=True, text=True)
     assert bad.returncode == 2 and "error:" in bad.stderr
+    listed = subprocess.run([sys.executable, "-m", "dqnlab", "compare", str(grid), "--out", str(out), "--list"],
+                            capture_output=True, text=True)
+    assert listed.returncode == 0 and "seed2-a/s0" in listed.stdout and "finished" in listed.stdout
     unknown = subprocess.run([sys.executable, "-m", "dqnlab", "compare", "nope"], capture_output=True, text=True)
     assert unknown.returncode == 2 and "unknown grid 'nope'" in unknown.stderr

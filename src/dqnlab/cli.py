@@ -128,6 +128,7 @@ def compare(
     out_dir: Annotated[Path | None, typer.Option("--out", help="grid folder (default runs/<grid name>)")] = None,
     overwrite: Annotated[bool, typer.Option(help="discard this grid folder's results and start afresh")] = False,
     report: Annotated[bool, typer.Option(help="write report.html with the table and plots at the end")] = True,
+    list_: Annotated[bool, typer.Option("--list", help="list the trials and their state; run nothing")] = False,
 ) -> None:
     """Run a grid of trials in parallel; finished trials are kept, so running it again does only what is left.
     Writes table.md, table.csv, trials.csv and report.html in the grid folder."""
@@ -140,6 +141,16 @@ def compare(
         pool = make_backend(backend, workers, address)
     except _user_errors() as e:
         _fail(str(e))
+    if list_:
+        from dqnlab.experiments.trial import read_done
+
+        folder = out_dir if out_dir is not None else Path("runs") / spec.name
+        for t in spec.trials:
+            state = "finished" if read_done(folder / t.folder) else (
+                "started" if (folder / t.folder / "config.yaml").exists() else "pending")
+            typer.echo(f"{t.id:<48} {state:<9} {t.config.env.id} {t.config.net.name}")
+        typer.echo(f"{len(spec.trials)} trials; grid folder {folder}")
+        return
     total = len(spec.trials)
     seen = {"n": 0}
 
