@@ -128,37 +128,29 @@ def _markdown(grid, spec, row_labels, col_labels, cells, rows) -> str:
     out = [f"# {grid['name']}", ""]
     if grid.get("description"):
         out += [grid["description"], ""]
-    refs = f"; {spec['ref_label']}'s published number in brackets" if spec["ref"] else ""
-    out += [f"{what.capitalize()} (mean ± std over the trials of each cell; the final evaluation's mean over its "
-            f"episodes{refs}).", ""]
-    out += ["| " + " | ".join([spec["rows"], *col_labels]) + " |", "|" + "---|" * (len(col_labels) + 1)]
-    for rl in row_labels:
-        out.append("| " + " | ".join([rl, *(_cell_text(cells[(rl, cl)], spec["ref_label"])
-                                            for cl in col_labels)]) + " |")
-    out += ["", "Interquartile mean [95% bootstrap interval], episodes and env steps to the stop (means):", ""]
-    out += ["| " + " | ".join([spec["rows"], *col_labels]) + " |", "|" + "---|" * (len(col_labels) + 1)]
-    for rl in row_labels:
-        parts = []
-        for cl in col_labels:
-            c = cells[(rl, cl)]
-            parts.append("-" if "iqm" not in c else
-                         f"{_fmt(c['iqm'])} [{_fmt(c['ci_low'])}, {_fmt(c['ci_high'])}]; "
-                         f"{c['episodes']:.0f} episodes, {c['env_steps']:,.0f} steps")
-        out.append("| " + " | ".join([rl, *parts]) + " |")
-    if spec["metric"] == "score" and any(r["final_score"] != r["final_return"] for r in rows):
-        out += ["", "Final greedy return (the environment's own reward; mean ± std; the worst evaluation episode "
-                "of any trial in brackets):", ""]
-        out += ["| " + " | ".join([spec["rows"], *col_labels]) + " |", "|" + "---|" * (len(col_labels) + 1)]
+
+    def table(caption: str, key: str, text) -> None:
+        """A rows x columns table of ``text(cell)`` for the cells that have ``key``."""
+        out.extend([caption, "", "| " + " | ".join([spec["rows"], *col_labels]) + " |",
+                    "|" + "---|" * (len(col_labels) + 1)])
         for rl in row_labels:
-            parts = []
-            for cl in col_labels:
-                c = cells[(rl, cl)]
-                parts.append("-" if "return_mean" not in c else
-                             f"{_fmt(c['return_mean'])} ± {_fmt(c['return_std'])} (worst {_fmt(c['return_worst'])})")
-            out.append("| " + " | ".join([rl, *parts]) + " |")
+            texts = [text(cells[(rl, cl)]) if key in cells[(rl, cl)] or key == "n" else "-" for cl in col_labels]
+            out.append("| " + " | ".join([rl, *texts]) + " |")
+        out.append("")
+
+    refs = f"; {spec['ref_label']}'s published number in brackets" if spec["ref"] else ""
+    table(f"{what.capitalize()} (mean ± std over the trials of each cell; the final evaluation's mean over its "
+          f"episodes{refs}).", "n", lambda c: _cell_text(c, spec["ref_label"]))
+    table("Interquartile mean [95% bootstrap interval], episodes and env steps to the stop (means):", "iqm",
+          lambda c: f"{_fmt(c['iqm'])} [{_fmt(c['ci_low'])}, {_fmt(c['ci_high'])}]; "
+                    f"{c['episodes']:.0f} episodes, {c['env_steps']:,.0f} steps")
+    if spec["metric"] == "score" and any(r["final_score"] != r["final_return"] for r in rows):
+        table("Final greedy return (the environment's own reward; mean ± std; the worst evaluation episode of any "
+              "trial in brackets):", "return_mean",
+              lambda c: f"{_fmt(c['return_mean'])} ± {_fmt(c['return_std'])} (worst {_fmt(c['return_worst'])})")
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
-        out += ["", "## Failed trials", ""]
+        out += ["## Failed trials", ""]
         out += [f"- `{r['id']}` after {r['attempts']} attempts: {(r['error'] or '').split(chr(10), 1)[0]}"
                 for r in failed]
     pending = [r for r in rows if r["status"] not in ("finished", "failed")]
