@@ -7,6 +7,15 @@ axes:
     Acrobot-v1: {preset: acrobot}
   net.name: [seed2-a, seed2-b, seed2-c]
   seed: [0, 1, 2]
+# Per-cell settings where study 002's small networks need other ones than the presets' (tuned on 128-128 /
+# 64-64 nets); found on seed 0 (see benchmarks/RESULTS.md, "Grid classic"), the grid itself checks all 3 seeds.
+where:
+  - match: {game: MountainCar-v0, net.name: seed2-a}   # a quicker target (every 100 gradient steps): the one
+    set: {agent.target_update_interval: 100}          # setting that found the flag with 24 units on seed 0
+  - match: {game: MountainCar-v0, net.name: seed2-b}   # MSE: 002's score 14.4 on seed 0 against Huber's 1.4
+    set: {agent.loss: mse}
+  - match: {game: Acrobot-v1, net.name: seed2-b}       # lr 1e-3: 2e-3 collapses the 24-24 net to -500
+    set: {agent.lr: 0.001}
 table:
   rows: game
   cols: net.name
