@@ -1,0 +1,62 @@
+"""Env steps per second of dqnlab/QWOP-v0 (state and 84x84 pixel observations) against Gymnasium's
+BipedalWalker-v3 (no rendering and rgb_array frames), random actions, resets included. The issue's goal: QWOP
+from the state at least as fast as BipedalWalker without rendering, QWOP's 84x84 pixels at least 10x faster
+than BipedalWalker's rgb_array. Prints a table; writes nothing.
+
+    .venv/bin/python benchmarks/qwop_speed.py [--steps 5000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import dqnlab.envs  # noqa: F401 - registers dqnlab/QWOP-v0
+
+
+def steps_per_second(env: gym.Env, steps: int, render: bool = False, seed: int = 0) -> float:
+    """Random actions for ``steps`` steps (resetting at episode ends), best of 3 runs."""
+    rng = np.random.default_rng(seed)
+    env.action_space.seed(seed)
+    best = 0.0
+    for _ in range(3):
+        env.reset(seed=seed)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            if render:
+                env.render()
+            if term or trunc:
+                env.reset(seed=int(rng.integers(2**31)))
+        best = max(best, steps / (time.perf_counter() - t0))
+    env.close()
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=5000)
+    args = parser.parse_args()
+    n = args.steps
+    rows = [
+        ("dqnlab/QWOP-v0 state", steps_per_second(gym.make("dqnlab/QWOP-v0"), n)),
+        ("dqnlab/QWOP-v0 pixels 84x84 grey", steps_per_second(gym.make("dqnlab/QWOP-v0", obs_type="pixels"), n)),
+        ("dqnlab/QWOP-v0 pixels 84x84 crop", steps_per_second(
+            gym.make("dqnlab/QWOP-v0", obs_type="pixels", pixel_view="crop"), n)),
+        ("BipedalWalker-v3 render_mode=None", steps_per_second(gym.make("BipedalWalker-v3"), n)),
+        ("BipedalWalker-v3 rgb_array (600x400)", steps_per_second(
+            gym.make("BipedalWalker-v3", render_mode="rgb_array"), max(200, n // 10), render=True)),
+    ]
+    print(f"{'env':40s} {'steps/s':>10s}")
+    for name, sps in rows:
+        print(f"{name:40s} {sps:10.0f}")
+    q_state, q_pix, bw, bw_rgb = rows[0][1], rows[1][1], rows[3][1], rows[4][1]
+    print(f"QWOP state / BipedalWalker no render: {q_state / bw:.2f}x (goal >= 1)")
+    print(f"QWOP 84x84 pixels / BipedalWalker rgb_array: {q_pix / bw_rgb:.1f}x (goal >= 10)")
+
+
+if __name__ == "__main__":
+    main()
