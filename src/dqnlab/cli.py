@@ -216,6 +216,28 @@ def report_(
 
 
 @app.command()
+def play(
+    game: Annotated[str, typer.Argument(help="what to play: qwop")],
+    seed: Annotated[int | None, typer.Option(help="the episode seed")] = None,
+    fps: Annotated[float, typer.Option(min=1.0, help="frames a second (12.5: real time)")] = 12.5,
+) -> None:
+    """Play an environment yourself: `dqnlab play qwop` runs the QWOP runner with the Q, W, O, P keys (R restarts,
+    Esc quits), in a pygame window."""
+    if game != "qwop":
+        _fail(f"game = {game!r}: allowed is 'qwop'")
+    try:
+        from dqnlab.play import play_qwop
+    except ImportError as e:
+        _fail(f"dqnlab play needs pygame and Box2D: pip install 'dqnlab[box2d]' ({e})")
+    try:
+        log = play_qwop(seed=seed, fps=fps)
+    except ImportError as e:
+        _fail(f"dqnlab play needs pygame and Box2D: pip install 'dqnlab[box2d]' ({e})")
+    best = max((a["distance"] for a in log.attempts), default=0.0)
+    out.print(f"{len(log.attempts)} attempts, best {best:.1f} m", highlight=False)
+
+
+@app.command()
 def presets() -> None:
     """List the shipped presets, one line each."""
     from dqnlab.config import load_config, preset_names
