@@ -58,9 +58,13 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     assert 1500 <= s["env_steps"] < 1500 + n and s["status"] == "finished" and s["solved_at_step"] is None
     metrics = read_csv(d / "metrics.csv")
     assert list(metrics[0]) == ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score",
-                                "train_return", "max_position"]
-    # CartPole: no shaping, so the score and the trained-on return are the return; no car position
-    assert all(r["score"] == r["return"] == r["train_return"] and r["max_position"] == "" for r in metrics)
+                                "train_return", "max_position", "variability", "top_action", "distance", "fell",
+                                "finished"]
+    # CartPole: no shaping, so the score and the trained-on return are the return; no car position, no QWOP info
+    assert all(r["score"] == r["return"] == r["train_return"] and r["max_position"] == r["distance"] == ""
+               for r in metrics)
+    # the most common action's share of the episode (study 001's variability): two actions, so at least half
+    assert all(0.5 <= float(r["variability"]) <= 1.0 and r["top_action"] in ("0", "1") for r in metrics)
     assert [int(r["episode"]) for r in metrics] == list(range(1, len(metrics) + 1))
     assert sum(int(r["length"]) for r in metrics) <= s["env_steps"]
     evals = read_csv(d / "evals.csv")

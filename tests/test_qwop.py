@@ -191,3 +191,22 @@ def test_bad_options_are_rejected():
                    {"pixel_size": 4}):
         with pytest.raises(ValueError):
             make(**kwargs)
+
+
+def test_training_records_001s_per_episode_columns(tmp_path):
+    """A QWOP run's metrics.csv: actions executed (length), variability, the most common action, and the env's
+    distance / fell / finished at each episode's end; variability is checked against the counts by hand."""
+    from dqnlab.config import load_config
+    from dqnlab.train.log import read_csv
+    from dqnlab.train.loop import run
+
+    cfg = load_config("cartpole", ["env.id=dqnlab/QWOP-v0", "env.num_envs=2", "train.total_steps=600",
+                                   "train.eval_every=0", "train.stop_threshold=null", "train.stop_after_evals=null",
+                                   "train.learning_starts=100", "train.record_values=true"])
+    run(cfg, tmp_path / "run", progress=False)
+    rows = read_csv(tmp_path / "run" / "metrics.csv")
+    assert rows
+    for r in rows:
+        length, var, top = int(r["length"]), float(r["variability"]), int(r["top_action"])
+        assert 0 <= top < 16 and 1 / 16 <= var <= 1.0 and round(var * length) >= 1
+        assert r["fell"] in ("True", "False") and r["finished"] == "False" and -5 < float(r["distance"]) < 100

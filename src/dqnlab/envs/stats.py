@@ -40,21 +40,35 @@ class Ended:
     train_returns: np.ndarray
     scores: np.ndarray
     max_positions: np.ndarray | None  # MountainCar: the highest car position of the episode (002's figures)
+    variability: np.ndarray | None = None  # count of the most common action / actions (001's Figure 11)
+    top_actions: np.ndarray | None = None  # the most common action's index (QWOP: 001's letter, A = 0)
+    infos: dict[str, np.ndarray] | None = None  # the env's own end-of-episode info (QWOP: distance, fell...)
 
     def rows(self) -> list[dict[str, float | int | None]]:
-        mp = self.max_positions
-        return [{"return": float(self.returns[i]), "length": int(self.lengths[i]),
-                 "train_return": float(self.train_returns[i]), "score": float(self.scores[i]),
-                 "max_position": None if mp is None else float(mp[i])} for i in range(len(self.index))]
+        mp, var, top = self.max_positions, self.variability, self.top_actions
+        rows = []
+        for i in range(len(self.index)):
+            row = {"return": float(self.returns[i]), "length": int(self.lengths[i]),
+                   "train_return": float(self.train_returns[i]), "score": float(self.scores[i]),
+                   "max_position": None if mp is None else float(mp[i]),
+                   "variability": None if var is None else round(float(var[i]), 4),
+                   "top_action": None if top is None else int(top[i])}
+            for key, values in (self.infos or {}).items():
+                row[key] = values[i].item() if hasattr(values[i], "item") else values[i]
+            rows.append(row)
+        return rows
 
 
 class EpisodeStats:
     """Running tallies of each copy's current episode; ``update`` hands back the episodes that ended."""
 
-    ARRAYS = ("returns", "lengths", "train_returns", "speed_sums", "max_positions")
+    ARRAYS = ("returns", "lengths", "train_returns", "speed_sums", "max_positions", "action_counts")
+    INFO_KEYS = ("distance", "fell", "finished")  # recorded at an episode's end where the env reports them
 
-    def __init__(self, num_envs: int, env_id: str = ""):
+    def __init__(self, num_envs: int, env_id: str = "", n_actions: int = 0):
         self.mountaincar = env_id in SCORED_ENVS
+        self.action_counts = np.zeros((num_envs, max(n_actions, 1)), dtype=np.int64)
+        self.count_actions = n_actions > 0
         self.returns = np.zeros(num_envs, dtype=np.float64)
         self.lengths = np.zeros(num_envs, dtype=np.int64)
         self.train_returns = np.zeros(num_envs, dtype=np.float64)
@@ -63,13 +77,18 @@ class EpisodeStats:
 
     def update(self, reward: np.ndarray, done: np.ndarray, valid: np.ndarray, *,
                train_reward: np.ndarray | None = None, next_obs: np.ndarray | None = None,
-               terminated: np.ndarray | None = None) -> Ended:
+               terminated: np.ndarray | None = None, actions: np.ndarray | None = None,
+               infos: dict | None = None) -> Ended:
         """Add one vector step. ``valid`` is False for the reset step of NEXT_STEP autoreset, which belongs to no
         episode. ``train_reward``: the reward learned from, where it differs from ``reward``; ``next_obs`` and
-        ``terminated`` are needed for MountainCar's score."""
+        ``terminated`` are needed for MountainCar's score; ``actions`` for the action counts (when counting);
+        ``infos``: the vector env's info, whose INFO_KEYS are kept for the episodes that ended."""
         self.returns += np.where(valid, reward, 0.0)
         self.train_returns += np.where(valid, reward if train_reward is None else train_reward, 0.0)
         self.lengths += valid
+        if self.count_actions and actions is not None:
+            rows = np.flatnonzero(valid)
+            np.add.at(self.action_counts, (rows, np.asarray(actions)[rows]), 1)
         if self.mountaincar:
             self.speed_sums += np.where(valid, SPEED_SCALE * np.abs(next_obs[:, 1]), 0.0)
             self.max_positions = np.where(valid, np.maximum(self.max_positions, next_obs[:, 0]), self.max_positions)
@@ -83,6 +102,13 @@ class EpisodeStats:
         else:
             scores, max_pos = returns.copy(), None
         out = Ended(ended, returns, lengths, self.train_returns[ended].copy(), scores, max_pos)
+        if self.count_actions:
+            counts = self.action_counts[ended]
+            out.variability = counts.max(axis=1) / np.maximum(lengths, 1)
+            out.top_actions = counts.argmax(axis=1)
+        if infos:
+            out.infos = {k: np.asarray(infos[k])[ended] for k in self.INFO_KEYS
+                         if k in infos and np.asarray(infos.get(f"_{k}", np.ones(len(done), bool)))[ended].all()}
         self._clear(ended)
         return out
 
@@ -92,6 +118,7 @@ class EpisodeStats:
         self.train_returns[index] = 0.0
         self.speed_sums[index] = 0.0
         self.max_positions[index] = -np.inf
+        self.action_counts[index] = 0
 
     def reset(self) -> None:
         self._clear(slice(None))

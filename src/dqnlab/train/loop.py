@@ -5,7 +5,9 @@ config, and everything it learns lands in the run folder:
 
     config.yaml    the resolved config
     metrics.csv    a row per training episode: episode, step, return, length, epsilon, loss, wall_s, score,
-                   train_return (the reward learned from, when shaped), max_position (MountainCar)
+                   train_return (the reward learned from, when shaped), max_position (MountainCar),
+                   variability (count of the most common action / length: 001), top_action (its index),
+                   distance, fell, finished (where the env's info has them: QWOP)
     evals.csv      a row per greedy evaluation: step, mean, std, min, max, episodes, train_wall_s, score_mean,
                    score_std (return and score kept apart; see dqnlab.envs.stats)
     summary.json   env_steps, wall_s, steps_per_s, final_eval_mean, final_eval_score, best_eval_mean,
@@ -175,7 +177,7 @@ class Trainer:
         self.save_replay = self._decide_save_replay()
         self._obs: np.ndarray | None = None  # the loop's state between steps, for checkpoints
         self._prev_done: np.ndarray | None = None
-        self._stats = EpisodeStats(self.num_envs, cfg.env.id)
+        self._stats = EpisodeStats(self.num_envs, cfg.env.id, self.n_actions)
         self._resume_loop: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self.tb = None  # TensorBoardLog, with train.tensorboard
 
@@ -458,7 +460,7 @@ class Trainer:
                     else:
                         actions, q_taken = agent.act_with_values(obs, eps, rng)
                     try:
-                        next_obs, reward, terminated, truncated, _ = self.envs.step(actions)
+                        next_obs, reward, terminated, truncated, infos = self.envs.step(actions)
                     except Exception as err:  # noqa: BLE001 - any error of the user's environment
                         raise self._environment_fault("step()", err) from err
                     env_reward = reward
@@ -483,7 +485,7 @@ class Trainer:
                     if values is not None:
                         values.push(q_taken, reward, done, valid, c.episodes)
                     ended = stats.update(env_reward, done, valid, train_reward=reward, next_obs=next_obs,
-                                         terminated=terminated)
+                                         terminated=terminated, actions=actions, infos=infos)
                     for row in ended.rows():
                         self._episode_ended(row, eps)
                     prev_done, obs = done, next_obs
