@@ -199,6 +199,12 @@ def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
         parts.append(_figure(plots.mountaincar(run_dir, tmp / "mountaincar.png"),
                              "highest car position per episode (flag at 0.5) and steps per episode (limit 200)"))
 
+    if plots.has_column(run_dir, "distance"):
+        parts.append("<h2>Actions and distance (study 001)</h2>")
+        parts.append(_figure(plots.seed1(run_dir, tmp / "seed1.png"),
+                             "action variability (the most common action's share of the episode; letters: which "
+                             "action), actions executed and distance run, per training episode"))
+
     if plots.metrics(run_dir):  # study 000's plots for any run; the value scatter where values.csv exists
         captions = {
             "seed0_length.png": "episode length per training episode",

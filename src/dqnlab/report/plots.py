@@ -14,6 +14,8 @@ What each figure shows:
   dashed on a right-hand axis of its own, where it differs from the return).
 - ``mountaincar``: study 002's two panels: the car's highest position per episode, with the flag at 0.5, and the
   steps per episode, with the 200-step time limit.
+- ``seed1``: study 001's figures: action variability (with the most common action's letter) and actions executed
+  per episode, and the distance run (QWOP).
 - ``seed0``: study 000's three figures: episode length per episode; the predicted Q of the action taken against the
   observed discounted return (from values.csv, with the y = x line); epsilon and the loss over env steps.
 """
@@ -222,6 +224,47 @@ def mountaincar(run_dir: Path, out: Path) -> Path:
     bottom.set_xlabel("training episode")
     bottom.legend(loc="lower left")
     for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
+def has_column(run_dir: Path, name: str) -> bool:
+    return _has_data(_column(metrics(run_dir), name))
+
+
+def seed1(run_dir: Path, out: Path) -> Path:
+    """Study 001's figures, per training episode: action variability (the most common action's share, Figure
+    12) with the most common action's letter where it changes, actions executed (Figure 13), and the distance run
+    (QWOP's info; left out where the env has none)."""
+    rows = metrics(run_dir)
+    episode = _column(rows, "episode")
+    distance = _column(rows, "distance")
+    panels = 3 if _has_data(distance) else 2
+    fig, axes = _figure(rows=panels, height=2.8)
+    var, top = _column(rows, "variability"), _column(rows, "top_action")
+    if _has_data(var):
+        axes[0].plot(episode, var, color="tab:blue", lw=0.8, marker="." if len(var) < 50 else None)
+        letters = "ABCDEFGHIJKLMNOP"
+        last = None
+        for e, v, t in zip(episode, var, top, strict=True):  # label the most common action where it changes
+            if np.isfinite(t) and t != last and 0 <= t < len(letters):
+                axes[0].annotate(letters[int(t)], (e, v), fontsize=7, color="tab:red")
+                last = t
+    else:
+        _no_data(axes[0], "metrics.csv has no variability")
+    axes[0].set_ylabel("action variability")
+    axes[0].set_title(f"{run_title(run_dir)}: per training episode (letters: the most common action)")
+    length = _column(rows, "length")
+    if _has_data(length):
+        axes[1].plot(episode, length, color="tab:purple", lw=0.8)
+    else:
+        _no_data(axes[1], "metrics.csv has no episodes")
+    axes[1].set_ylabel("actions executed")
+    if panels == 3:
+        axes[2].plot(episode, distance, color="tab:green", lw=0.8)
+        axes[2].set_ylabel("distance (m)")
+    axes[-1].set_xlabel("training episode")
+    for ax in axes:
         ax.grid(alpha=0.3)
     return _save(fig, out)
 
