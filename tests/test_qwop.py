@@ -210,3 +210,7 @@ def test_training_records_001s_per_episode_columns(tmp_path):
         length, var, top = int(r["length"]), float(r["variability"]), int(r["top_action"])
         assert 0 <= top < 16 and 1 / 16 <= var <= 1.0 and round(var * length) >= 1
         assert r["fell"] in ("True", "False") and r["finished"] == "False" and -5 < float(r["distance"]) < 100
+    from dqnlab.report.html import write_report
+
+    html = write_report(tmp_path / "run").read_text()  # 001's figures: variability, actions, distance
+    assert "Actions and distance (study 001)" in html and (tmp_path / "run" / "plots" / "seed1.png").stat().st_size
