@@ -36,6 +36,9 @@ class EnvConfig(_Section):
     terminal_reward: float | None = Field(
         None, description="the reward learned from an episode's terminating step (study 000: 0); the logged "
         "returns keep the environment's own")
+    discretize: int | list[list[float]] | None = Field(
+        None, description="a continuous (Box) action space made discrete: bins per dimension (all combinations) "
+        "or a list of actions")
     reward: Literal["env", "seed2-speed"] = Field(
         "env", description="env: the environment's reward; seed2-speed: study 002's MountainCar-v0 reward, "
         "200 |velocity| per step plus 10 on the flag (the logged return stays the environment's)")

@@ -36,7 +36,7 @@ def make_env(cfg: EnvConfig, render_mode: str | None = None, **extra: Any) -> gy
     if render_mode is not None:
         kwargs["render_mode"] = render_mode
     try:
-        return gym.make(cfg.id, **kwargs)
+        env = gym.make(cfg.id, **kwargs)
     except TypeError as err:
         raise ConfigError(f"env.kwargs = {cfg.kwargs!r}: {cfg.id} does not accept them ({err})") from None
     except gym.error.DependencyNotInstalled as err:
@@ -44,6 +44,20 @@ def make_env(cfg: EnvConfig, render_mode: str | None = None, **extra: Any) -> gy
     except Exception as err:  # noqa: BLE001 - whatever the environment's constructor rejects
         raise ConfigError(f"env = {cfg.id!r} with kwargs {cfg.kwargs!r}: the environment cannot be made "
                           f"({type(err).__name__}: {err})") from None
+    return _discretized(env, cfg)
+
+
+def _discretized(env: gym.Env, cfg: EnvConfig) -> gym.Env:
+    """``env.discretize``: the Box action space as a Discrete one (``wrappers.DiscreteActions``)."""
+    if cfg.discretize is None:
+        return env
+    from dqnlab.envs.wrappers import DiscreteActions
+
+    try:
+        return DiscreteActions(env, cfg.discretize)
+    except ValueError as err:
+        env.close()
+        raise ConfigError(f"{err} ({cfg.id})") from None
 
 
 def make_vec_env(cfg: EnvConfig, num_envs: int | None = None) -> gym.vector.VectorEnv:
@@ -54,6 +68,10 @@ def make_vec_env(cfg: EnvConfig, num_envs: int | None = None) -> gym.vector.Vect
     mode = cfg.vectorization
     if mode == "auto":
         mode = "vector_entry_point" if spec.vector_entry_point is not None else "sync"
+    if cfg.discretize is not None:  # a wrapper per copy: the copies are stepped one by one
+        mode = "async" if mode == "async" else "sync"
+        return gym.make_vec(cfg.id, num_envs=n, vectorization_mode=mode, wrappers=[lambda e: _discretized(e, cfg)],
+                            **cfg.kwargs)
     try:
         return gym.make_vec(cfg.id, num_envs=n, vectorization_mode=mode, **cfg.kwargs)
     except TypeError as err:
@@ -70,7 +88,8 @@ def check_env(cfg: EnvConfig) -> tuple[gym.Space, int]:
         if not isinstance(env.action_space, gym.spaces.Discrete):
             raise ConfigError(
                 f"env.id = {cfg.id!r}: its action space is {env.action_space}, but DQN needs a discrete one "
-                "(gymnasium.spaces.Discrete)"
+                "(gymnasium.spaces.Discrete); a continuous one can be made discrete with env.discretize (bins "
+                "per dimension, e.g. 3, or a list of actions)"
             )
         if not isinstance(env.observation_space, gym.spaces.Box):
             raise ConfigError(
