@@ -1,7 +1,7 @@
 """Env steps per second of dqnlab/QWOP-v0 (state and 84x84 pixel observations) against Gymnasium's
 BipedalWalker-v3 (no rendering and rgb_array frames), random actions, resets included. The issue's goal: QWOP
 from the state at least as fast as BipedalWalker without rendering, QWOP's 84x84 pixels at least 10x faster
-than BipedalWalker's rgb_array. Prints a table; writes nothing.
+than BipedalWalker's rgb_array. Prints a table and writes it to benchmarks/RESULTS.md.
 
     .venv/bin/python benchmarks/qwop_speed.py [--steps 5000]
 """
@@ -9,12 +9,20 @@ than BipedalWalker's rgb_array. Prints a table; writes nothing.
 from __future__ import annotations
 
 import argparse
+import platform
+import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import dqnlab.envs  # noqa: F401 - registers dqnlab/QWOP-v0
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _results import publish  # noqa: E402
+
+SECTION = "## dqnlab/QWOP-v0: environment speed beside BipedalWalker-v3"
 
 
 def steps_per_second(env: gym.Env, steps: int, render: bool = False, seed: int = 0) -> float:
@@ -50,12 +58,15 @@ def main() -> None:
         ("BipedalWalker-v3 rgb_array (600x400)", steps_per_second(
             gym.make("BipedalWalker-v3", render_mode="rgb_array"), max(200, n // 10), render=True)),
     ]
-    print(f"{'env':40s} {'steps/s':>10s}")
-    for name, sps in rows:
-        print(f"{name:40s} {sps:10.0f}")
     q_state, q_pix, bw, bw_rgb = rows[0][1], rows[1][1], rows[3][1], rows[4][1]
-    print(f"QWOP state / BipedalWalker no render: {q_state / bw:.2f}x (goal >= 1)")
-    print(f"QWOP 84x84 pixels / BipedalWalker rgb_array: {q_pix / bw_rgb:.1f}x (goal >= 10)")
+    lines = [SECTION, "", f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, one process, random "
+             f"actions, resets included, best of 3 runs of {n:,} steps (BipedalWalker's rgb_array: {max(200, n // 10)}"
+             f" steps); `python benchmarks/qwop_speed.py --steps {n}`.", "",
+             "| environment | env steps/s |", "|---|---|"]
+    lines += [f"| {name} | {sps:,.0f} |" for name, sps in rows]
+    lines += ["", f"QWOP state / BipedalWalker without rendering: {q_state / bw:.2f}x (goal >= 1); QWOP 84x84 pixels "
+              f"/ BipedalWalker rgb_array: {q_pix / bw_rgb:.1f}x (goal >= 10).", ""]
+    publish(SECTION, "\n".join(lines))
 
 
 if __name__ == "__main__":
