@@ -106,7 +106,7 @@ class EpisodeStats:
             counts = self.action_counts[ended]
             out.variability = counts.max(axis=1) / np.maximum(lengths, 1)
             out.top_actions = counts.argmax(axis=1)
-        if infos:
+        if infos and ended.size:  # only on the steps that end an episode: this runs on every step
             out.infos = {k: np.asarray(infos[k])[ended] for k in self.INFO_KEYS
                          if k in infos and np.asarray(infos.get(f"_{k}", np.ones(len(done), bool)))[ended].all()}
         self._clear(ended)
