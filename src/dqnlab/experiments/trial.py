@@ -40,8 +40,7 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
         return done
     cfg = validate(spec["config"])
     t0 = time.perf_counter()
-    folder = run_dir / "checkpoints"
-    if folder.is_dir() and any(p.name.startswith("step_") for p in folder.iterdir()):
+    if ckpt.has_checkpoint(run_dir / "checkpoints"):
         try:
             result = resume(run_dir, progress=False)
         except ckpt.CheckpointError:

@@ -141,8 +141,7 @@ def save_checkpoint(
 
 
 def _prune(ckpt_dir: Path, keep: int) -> None:
-    folders = sorted(p for p in ckpt_dir.iterdir() if p.is_dir() and p.name.startswith("step_"))
-    for old in folders[:-keep]:
+    for old in _step_folders(ckpt_dir)[keep:]:  # newest first: all but the newest `keep`
         shutil.rmtree(old, ignore_errors=True)
 
 
@@ -158,9 +157,20 @@ def latest_name(ckpt_dir: Path) -> str | None:
     return name if isinstance(name, str) else None
 
 
+def _step_folders(ckpt_dir: Path) -> list[Path]:
+    if not ckpt_dir.is_dir():
+        return []
+    return sorted((p for p in ckpt_dir.iterdir() if p.is_dir() and p.name.startswith("step_")), reverse=True)
+
+
+def has_checkpoint(ckpt_dir: Path) -> bool:
+    """Whether any checkpoint folder is there (readable or not: ``load_latest`` says which one can be used)."""
+    return bool(_step_folders(ckpt_dir))
+
+
 def _candidates(ckpt_dir: Path) -> list[Path]:
     """Checkpoint folders, the one latest.json names first, then the rest newest first."""
-    folders = sorted((p for p in ckpt_dir.iterdir() if p.is_dir() and p.name.startswith("step_")), reverse=True)
+    folders = _step_folders(ckpt_dir)
     named = latest_name(ckpt_dir)
     if named is not None:
         folders.sort(key=lambda p: p.name != named)
