@@ -24,6 +24,24 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
 
+class AtariConfig(_Section):
+    """The DQN papers' Atari preprocessing (Gymnasium's AtariPreprocessing and FrameStackObservation over ale-py).
+    The defaults are Mnih et al. 2015 (Nature) and Machado et al. 2018 for sticky actions."""
+
+    noop_max: int = Field(30, ge=0, description="up to this many no-op actions at each reset")
+    frame_skip: int = Field(4, ge=1, description="emulator frames per action (the last two max-pooled)")
+    screen_size: int = Field(84, ge=8, le=210, description="observation frames are resized to this square")
+    frame_stack: int = Field(4, ge=1, le=16, description="frames stacked into one observation")
+    terminal_on_life_loss: bool = Field(
+        False, description="a lost life is learned as a terminal (no bootstrap); the game and its logged return "
+        "go on to the real game over")
+    clip_rewards: bool = Field(True, description="learn from the sign of the reward (-1, 0, 1); the logged "
+                               "returns keep the game's score")
+    sticky_actions: float = Field(0.0, ge=0.0, lt=1.0, description="repeat_action_probability of the emulator "
+                                  "(0: the Nature setting; Machado et al. 2018 recommend 0.25)")
+    full_action_space: bool = Field(False, description="all 18 actions instead of the game's minimal set")
+
+
 class EnvConfig(_Section):
     """Which environment to train on, and how many copies to step at once."""
 
@@ -42,6 +60,10 @@ class EnvConfig(_Section):
     reward: Literal["env", "seed2-speed"] = Field(
         "env", description="env: the environment's reward; seed2-speed: study 002's MountainCar-v0 reward, "
         "200 |velocity| per step plus 10 on the flag (the logged return stays the environment's)")
+
+    atari: AtariConfig | None = Field(
+        None, description="Atari preprocessing for an ALE/... id (needs the atari extra: pip install "
+        "'dqnlab[atari]')")
 
     @model_validator(mode="after")
     def _reward_fits_env(self) -> EnvConfig:
@@ -147,6 +169,9 @@ class ReplayConfig(_Section):
     beta: float = Field(0.4, ge=0.0, le=1.0, description="prioritized: importance-weight exponent at the start, "
                         "annealed to 1 over the run's gradient steps")
     priority_eps: float = Field(1e-6, gt=0.0, description="prioritized: added to |TD| so none is never drawn")
+    frames: bool | None = Field(
+        None, description="keep pixel stacks (k, H, W) as single frames, each stored once (about 2k times less "
+        "memory); null: yes for uint8 observations of shape (k, H, W) with k <= 16")
 
 
 class ExploreConfig(_Section):

@@ -17,7 +17,20 @@ qwop.register()
 __all__ = ["EpisodeStats", "make_env", "make_vec_env", "check_env", "require_next_step_autoreset"]
 
 
+def _register_ale(env_id: str) -> None:
+    """ALE/... ids are registered by ale-py (the atari extra), imported only when such an id is asked for."""
+    if env_id in gym.registry or not env_id.startswith("ALE/"):
+        return
+    try:
+        import ale_py
+    except ImportError:
+        raise ConfigError(f"env.id = {env_id!r}: Atari needs ale-py, which is not installed here "
+                          "(pip install 'dqnlab[atari]')") from None
+    gym.register_envs(ale_py)
+
+
 def _spec(env_id: str) -> gym.envs.registration.EnvSpec:
+    _register_ale(env_id)
     try:
         return gym.spec(env_id)
     except gym.error.Error as err:
@@ -35,6 +48,8 @@ def make_env(cfg: EnvConfig, render_mode: str | None = None, **extra: Any) -> gy
     kwargs = {**cfg.kwargs, **extra}
     if render_mode is not None:
         kwargs["render_mode"] = render_mode
+    if cfg.atari is not None:
+        return _atari(cfg, kwargs)
     try:
         env = gym.make(cfg.id, **kwargs)
     except TypeError as err:
@@ -45,6 +60,25 @@ def make_env(cfg: EnvConfig, render_mode: str | None = None, **extra: Any) -> gy
         raise ConfigError(f"env = {cfg.id!r} with kwargs {cfg.kwargs!r}: the environment cannot be made "
                           f"({type(err).__name__}: {err})") from None
     return _discretized(env, cfg)
+
+
+def _atari(cfg: EnvConfig, kwargs: dict[str, Any]) -> gym.Env:
+    """``env.atari``: the emulator without its own frame skip, then Gymnasium's AtariPreprocessing (no-op starts,
+    frame skip with the last two frames max-pooled, grey, resized) and FrameStackObservation (reset padding: the
+    first frame repeated). Reward clipping and the life-loss terminal are the run loop's (``env_learning``): what
+    is learned changes, the episode and its logged return stay the game's."""
+    a = cfg.atari
+    kwargs = {"frameskip": 1, "repeat_action_probability": a.sticky_actions,
+              "full_action_space": a.full_action_space, **kwargs}
+    try:
+        env = gym.make(cfg.id, **kwargs)
+        env = gym.wrappers.AtariPreprocessing(env, noop_max=a.noop_max, frame_skip=a.frame_skip,
+                                              screen_size=a.screen_size, grayscale_obs=True, scale_obs=False)
+    except TypeError as err:
+        raise ConfigError(f"env.kwargs = {cfg.kwargs!r}: {cfg.id} does not accept them ({err})") from None
+    except (ValueError, gym.error.Error) as err:
+        raise ConfigError(f"env.atari: {cfg.id} cannot be preprocessed so ({err})") from None
+    return gym.wrappers.FrameStackObservation(env, a.frame_stack, padding_type="reset")
 
 
 def _discretized(env: gym.Env, cfg: EnvConfig) -> gym.Env:
@@ -66,6 +100,9 @@ def make_vec_env(cfg: EnvConfig, num_envs: int | None = None) -> gym.vector.Vect
     spec = _spec(cfg.id)
     n = cfg.num_envs if num_envs is None else num_envs
     mode = cfg.vectorization
+    if cfg.atari is not None:  # copies of the wrapped env built by make_env
+        vec = gym.vector.AsyncVectorEnv if mode == "async" else gym.vector.SyncVectorEnv
+        return vec([lambda: make_env(cfg) for _ in range(n)])
     if mode == "auto":
         mode = "vector_entry_point" if spec.vector_entry_point is not None else "sync"
     if cfg.discretize is not None:  # a wrapper per copy: the copies are stepped one by one

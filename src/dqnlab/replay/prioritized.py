@@ -57,8 +57,8 @@ class PrioritizedReplay(UniformReplay):
 
     def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype: np.dtype, gamma: float,
                  alpha: float = 0.6, beta: float = 0.4, eps: float = 1e-6, beta_steps: int = 100_000,
-                 variable_discount: bool = False):
-        super().__init__(capacity, obs_shape, obs_dtype, gamma, variable_discount)
+                 variable_discount: bool = False, frames: bool = False, frame_window: int = 64):
+        super().__init__(capacity, obs_shape, obs_dtype, gamma, variable_discount, frames, frame_window)
         self.alpha, self.beta0, self.eps = float(alpha), float(beta), float(eps)
         self.beta_steps = max(1, int(beta_steps))
         self.tree = SumTree(self.capacity)
@@ -83,13 +83,19 @@ class PrioritizedReplay(UniformReplay):
         # one draw in each of batch_size equal slices of the total mass (stratified, as in the paper)
         mass = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
         idx = np.minimum(self.tree.find(np.minimum(mass, np.nextafter(total, 0))), self.size - 1)
+        if self.frames is not None:
+            stale = idx[~self.frames.valid(idx)]
+            if len(stale):  # their frames were overwritten: never drawn again (until their slot is rewritten)
+                self.tree.update(stale, np.zeros(len(stale)))
+                return self.sample(batch_size, rng)
         probs = self.tree.priorities(idx) / total
         weights = (self.size * probs) ** (-self.beta)
         weights = (weights / weights.max()).astype(np.float32)
         self.samples += 1
-        return Batch(obs=self.obs[idx], action=self.action[idx], reward=self.reward[idx],
+        obs, next_obs = self._obs_at(idx)
+        return Batch(obs=obs, action=self.action[idx], reward=self.reward[idx],
                      discount=self._discount_at(idx), terminated=self.terminated[idx],
-                     next_obs=self.next_obs[idx], weights=weights, indices=idx)
+                     next_obs=next_obs, weights=weights, indices=idx)
 
     def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
         p = np.abs(np.asarray(td_abs, dtype=np.float64)) + self.eps

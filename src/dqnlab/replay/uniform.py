@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dqnlab.replay.frames import FrameStore
+
 
 @dataclass
 class Batch:
@@ -34,16 +36,25 @@ class UniformReplay:
     """A ring of ``capacity`` transitions; ``add`` takes a batch of them (one per env copy) at once."""
 
     def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype: np.dtype, gamma: float,
-                 variable_discount: bool = False):
+                 variable_discount: bool = False, frames: bool = False, frame_window: int = 64):
         """``variable_discount``: store a discount per transition (n-step and Monte-Carlo folding give gamma^m);
-        otherwise every transition's is gamma."""
+        otherwise every transition's is gamma. ``frames``: observations are stacks (k, H, W) kept as single
+        frames (``dqnlab.replay.frames.FrameStore``; ``frame_window`` recent frames are compared with each new
+        one)."""
         self.capacity = int(capacity)
         self.gamma = float(gamma)
-        self._fields = _FIELDS + (("discount",) if variable_discount else ())
+        self.obs_dtype = np.dtype(obs_dtype)
+        self.frames: FrameStore | None = None
+        obs_fields: tuple[str, ...] = ("obs", "next_obs")
+        if frames:
+            self.frames = FrameStore(self.capacity, tuple(obs_shape), obs_dtype, window=frame_window)
+            obs_fields = ()
+        else:
+            self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
+            self.next_obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
+        self._fields = obs_fields + _FIELDS[2:] + (("discount",) if variable_discount else ())
         if variable_discount:
             self.discount = np.zeros(self.capacity, dtype=np.float32)
-        self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
-        self.next_obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
         self.action = np.zeros(self.capacity, dtype=np.int64)
         self.reward = np.zeros(self.capacity, dtype=np.float32)
         self.terminated = np.zeros(self.capacity, dtype=np.bool_)
@@ -57,7 +68,9 @@ class UniformReplay:
 
     @property
     def nbytes(self) -> int:
-        return sum(getattr(self, f).nbytes for f in self._fields)
+        """Bytes of the arrays this buffer allocated (all of them, filled or not)."""
+        own = sum(getattr(self, f).nbytes for f in self._fields)
+        return own + (self.frames.nbytes if self.frames is not None else 0)
 
     def add(
         self,
@@ -80,8 +93,11 @@ class UniformReplay:
             discount = None if discount is None else discount[sl]
             n = self.capacity
         idx = (self.pos + np.arange(n)) % self.capacity
-        self.obs[idx] = obs
-        self.next_obs[idx] = next_obs
+        if self.frames is not None:
+            self.frames.put(idx, obs, next_obs)
+        else:
+            self.obs[idx] = obs
+            self.next_obs[idx] = next_obs
         self.action[idx] = action
         self.reward[idx] = reward
         self.terminated[idx] = terminated
@@ -98,17 +114,31 @@ class UniformReplay:
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         idx = rng.integers(0, self.size, size=batch_size)
+        if self.frames is not None:  # a transition whose frames were overwritten is drawn again
+            for _ in range(100):
+                bad = ~self.frames.valid(idx)
+                if not bad.any():
+                    break
+                idx[bad] = rng.integers(0, self.size, size=int(bad.sum()))
+            else:
+                raise RuntimeError("replay: no transition with all its frames found in 100 draws")
         _, weights = self._constants(batch_size)
+        obs, next_obs = self._obs_at(idx)
         return Batch(
-            obs=self.obs[idx],
+            obs=obs,
             action=self.action[idx],
             reward=self.reward[idx],
             discount=self._discount_at(idx),
             terminated=self.terminated[idx],
-            next_obs=self.next_obs[idx],
+            next_obs=next_obs,
             weights=weights,
             indices=idx,
         )
+
+    def _obs_at(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.frames is not None:
+            return self.frames.get(idx)
+        return self.obs[idx], self.next_obs[idx]
 
     def _discount_at(self, idx: np.ndarray) -> np.ndarray:
         if "discount" in self._fields:
@@ -132,6 +162,8 @@ class UniformReplay:
         # Only the filled part is saved; slots keep their ring positions.
         arrays = {f: getattr(self, f)[:n] for f in self._fields}
         arrays["pos_size"] = np.array([self.pos, self.size], dtype=np.int64)
+        if self.frames is not None:
+            arrays.update(self.frames.state_arrays(n))
         return arrays
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -145,4 +177,6 @@ class UniformReplay:
                 raise ValueError(f"saved replay field '{f}' has shape {saved.shape}, expected ({size}, "
                                  f"{', '.join(map(str, target.shape[1:]))})")
             target[:size] = saved
+        if self.frames is not None:
+            self.frames.load_state_arrays(arrays, size)
         self.pos, self.size = pos, size

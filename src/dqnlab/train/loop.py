@@ -138,15 +138,32 @@ class ValueRecorder:
         self.log.close()
 
 
-def make_replay(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype) -> UniformReplay:
+def stores_frames(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype) -> bool:
+    """replay.frames, or by default: yes for uint8 stacks (k, H, W) with k <= 16 (Atari's 4 x 84 x 84)."""
+    if cfg.replay.frames is not None:
+        if cfg.replay.frames and len(obs_shape) < 3:
+            raise ConfigError(f"replay.frames = true needs stacked frames (k, H, W); {cfg.env.id}'s observations "
+                              f"have shape {obs_shape} (allowed here: false or null)")
+        return cfg.replay.frames
+    return np.dtype(obs_dtype) == np.uint8 and len(obs_shape) == 3 and obs_shape[0] <= 16
+
+
+def make_replay(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype, num_envs: int = 1) -> UniformReplay:
     """The configured replay; prioritized replay anneals beta to 1 over the run's expected gradient steps."""
     r, tc = cfg.replay, cfg.train
     folded = cfg.agent.target != "td"  # n-step and Monte-Carlo transitions carry discounts of their own
+    frames = stores_frames(cfg, obs_shape, obs_dtype)
+    # the recent frames a new one is compared with: both stacks of a few transitions of every copy, and n-step's
+    # gap between obs and next_obs
+    horizon = cfg.agent.n_step if cfg.agent.target == "nstep" else 1
+    window = 2 * (2 * obs_shape[0] + horizon) * num_envs if frames else 0
     if r.kind == "uniform":
-        return UniformReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, variable_discount=folded)
+        return UniformReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, variable_discount=folded,
+                             frames=frames, frame_window=window)
     updates = max(1, (tc.total_steps - tc.learning_starts) // tc.train_freq * tc.gradient_steps)
     return PrioritizedReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, alpha=r.alpha, beta=r.beta,
-                             eps=r.priority_eps, beta_steps=updates, variable_discount=folded)
+                             eps=r.priority_eps, beta_steps=updates, variable_discount=folded, frames=frames,
+                             frame_window=window)
 
 
 class Trainer:
@@ -167,7 +184,7 @@ class Trainer:
         require_next_step_autoreset(self.envs)
         self.num_envs = self.envs.num_envs
         obs_dtype = np.uint8 if obs_space.dtype == np.uint8 else np.float32
-        self.replay = make_replay(cfg, self.obs_shape, obs_dtype)
+        self.replay = make_replay(cfg, self.obs_shape, obs_dtype, self.num_envs)
         self.folder = None if cfg.agent.target == "td" else NStepFolder(
             self.num_envs, cfg.agent.n_step if cfg.agent.target == "nstep" else None, cfg.agent.gamma)
         self.agent = DQNAgent(cfg.agent, cfg.net, self.obs_shape, self.n_actions, resolve_device(cfg.train.device))
@@ -177,6 +194,7 @@ class Trainer:
         self.save_replay = self._decide_save_replay()
         self._obs: np.ndarray | None = None  # the loop's state between steps, for checkpoints
         self._prev_done: np.ndarray | None = None
+        self._lives: np.ndarray | None = None  # env.atari.terminal_on_life_loss: lives after the last step
         self._stats = EpisodeStats(self.num_envs, cfg.env.id, self.n_actions)
         self._resume_loop: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self.tb = None  # TensorBoardLog, with train.tensorboard
@@ -185,7 +203,7 @@ class Trainer:
         """train.save_replay, or by default: yes for vector observations under 1 GiB, no for pixels, saying so."""
         if self.cfg.train.save_replay is not None:
             return self.cfg.train.save_replay
-        if self.replay.obs.dtype != np.uint8 and self.replay.nbytes <= AUTO_REPLAY_LIMIT_BYTES:
+        if self.replay.obs_dtype != np.uint8 and self.replay.nbytes <= AUTO_REPLAY_LIMIT_BYTES:
             return True
         self.progress.message(
             f"note: checkpoints leave out the replay buffer (it would take {self.replay.nbytes / 2**30:.2f} GiB "
@@ -216,7 +234,7 @@ class Trainer:
                   **{f"ep.{k}": v for k, v in self._stats.state_arrays().items()}}
         if self.folder is not None:
             arrays.update({f"nstep.{k}": v for k, v in
-                           self.folder.state_arrays(self.obs_shape, self.replay.obs.dtype).items()})
+                           self.folder.state_arrays(self.obs_shape, self.replay.obs_dtype).items()})
         snap = snapshot.capture(self.envs)
         if snap is None:
             return arrays, None
@@ -378,6 +396,20 @@ class Trainer:
 
     # ------------------------------------------------------------------ the loop
 
+    def _atari_learning(self, reward: np.ndarray, terminated: np.ndarray, valid: np.ndarray,
+                        infos: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        """env.atari: the reward learned (its sign, with clip_rewards) and the terminal learned (also a lost life,
+        with terminal_on_life_loss; the game goes on, so the next transition is still a valid one)."""
+        a = self.cfg.env.atari
+        if a.clip_rewards:
+            reward = np.sign(reward).astype(np.float32)
+        if a.terminal_on_life_loss and "lives" in infos:
+            lives = np.asarray(infos["lives"])
+            if self._lives is not None:
+                terminated = terminated | (valid & (lives < self._lives))
+            self._lives = lives
+        return reward, terminated
+
     def _episode_ended(self, row: dict[str, Any], eps: float) -> None:
         """``row``: the episode's return, length, train_return, score, max_position (EpisodeStats)."""
         c, tc = self.c, self.cfg.train
@@ -470,17 +502,21 @@ class Trainer:
                         reward = seed2_speed_reward(next_obs, terminated)
                     if cfg.env.terminal_reward is not None:
                         reward = np.where(terminated, np.float32(cfg.env.terminal_reward), reward)
+                    if cfg.env.atari is not None:  # what is learned; the episode and its return stay the game's
+                        reward, learn_term = self._atari_learning(reward, terminated, valid, infos)
+                    else:
+                        learn_term = terminated
                     if self.folder is not None:  # n-step / Monte Carlo: store what the windows close
-                        closed = self.folder.push(obs, actions, reward, next_obs, terminated, truncated, valid)
+                        closed = self.folder.push(obs, actions, reward, next_obs, learn_term, truncated, valid)
                         if closed is not None:
                             replay.add(**closed)
                         c.env_steps += int(valid.sum())
                     elif valid.all():
-                        replay.add(obs, actions, reward, next_obs, terminated, truncated)
+                        replay.add(obs, actions, reward, next_obs, learn_term, truncated)
                         c.env_steps += self.num_envs
                     else:
                         replay.add(obs[valid], actions[valid], reward[valid], next_obs[valid],
-                                   terminated[valid], truncated[valid])
+                                   learn_term[valid], truncated[valid])
                         c.env_steps += int(valid.sum())
                     if values is not None:
                         values.push(q_taken, reward, done, valid, c.episodes)
