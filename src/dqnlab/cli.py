@@ -216,6 +216,31 @@ def report_(
 
 
 @app.command()
+def record(
+    run_dir: Annotated[Path, typer.Argument(help="a run folder with a checkpoint")],
+    out_file: Annotated[Path | None, typer.Option("--out", help="FILE.gif or FILE.mp4 (default: "
+                                                  "RUN_DIR/recording.gif, which the report shows)")] = None,
+    episodes: Annotated[int, typer.Option(min=1, help="greedy episodes, one after another")] = 1,
+    seed: Annotated[int | None, typer.Option(help="seed of the first episode (default: apart from training's)")]
+    = None,
+    best: Annotated[bool, typer.Option(help="the best-evaluated weights instead of the last")] = False,
+    fps: Annotated[float | None, typer.Option(min=1.0, help="frames a second (default: the env's own pace)")]
+    = None,
+    max_steps: Annotated[int | None, typer.Option(min=1, help="stop each episode after this many steps")] = None,
+) -> None:
+    """Record greedy episodes of a trained agent as a GIF or an MP4 (any environment that renders rgb_array)."""
+    from dqnlab.record import record_run
+
+    try:
+        rec = record_run(run_dir, out_file, episodes=episodes, seed=seed, best=best, fps=fps, max_steps=max_steps)
+    except _user_errors() as e:
+        _fail(str(e))
+    returns = ", ".join(f"{r:.1f}" for r in rec.returns)
+    out.print(f"recording: {escape(rec.path)} ({rec.frames} frames at {rec.fps:g} fps; return {returns})",
+              highlight=False)
+
+
+@app.command()
 def play(
     game: Annotated[str, typer.Argument(help="what to play: qwop")],
     seed: Annotated[int | None, typer.Option(help="the episode seed")] = None,

@@ -1,0 +1,123 @@
+"""``dqnlab record``: greedy episodes of a trained run, rendered as ``rgb_array`` and written as a GIF or an MP4.
+
+Every environment that renders ``rgb_array`` works (CartPole, MountainCar, Acrobot, LunarLander, QWOP, CrowdNav,
+Atari...). A recording holds the first frame of each episode and one frame after every action, so an episode of
+n steps gives n + 1 frames. GIF through imageio (Pillow, which merges a frame identical to the one before it
+into that one, its time kept: the GIF lasts as long as the episodes), MP4 through imageio-ffmpeg (H.264, every
+frame). ``<file>.json`` beside it says what was recorded: the checkpoint, the seeds, each episode's return and
+length.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from dqnlab.config import ConfigError
+from dqnlab.io import atomic_write_text
+
+FORMATS = (".gif", ".mp4")
+GIF_MAX_FPS = 50.0  # browsers slow GIF frames shorter than 20 ms down to 100 ms
+
+
+@dataclass
+class Recording:
+    path: str
+    frames: int
+    fps: float
+    source: str
+    seeds: list[int]
+    returns: list[float] = field(default_factory=list)
+    lengths: list[int] = field(default_factory=list)
+
+
+def _fps(env, fps: float | None) -> float:
+    if fps is not None:
+        return float(fps)
+    meta = env.metadata.get("render_fps") or 30
+    skip = getattr(env.unwrapped, "_dqnlab_frame_skip", 1)
+    return float(meta) / skip
+
+
+def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int = 1, seed: int | None = None,
+               best: bool = False, fps: float | None = None, max_steps: int | None = None) -> Recording:
+    """Render ``episodes`` greedy episodes of the run's policy (seeds ``seed``, ``seed + 1``, ...; default apart
+    from training's) into ``out`` (default ``run_dir/recording.gif``), and write ``<out>.json`` beside it."""
+    from dqnlab.envs import make_env
+    from dqnlab.train.evaluate import eval_seed, load_policy
+
+    # rgb_array needs no display; keeps SDL (pygame, which classic-control envs draw with) from looking for one
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    run_dir = Path(run_dir)
+    path = run_dir / "recording.gif" if out is None else Path(out)
+    if path.suffix.lower() not in FORMATS:
+        raise ConfigError(f"--out = {str(path)!r}: the file must end in .gif or .mp4")
+    if episodes < 1:
+        raise ConfigError(f"--episodes = {episodes}: must be >= 1")
+    policy = load_policy(run_dir, best=best)
+    cfg = policy.config
+    first = eval_seed(cfg.seed, 777) if seed is None else int(seed)
+    try:
+        env = make_env(cfg.env, render_mode="rgb_array")
+    except ConfigError as err:
+        raise ConfigError(f"{cfg.env.id} cannot render rgb_array frames, so it cannot be recorded ({err})") from None
+    frames: list[np.ndarray] = []
+    rec = Recording(path=str(path), frames=0, fps=0.0, source=policy.source, seeds=[])
+    try:
+        if cfg.env.atari is not None:  # one picture per agent step, not per emulator frame
+            env.unwrapped._dqnlab_frame_skip = cfg.env.atari.frame_skip
+        rec.fps = min(_fps(env, fps), GIF_MAX_FPS) if path.suffix.lower() == ".gif" else _fps(env, fps)
+        for i in range(episodes):
+            obs, _ = env.reset(seed=first + i)
+            frames.append(_frame(env))
+            total, steps, done = 0.0, 0, False
+            while not done and (max_steps is None or steps < max_steps):
+                action = int(policy(np.asarray(obs)[None])[0])
+                obs, reward, terminated, truncated, _ = env.step(action)
+                frames.append(_frame(env))
+                total += float(reward)
+                steps += 1
+                done = terminated or truncated
+            rec.seeds.append(first + i)
+            rec.returns.append(total)
+            rec.lengths.append(steps)
+    finally:
+        env.close()
+    rec.frames = len(frames)
+    _write(path, frames, rec.fps)
+    atomic_write_text(path.with_suffix(path.suffix + ".json"), json.dumps(asdict(rec), indent=2) + "\n")
+    return rec
+
+
+def _frame(env) -> np.ndarray:
+    frame = env.render()
+    if not isinstance(frame, np.ndarray) or frame.ndim != 3 or frame.shape[2] not in (3, 4):
+        raise ConfigError(f"{env.spec.id if env.spec else env}: render() gave {type(frame).__name__} "
+                          f"{getattr(frame, 'shape', '')}, not an RGB image; it cannot be recorded")
+    return np.ascontiguousarray(frame[..., :3], dtype=np.uint8)
+
+
+def _write(path: Path, frames: list[np.ndarray], fps: float) -> None:
+    """Write to a temporary name beside ``path``, then rename: an interrupted recording leaves the old file."""
+    import imageio.v3 as iio
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    if path.suffix.lower() == ".gif":
+        iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+    else:
+        h, w = frames[0].shape[:2]
+        pad = ((0, h % 2), (0, w % 2), (0, 0))  # H.264 in yuv420p needs even sides
+        stack = np.stack([np.pad(f, pad) for f in frames]) if any(p[1] for p in pad) else np.stack(frames)
+        try:
+            iio.imwrite(tmp, stack, plugin="FFMPEG", extension=".mp4", fps=fps, codec="libx264",
+                        macro_block_size=2)
+        except (ImportError, RuntimeError) as err:
+            tmp.unlink(missing_ok=True)
+            raise ConfigError(f"--out {path.name}: MP4 needs imageio-ffmpeg ({err}); .gif needs no more") from None
+    tmp.replace(path)

@@ -1,0 +1,78 @@
+"""dqnlab record: greedy episodes of a trained run written as GIF or MP4, for every shipped kind of environment."""
+
+from __future__ import annotations
+
+import json
+
+import imageio.v3 as iio
+import pytest
+from typer.testing import CliRunner
+
+from dqnlab.cli import app
+from dqnlab.config import ConfigError, load_config
+from dqnlab.record import record_run
+from dqnlab.train.loop import run
+
+NO_STOP = ["train.eval_every=0", "train.stop_threshold=null", "train.stop_after_evals=null"]
+
+
+@pytest.fixture(scope="module")
+def cartpole_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rec") / "cartpole"
+    run(load_config("cartpole", ["train.total_steps=3000", *NO_STOP]), out, progress=False)
+    return out
+
+
+def _gif_frames_and_ms(path):
+    from PIL import Image
+
+    with Image.open(path) as im:
+        durations = []
+        for i in range(im.n_frames):
+            im.seek(i)
+            durations.append(im.info["duration"])
+    return len(durations), sum(durations)
+
+
+def test_gif_holds_the_episode(cartpole_run):
+    """n steps give n + 1 pictures (the reset's, then one per action) at 50 fps. A GIF merges a picture identical
+    to the one before into it (Pillow), its time kept: the GIF lasts exactly (n + 1) x 20 ms."""
+    result = CliRunner().invoke(app, ["record", str(cartpole_run), "--seed", "5"])
+    assert result.exit_code == 0, result.output
+    gif = cartpole_run / "recording.gif"
+    meta = json.loads((cartpole_run / "recording.gif.json").read_text())
+    n = meta["lengths"][0]
+    frames, ms = _gif_frames_and_ms(gif)
+    assert meta["frames"] == n + 1 and meta["fps"] == 50 and ms == 20 * (n + 1)
+    assert n // 4 < frames <= n + 1 and iio.improps(gif).shape[1:] == (400, 600, 3)
+    assert meta["seeds"] == [5] and meta["returns"][0] == n  # CartPole: 1 per step
+
+
+def test_mp4_reads_back_with_every_frame(cartpole_run, tmp_path):
+    rec = record_run(cartpole_run, tmp_path / "two.mp4", episodes=2, seed=0, max_steps=40)
+    video = iio.imread(tmp_path / "two.mp4", plugin="FFMPEG")
+    assert video.shape == (rec.frames, 400, 600, 3) and rec.frames == sum(rec.lengths) + 2
+    assert rec.lengths == [min(n, 40) for n in rec.lengths] and len(rec.returns) == 2
+
+
+def test_the_report_embeds_the_recording(cartpole_run):
+    from dqnlab.report.html import write_report
+
+    record_run(cartpole_run, max_steps=30)
+    assert 'alt="recording" src="data:image/gif;base64,' in write_report(cartpole_run).read_text()
+
+
+def test_bad_requests_name_the_option(cartpole_run, tmp_path):
+    with pytest.raises(ConfigError, match=r"\.gif or \.mp4"):
+        record_run(cartpole_run, tmp_path / "x.avi")
+    result = CliRunner().invoke(app, ["record", str(tmp_path / "nothing")])
+    assert result.exit_code != 0 and "not a run folder" in result.output
+
+
+def test_qwop_is_recorded(tmp_path):
+    pytest.importorskip("Box2D")
+    cfg = load_config("cartpole", ["env.id=dqnlab/QWOP-v0", "env.num_envs=1", "train.total_steps=300",
+                                   "train.learning_starts=100", *NO_STOP])
+    run(cfg, tmp_path / "qwop", progress=False)
+    rec = record_run(tmp_path / "qwop", tmp_path / "qwop.gif", max_steps=25)
+    assert iio.improps(tmp_path / "qwop.gif").shape[0] == rec.frames <= 26
