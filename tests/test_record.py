@@ -76,3 +76,23 @@ def test_qwop_is_recorded(tmp_path):
     run(cfg, tmp_path / "qwop", progress=False)
     rec = record_run(tmp_path / "qwop", tmp_path / "qwop.gif", max_steps=25)
     assert iio.improps(tmp_path / "qwop.gif").shape[0] == rec.frames <= 26
+
+
+TINY = ["train.total_steps=48", "train.learning_starts=16", "train.eval_every=0", "train.stop_threshold=null",
+        "train.stop_after_evals=null", "train.stop_after_episodes=null", "train.max_episodes=null",
+        "replay.capacity=500", "train.device=cpu", "env.num_envs=1", "train.checkpoint_every_episodes=0"]
+
+
+@pytest.mark.parametrize("preset", ["mountaincar", "acrobot", "lunarlander", "bipedal", "seed1-qwop", "atari-pong"])
+def test_every_shipped_kind_of_environment_records(preset, tmp_path):
+    """Each shipped environment (classic control, Box2D, the discretized walker, QWOP's pixels, Atari), trained
+    for a few steps, records 5 steps: 6 frames, the env's own picture size."""
+    cfg = load_config(preset, TINY)
+    if cfg.env.atari is not None:
+        pytest.importorskip("ale_py")
+    if cfg.env.id in ("LunarLander-v3", "BipedalWalker-v3", "dqnlab/QWOP-v0"):
+        pytest.importorskip("Box2D")
+    run(cfg, tmp_path / "run", progress=False)
+    rec = record_run(tmp_path / "run", tmp_path / "r.mp4", max_steps=5)
+    video = iio.imread(tmp_path / "r.mp4", plugin="FFMPEG")
+    assert rec.frames == len(video) == 6 and video.shape[-1] == 3 and video.mean() > 0
