@@ -8,11 +8,12 @@ from typing import Any
 import gymnasium as gym
 
 from dqnlab.config import ConfigError, EnvConfig
-from dqnlab.envs import qwop, testing
+from dqnlab.envs import crowdnav, qwop, testing
 from dqnlab.envs.stats import EpisodeStats
 
 testing.register()
 qwop.register()
+crowdnav.register()
 
 __all__ = ["EpisodeStats", "make_env", "make_vec_env", "check_env", "require_next_step_autoreset"]
 

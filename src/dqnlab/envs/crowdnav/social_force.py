@@ -1,0 +1,115 @@
+"""The social force model of Helbing and Molnar (1995) for all pedestrians of all worlds at once (SPEC section 4).
+
+Each pedestrian ``a`` accelerates toward its goal at its desired speed and is pushed away from the others and from
+walls:
+
+    dv_a/dt = (v0_a e_a - v_a) / tau  +  sum_b w(e_a, f_ab) f_ab  +  sum_B f_aB,     |v_a| <= 1.3 v0_a
+
+* drive: ``e_a`` the unit vector to the goal, ``tau`` = 0.5 s (zero desired velocity once the goal is reached
+  and no new goal is given);
+* pedestrian b: ``f_ab = -grad_r V0 exp(-b/sigma)`` with V0 = 2.1 m^2/s^2, sigma = 0.3 m and the semi-minor axis
+  ``2b = sqrt((|r| + |r - v_b dt_s|)^2 - |v_b dt_s|^2)`` of the ellipse toward b's next step, ``r = r_a - r_b``,
+  ``dt_s`` = ``STRIDE_TIME`` (the paper's delta t: 2 s). The gradient is analytic; ``b`` is kept above a
+  millimetre so that the force stays finite on b's axis of motion;
+* field of view: ``w = 1`` when b lies within 100 degrees either side of ``e_a`` (200 degrees in all), 0.5 else;
+* walls and obstacle edges: ``f_aB = -grad U0 exp(-d/R)``, d the distance to the nearest point of the segment,
+  U0 = 10 m^2/s^2, R = 0.2 m.
+
+Integrated by semi-implicit Euler sub-steps (velocity first, capped, then position). Arrays carry a leading world
+dimension: positions ``(N, P, 2)``, walls ``(N, S, 2, 2)``; nothing loops over pedestrians or walls.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+TAU_S = 0.5
+V0_M2_S2 = 2.1
+SIGMA_M = 0.3
+STRIDE_TIME_S = 2.0
+FOV_COS = float(np.cos(np.deg2rad(100.0)))
+OUT_OF_VIEW_WEIGHT = 0.5
+U0_M2_S2 = 10.0
+R_M = 0.2
+SPEED_CAP = 1.3  # |v| <= 1.3 v0
+_B_MIN_M = 1e-3
+
+
+def pedestrian_repulsion(pos: np.ndarray, others: np.ndarray, others_vel: np.ndarray, direction: np.ndarray,
+                         not_self: np.ndarray) -> np.ndarray:
+    """Sum over b of ``w f_ab``: ``pos (N, P, 2)`` the pedestrians pushed, ``others (N, Q, 2)`` and
+    ``others_vel (N, Q, 2)`` the agents pushing (the pedestrians, and the robot when they see it),
+    ``direction (N, P, 2)`` each one's desired direction; ``not_self (P, Q)`` float32, 0 where a is b, else 1."""
+    # x and y apart in (N, P, Q) float32 arrays (half the memory traffic of float64, and sqrt, unlike hypot, is
+    # vectorised); Python-float constants keep them float32
+    f32 = np.float32
+    pos32 = pos.astype(f32)
+    oth32 = pos32 if others is pos else others.astype(f32)
+    vel32 = others_vel.astype(f32) * STRIDE_TIME_S
+    sx, sy = vel32[:, None, :, 0], vel32[:, None, :, 1]  # (N, 1, Q): b's next step
+    rx = pos32[..., 0, None] - oth32[:, None, :, 0]  # r = r_a - r_b
+    ry = pos32[..., 1, None] - oth32[:, None, :, 1]
+    nx, ny = rx - sx, ry - sy  # r - v_b dt_s
+    is_self = 1.0 - not_self
+    d = np.sqrt(rx * rx + ry * ry) + is_self  # 1 where a = b, whose force is zeroed below
+    dn = np.sqrt(nx * nx + ny * ny) + is_self
+    x = d + dn
+    two_b = np.sqrt(np.maximum(x * x - (sx * sx + sy * sy), (2 * _B_MIN_M) ** 2))
+    # grad_r b = x / (4 b) (r/|r| + r_next/|r_next|);  f = (V0/sigma) exp(-b/sigma) grad_r b = scale * u
+    scale = np.exp(two_b * (-0.5 / SIGMA_M)) * x / two_b * not_self * (0.5 * V0_M2_S2 / SIGMA_M)
+    inv_d, inv_dn = 1.0 / d, 1.0 / dn
+    ux = rx * inv_d + nx * inv_dn
+    uy = ry * inv_d + ny * inv_dn
+    # b in view (weight 1) when the direction to b (-f) is within 100 degrees of a's desired direction, else 0.5
+    dir32 = direction.astype(f32)
+    toward = -(dir32[..., 0, None] * ux + dir32[..., 1, None] * uy)
+    in_view = toward >= np.sqrt(ux * ux + uy * uy) * FOV_COS
+    scale *= in_view * (1.0 - OUT_OF_VIEW_WEIGHT) + OUT_OF_VIEW_WEIGHT
+    out = np.empty(pos.shape)
+    out[..., 0] = (scale * ux).sum(axis=2)
+    out[..., 1] = (scale * uy).sum(axis=2)
+    return out
+
+
+def wall_repulsion(pos: np.ndarray, seg_a: np.ndarray, seg_d: np.ndarray, seg_dd: np.ndarray) -> np.ndarray:
+    """Sum over segments of ``-grad U0 exp(-d/R)``: ``pos (N, P, 2)``, segments from ``seg_a (N, S, 2)`` along
+    ``seg_d (N, S, 2)`` (end minus start), ``seg_dd (N, S)`` = |seg_d|^2."""
+    rel = pos[:, :, None, :] - seg_a[:, None, :, :]  # (N, P, S, 2)
+    u = np.einsum("npsk,nsk->nps", rel, seg_d) / seg_dd[:, None, :]
+    np.clip(u, 0.0, 1.0, out=u)
+    away = rel - u[..., None] * seg_d[:, None, :, :]
+    d = np.hypot(away[..., 0], away[..., 1])
+    scale = (U0_M2_S2 / R_M) * np.exp(-d / R_M) / np.maximum(d, 1e-9)
+    return np.einsum("nps,npsk->npk", scale, away)
+
+
+def integrate(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, v0: np.ndarray, walking: np.ndarray,
+              dt: float, substeps: int, walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+              robot_pos: np.ndarray | None = None, robot_vel: np.ndarray | None = None) -> None:
+    """Advance ``pos`` and ``vel`` (N, P, 2) in place by ``dt`` in ``substeps`` sub-steps. ``goal (N, P, 2)``,
+    ``v0 (N, P)`` desired speeds, ``walking (N, P)`` False for pedestrians standing at a final goal;
+    ``walls`` = (start, direction, |direction|^2) of the segments or None; ``robot_pos``/``robot_vel (N, 2)``
+    when the pedestrians see the robot (it is then one more agent that pushes them, as a pedestrian would)."""
+    n_ped = pos.shape[1]
+    if n_ped == 0:
+        return
+    h = dt / substeps
+    vmax = SPEED_CAP * v0
+    not_self = 1.0 - np.eye(n_ped, n_ped if robot_pos is None else n_ped + 1, dtype=np.float32)
+    desired_speed = (np.where(walking, v0, 0.0) / TAU_S)[..., None]
+    for _ in range(substeps):
+        to_goal = goal - pos
+        direction = to_goal / np.maximum(np.hypot(to_goal[..., 0], to_goal[..., 1]), 1e-9)[..., None]
+        acc = desired_speed * direction - vel * (1.0 / TAU_S)
+        if robot_pos is None:
+            others, others_vel = pos, vel
+        else:
+            others = np.concatenate([pos, robot_pos[:, None, :]], axis=1)
+            others_vel = np.concatenate([vel, robot_vel[:, None, :]], axis=1)
+        acc += pedestrian_repulsion(pos, others, others_vel, direction, not_self)
+        if walls is not None:
+            acc += wall_repulsion(pos, *walls)
+        vel += h * acc
+        speed = np.hypot(vel[..., 0], vel[..., 1])
+        vel *= np.minimum(1.0, vmax / np.maximum(speed, 1e-9))[..., None]
+        pos += h * vel

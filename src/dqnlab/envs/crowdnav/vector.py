@@ -1,0 +1,94 @@
+"""``CrowdNavVectorEnv``: N CrowdNav worlds stepped in one NumPy pass (``gymnasium.make_vec("dqnlab/CrowdNav-v0",
+num_envs=N)``), with Gymnasium 1.x NEXT_STEP autoreset: the step after an episode's end resets that world and
+returns its first observation with reward 0, terminated and truncated False (its action is ignored). World i
+seeded ``seed + i`` plays the episodes of ``CrowdNavEnv`` seeded ``seed + i``. Infos follow Gymnasium's vector
+convention: a dict of arrays, each key with its ``_key`` mask (all True: every world reports every key)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from dqnlab.envs.crowdnav.env import _render_size, observation_space
+from dqnlab.envs.crowdnav.world import CrowdWorld, settings
+
+
+class CrowdNavVectorEnv(VectorEnv):
+    """N CrowdNav worlds (see ``dqnlab.envs.crowdnav.env`` for the environment itself)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, render_size: int | tuple[int, int] = 400,
+                 **options: Any):
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs = {num_envs!r}: must be at least 1")
+        self.settings = s = settings(**options)
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode = {render_mode!r}: allowed are None, 'rgb_array'")
+        self.num_envs = int(num_envs)
+        self.render_mode = render_mode
+        self.render_size = _render_size(render_size)
+        self.metadata = {**self.metadata, "render_fps": 1.0 / s.time_step_s}
+        self.single_action_space = spaces.Discrete(s.num_actions)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.single_observation_space = observation_space(s)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.world = CrowdWorld(s, self.num_envs)
+        self._rngs: list[np.random.Generator] | None = None
+        self._prev_done = np.zeros(self.num_envs, dtype=bool)
+        self._masks = np.ones(self.num_envs, dtype=bool)
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        if isinstance(seed, int | np.integer):
+            seeds: list[int | None] = [int(seed) + i for i in range(self.num_envs)]
+        elif seed is None:
+            seeds = [None] * self.num_envs
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed: {len(seeds)} seeds for {self.num_envs} envs")
+        if self._rngs is None:
+            self._rngs = [seeding.np_random(sd)[0] for sd in seeds]
+        else:  # like a single env: a None seed keeps drawing from the world's generator
+            self._rngs = [g if sd is None else seeding.np_random(sd)[0] for g, sd in zip(self._rngs, seeds,
+                                                                                      strict=True)]
+        self._np_random = self._rngs[0]
+        for i, g in enumerate(self._rngs):
+            self.world.reset_world(i, g)
+        self._prev_done[:] = False
+        return self.world.observe(self._rngs), self._infos()
+
+    def step(self, actions: Any):
+        if self._rngs is None:
+            raise RuntimeError("CrowdNavVectorEnv.step before reset")
+        actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
+        if actions.min() < 0 or actions.max() >= self.settings.num_actions:
+            raise ValueError(f"actions {actions!r}: each must be in [0, {self.settings.num_actions})")
+        resetting = self._prev_done
+        reward, terminated, truncated = self.world.step(actions, ~resetting, self._rngs)
+        if resetting.any():
+            for i in np.flatnonzero(resetting):
+                self.world.reset_world(int(i), self._rngs[i])
+            reward[resetting] = 0.0
+            terminated[resetting] = False
+            truncated[resetting] = False
+        self._prev_done = terminated | truncated
+        return self.world.observe(self._rngs), reward, terminated, truncated, self._infos()
+
+    def _infos(self) -> dict[str, Any]:
+        infos: dict[str, Any] = self.world.info_arrays()
+        for key in list(infos):
+            infos[f"_{key}"] = self._masks
+        return infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode is None or self._rngs is None:
+            return None
+        from dqnlab.envs.crowdnav.render import draw
+
+        return tuple(draw(self.world, i, self.render_size) for i in range(self.num_envs))
