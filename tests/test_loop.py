@@ -59,7 +59,7 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     metrics = read_csv(d / "metrics.csv")
     assert list(metrics[0]) == ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score",
                                 "train_return", "max_position", "variability", "top_action", "distance", "fell",
-                                "finished"]
+                                "finished", "success", "collision", "timeout"]
     # CartPole: no shaping, so the score and the trained-on return are the return; no car position, no QWOP info
     assert all(r["score"] == r["return"] == r["train_return"] and r["max_position"] == r["distance"] == ""
                for r in metrics)

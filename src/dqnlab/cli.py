@@ -99,7 +99,8 @@ def eval_(
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
 ) -> None:
     """Evaluate a trained run greedily: mean, std, min and max of the returns (and study 002's score, on
-    MountainCar-v0)."""
+    MountainCar-v0; on dqnlab/CrowdNav-v0 also success, collision and timeout rates, mean time to goal, path length
+    and discomfort frequency)."""
     from dqnlab.train.evaluate import evaluate_run
 
     try:
@@ -116,6 +117,18 @@ def eval_(
         + (f"  score {d['mean_score']:.2f}" if d["scores"] != d["returns"] else ""),
         highlight=False, soft_wrap=True,
     )
+    crowd = d.get("crowd")
+    if crowd:
+        def num(v, spec: str) -> str:
+            return "-" if v is None else format(v, spec)
+
+        out.print(
+            f"  success {crowd['success_rate']:.3f}  collision {crowd['collision_rate']:.3f}  "
+            f"timeout {crowd['timeout_rate']:.3f}  time to goal {num(crowd['mean_time_to_goal_s'], '.2f')} s  "
+            f"path {num(crowd['mean_path_length_m'], '.2f')} m  "
+            f"discomfort {num(crowd['discomfort_frequency'], '.3f')}",
+            highlight=False, soft_wrap=True,
+        )
 
 
 @app.command()

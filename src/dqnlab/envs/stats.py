@@ -42,7 +42,8 @@ class Ended:
     max_positions: np.ndarray | None  # MountainCar: the highest car position of the episode (002's figures)
     variability: np.ndarray | None = None  # count of the most common action / actions (001's Figure 11)
     top_actions: np.ndarray | None = None  # the most common action's index (QWOP: 001's letter, A = 0)
-    infos: dict[str, np.ndarray] | None = None  # the env's own end-of-episode info (QWOP: distance, fell...)
+    infos: dict[str, np.ndarray] | None = None  # the env's own end-of-episode info (QWOP: distance, fell...;
+    # CrowdNav: success, collision, timeout)
 
     def rows(self) -> list[dict[str, float | int | None]]:
         mp, var, top = self.max_positions, self.variability, self.top_actions
@@ -63,9 +64,13 @@ class EpisodeStats:
     """Running tallies of each copy's current episode; ``update`` hands back the episodes that ended."""
 
     ARRAYS = ("returns", "lengths", "train_returns", "speed_sums", "max_positions", "action_counts")
-    INFO_KEYS = ("distance", "fell", "finished")  # recorded at an episode's end where the env reports them
+    # recorded at an episode's end where the env reports them: QWOP's distance, fell, finished; CrowdNav's
+    # success, collision, timeout (its time, path_length and discomfort_steps too when asked for: the evaluator)
+    INFO_KEYS = ("distance", "fell", "finished", "success", "collision", "timeout")
 
-    def __init__(self, num_envs: int, env_id: str = "", n_actions: int = 0):
+    def __init__(self, num_envs: int, env_id: str = "", n_actions: int = 0,
+                 info_keys: tuple[str, ...] | None = None):
+        self.info_keys = self.INFO_KEYS if info_keys is None else info_keys
         self.mountaincar = env_id in SCORED_ENVS
         self.action_counts = np.zeros((num_envs, max(n_actions, 1)), dtype=np.int64)
         self.count_actions = n_actions > 0
@@ -107,7 +112,7 @@ class EpisodeStats:
             out.variability = counts.max(axis=1) / np.maximum(lengths, 1)
             out.top_actions = counts.argmax(axis=1)
         if infos and ended.size:  # only on the steps that end an episode: this runs on every step
-            out.infos = {k: np.asarray(infos[k])[ended] for k in self.INFO_KEYS
+            out.infos = {k: np.asarray(infos[k])[ended] for k in self.info_keys
                          if k in infos and np.asarray(infos.get(f"_{k}", np.ones(len(done), bool)))[ended].all()}
         self._clear(ended)
         return out

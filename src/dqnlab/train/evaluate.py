@@ -1,5 +1,7 @@
 """Greedy evaluation: run K episodes in parallel copies of the environment and report their returns and scores
-(study 002's score on MountainCar-v0, the return elsewhere; see ``dqnlab.envs.stats``)."""
+(study 002's score on MountainCar-v0, the return elsewhere; see ``dqnlab.envs.stats``). Where the env reports
+``success``, ``collision`` and ``timeout`` at an episode's end (dqnlab/CrowdNav-v0), the result also carries the
+crowd-navigation literature's metrics (``crowd_metrics``)."""
 
 from __future__ import annotations
 
@@ -16,6 +18,36 @@ from dqnlab.envs import EpisodeStats, make_vec_env, require_next_step_autoreset
 from dqnlab.train.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors
 
 MAX_PARALLEL = 16  # copies stepped together while evaluating
+CROWD_FLAGS = ("success", "collision", "timeout")
+CROWD_INFO_KEYS = (*CROWD_FLAGS, "time", "path_length", "discomfort_steps")  # kept at each episode's end
+
+
+def crowd_metrics(infos: dict[str, list], lengths: list[int]) -> dict[str, float | int | None]:
+    """The standard metrics of crowd navigation from each episode's end-of-episode info: success, collision and
+    timeout rates, mean time to the goal over the successes (s), mean path length (m; over all episodes and over
+    the successes), and discomfort frequency: the share of all steps with a gap under 0.2 m to a pedestrian."""
+    success = np.asarray(infos["success"], dtype=bool)
+    n = len(success)
+
+    def mean(key: str, mask: np.ndarray | None = None) -> float | None:
+        if key not in infos:
+            return None
+        values = np.asarray(infos[key], dtype=np.float64)
+        values = values if mask is None else values[mask]
+        return float(values.mean()) if values.size else None
+
+    steps = max(int(np.sum(lengths)), 1)
+    discomfort = infos.get("discomfort_steps")
+    return {
+        "episodes": n,
+        "success_rate": float(success.mean()) if n else 0.0,
+        "collision_rate": float(np.mean(infos["collision"])) if n else 0.0,
+        "timeout_rate": float(np.mean(infos["timeout"])) if n else 0.0,
+        "mean_time_to_goal_s": mean("time", success),
+        "mean_path_length_m": mean("path_length"),
+        "mean_path_length_success_m": mean("path_length", success),
+        "discomfort_frequency": None if discomfort is None else float(np.sum(discomfort)) / steps,
+    }
 
 
 @dataclass
@@ -24,6 +56,7 @@ class EvalResult:
     lengths: list[int]
     seed: int
     scores: list[float]
+    crowd: dict[str, float | int | None] | None = None  # crowd_metrics, where the env reports success...
 
     @property
     def mean(self) -> float:
@@ -50,6 +83,7 @@ class EvalResult:
             "episodes": len(self.returns),
             "seed": self.seed,
             **{k: v for k, v in asdict(self).items() if k in ("returns", "lengths", "scores")},
+            **({"crowd": self.crowd} if self.crowd is not None else {}),
         }
 
 
@@ -78,34 +112,47 @@ class Evaluator:
         returns: list[float] = []
         lengths: list[int] = []
         scores: list[float] = []
+        infos: dict[str, list] = {}
         round_seed = seed
         while len(returns) < self.episodes:
             need = min(self.copies, self.episodes - len(returns))
-            r, n, sc = self._round(act, round_seed, epsilon, n_actions, rng)
+            r, n, sc, info = self._round(act, round_seed, epsilon, n_actions, rng)
             returns += r[:need].tolist()
             lengths += n[:need].tolist()
             scores += sc[:need].tolist()
+            for key, values in info.items():
+                infos.setdefault(key, []).extend(values[:need].tolist())
             round_seed += self.copies
-        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores)
+        crowd = crowd_metrics(infos, lengths) if all(k in infos for k in CROWD_FLAGS) else None
+        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores, crowd=crowd)
 
-    def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One episode in each copy: (returns, lengths, scores) by copy."""
+    def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """One episode in each copy: (returns, lengths, scores, end-of-episode infos) by copy."""
         obs, _ = self.envs.reset(seed=seed)
         k = self.copies
-        stats = EpisodeStats(k, self.env_id)
+        stats = EpisodeStats(k, self.env_id, info_keys=CROWD_INFO_KEYS)
         out = np.zeros((3, k))
+        info_out: dict[str, np.ndarray] = {}
+        seen: dict[str, np.ndarray] = {}
         running = np.ones(k, dtype=bool)
         while running.any():
             actions = np.asarray(act(obs))
             if epsilon > 0.0:
                 explore = rng.random(k) < epsilon
                 actions = np.where(explore, rng.integers(0, n_actions, size=k), actions)
-            obs, reward, terminated, truncated, _ = self.envs.step(actions.astype(np.int64))
+            obs, reward, terminated, truncated, infos = self.envs.step(actions.astype(np.int64))
             done = terminated | truncated
-            ended = stats.update(reward, done, running, next_obs=obs, terminated=terminated)
+            ended = stats.update(reward, done, running, next_obs=obs, terminated=terminated, infos=infos)
             out[:, ended.index] = ended.returns, ended.lengths, ended.scores
+            for key, values in (ended.infos or {}).items():
+                if key not in info_out:
+                    info_out[key] = np.zeros(k, dtype=values.dtype)
+                    seen[key] = np.zeros(k, dtype=bool)
+                info_out[key][ended.index] = values
+                seen[key][ended.index] = True
             running &= ~done
-        return out[0], out[1].astype(np.int64), out[2]
+        kept = {key: values for key, values in info_out.items() if seen[key].all()}  # every episode reported it
+        return out[0], out[1].astype(np.int64), out[2], kept
 
 
 # ---------------------------------------------------------------- a trained run, loaded

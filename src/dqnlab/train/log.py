@@ -12,7 +12,8 @@ from typing import Any, TextIO
 from dqnlab.io import atomic_write_text
 
 METRICS_COLUMNS = ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score", "train_return",
-                   "max_position", "variability", "top_action", "distance", "fell", "finished"]
+                   "max_position", "variability", "top_action", "distance", "fell", "finished", "success", "collision",
+                   "timeout"]
 EVALS_COLUMNS = ["step", "mean", "std", "min", "max", "episodes", "train_wall_s", "score_mean", "score_std"]
 VALUES_COLUMNS = ["episode", "t", "q_taken", "return"]
 
