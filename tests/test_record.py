@@ -69,6 +69,16 @@ def test_bad_requests_name_the_option(cartpole_run, tmp_path):
     assert result.exit_code != 0 and "not a run folder" in result.output
 
 
+def test_crowdnav_is_recorded(tmp_path):
+    cfg = load_config("cartpole", ["env.id=dqnlab/CrowdNav-v0", "env.num_envs=4", "train.total_steps=400",
+                                   "train.learning_starts=100", *NO_STOP])
+    run(cfg, tmp_path / "crowd", progress=False)
+    rec = record_run(tmp_path / "crowd", tmp_path / "crowd.gif", max_steps=20)
+    frames, ms = _gif_frames_and_ms(tmp_path / "crowd.gif")
+    assert rec.frames == sum(rec.lengths) + 1 and 1 < frames <= rec.frames
+    assert ms == pytest.approx(rec.frames * 1000 / rec.fps, abs=10 * rec.frames)
+
+
 def test_qwop_is_recorded(tmp_path):
     pytest.importorskip("Box2D")
     cfg = load_config("cartpole", ["env.id=dqnlab/QWOP-v0", "env.num_envs=1", "train.total_steps=300",
