@@ -34,9 +34,8 @@ def _gif_frames_and_ms(path):
     return len(durations), sum(durations)
 
 
-def test_gif_holds_the_episode(cartpole_run):
-    """n steps give n + 1 pictures (the reset's, then one per action) at 50 fps. A GIF merges a picture identical
-    to the one before into it (Pillow), its time kept: the GIF lasts exactly (n + 1) x 20 ms."""
+def test_gif_frame_count_matches_the_episode(cartpole_run):
+    """n steps give n + 1 frames (the reset's, then one per action) at 50 fps: the GIF lasts (n + 1) x 20 ms."""
     result = CliRunner().invoke(app, ["record", str(cartpole_run), "--seed", "5"])
     assert result.exit_code == 0, result.output
     gif = cartpole_run / "recording.gif"
@@ -44,7 +43,7 @@ def test_gif_holds_the_episode(cartpole_run):
     n = meta["lengths"][0]
     frames, ms = _gif_frames_and_ms(gif)
     assert meta["frames"] == n + 1 and meta["fps"] == 50 and ms == 20 * (n + 1)
-    assert n // 4 < frames <= n + 1 and iio.improps(gif).shape[1:] == (400, 600, 3)
+    assert frames == n + 1 and iio.improps(gif).shape == (n + 1, 400, 600, 3)
     assert meta["seeds"] == [5] and meta["returns"][0] == n  # CartPole: 1 per step
 
 
@@ -75,8 +74,8 @@ def test_crowdnav_is_recorded(tmp_path):
     run(cfg, tmp_path / "crowd", progress=False)
     rec = record_run(tmp_path / "crowd", tmp_path / "crowd.gif", max_steps=20)
     frames, ms = _gif_frames_and_ms(tmp_path / "crowd.gif")
-    assert rec.frames == sum(rec.lengths) + 1 and 1 < frames <= rec.frames
-    assert ms == pytest.approx(rec.frames * 1000 / rec.fps, abs=10 * rec.frames)
+    assert rec.frames == sum(rec.lengths) + 1 == frames
+    assert ms == pytest.approx(rec.frames * 1000 / rec.fps, abs=10 * rec.frames)  # GIF delays: 10 ms units
 
 
 def test_qwop_is_recorded(tmp_path):
@@ -85,7 +84,7 @@ def test_qwop_is_recorded(tmp_path):
                                    "train.learning_starts=100", *NO_STOP])
     run(cfg, tmp_path / "qwop", progress=False)
     rec = record_run(tmp_path / "qwop", tmp_path / "qwop.gif", max_steps=25)
-    assert iio.improps(tmp_path / "qwop.gif").shape[0] == rec.frames <= 26
+    assert iio.improps(tmp_path / "qwop.gif").shape[0] == rec.frames == rec.lengths[0] + 1 <= 26
 
 
 TINY = ["train.total_steps=48", "train.learning_starts=16", "train.eval_every=0", "train.stop_threshold=null",

@@ -2,9 +2,10 @@
 
 Every environment that renders ``rgb_array`` works (CartPole, MountainCar, Acrobot, LunarLander, QWOP, CrowdNav,
 Atari...). A recording holds the first frame of each episode and one frame after every action, so an episode of
-n steps gives n + 1 frames. GIF through imageio (Pillow, which merges a frame identical to the one before it
-into that one, its time kept: the GIF lasts as long as the episodes), MP4 through imageio-ffmpeg (H.264, every
-frame). ``<file>.json`` beside it says what was recorded: the checkpoint, the seeds, each episode's return and
+n steps gives n + 1 frames, in the GIF and the MP4 alike. Both are written by the ffmpeg that imageio-ffmpeg
+ships: the GIF with a palette made for the recording (ffmpeg's palettegen / paletteuse), every frame kept (Pillow,
+imageio's own GIF writer, would merge a frame identical to the one before it); the MP4 in H.264.
+``<file>.json`` beside it says what was recorded: the checkpoint, the seeds, each episode's return and
 length.
 """
 
@@ -104,20 +105,30 @@ def _frame(env) -> np.ndarray:
 
 def _write(path: Path, frames: list[np.ndarray], fps: float) -> None:
     """Write to a temporary name beside ``path``, then rename: an interrupted recording leaves the old file."""
-    import imageio.v3 as iio
-
+    try:
+        import imageio_ffmpeg
+    except ImportError as err:
+        raise ConfigError(f"--out {path.name}: recording needs imageio-ffmpeg ({err})") from None
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    if path.suffix.lower() == ".gif":
-        iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+    h, w = frames[0].shape[:2]
+    gif = path.suffix.lower() == ".gif"
+    if not gif and (h % 2 or w % 2):  # H.264 in yuv420p needs even sides
+        frames = [np.pad(f, ((0, h % 2), (0, w % 2), (0, 0))) for f in frames]
+        h, w = h + h % 2, w + w % 2
+    if gif:
+        opts = {"codec": "gif", "pix_fmt_out": "pal8",
+                "output_params": ["-vf", "split[a][b];[a]palettegen[p];[b][p]paletteuse", "-loop", "0"]}
     else:
-        h, w = frames[0].shape[:2]
-        pad = ((0, h % 2), (0, w % 2), (0, 0))  # H.264 in yuv420p needs even sides
-        stack = np.stack([np.pad(f, pad) for f in frames]) if any(p[1] for p in pad) else np.stack(frames)
-        try:
-            iio.imwrite(tmp, stack, plugin="FFMPEG", extension=".mp4", fps=fps, codec="libx264",
-                        macro_block_size=2)
-        except (ImportError, RuntimeError) as err:
-            tmp.unlink(missing_ok=True)
-            raise ConfigError(f"--out {path.name}: MP4 needs imageio-ffmpeg ({err}); .gif needs no more") from None
+        opts = {"codec": "libx264", "pix_fmt_out": "yuv420p", "quality": 7}
+    writer = imageio_ffmpeg.write_frames(str(tmp), (w, h), fps=fps, pix_fmt_in="rgb24", macro_block_size=1,
+                                         ffmpeg_log_level="error", **opts)
+    try:
+        writer.send(None)
+        for frame in frames:
+            writer.send(np.ascontiguousarray(frame))
+        writer.close()
+    except (OSError, RuntimeError) as err:
+        tmp.unlink(missing_ok=True)
+        raise ConfigError(f"--out {path.name}: ffmpeg could not write it ({err})") from None
     tmp.replace(path)
