@@ -1,8 +1,9 @@
 """A NumPy rasteriser for the QWOP runner: rotated boxes filled straight into an array, no window, no display.
 
 Every frame is drawn at the size asked for (no resizing step): a view is a rectangle of the world (in game
-units, y down) mapped onto ``(height, width)`` pixels. All 12 boxes are tested against every pixel centre in a
-few broadcast NumPy operations; where boxes overlap, the one drawn last (the game's depth order) wins. The
+units, y down) mapped onto ``(height, width)`` pixels. Each of the 12 boxes is tested against the pixel centres
+of its own bounding box in a few broadcast NumPy operations, in the game's depth order, so where boxes overlap
+the one drawn last wins. The
 frame is first an image of palette indices, then looked up into RGB or grey, so grey frames cost no colour
 conversion.
 
@@ -95,26 +96,25 @@ class Rasteriser:
         ys = view.top + self._rows / sy  # world y of each row's centre
         img = self._background(xs, ys)
         p = poses[_ORDER]
-        # Only the rows and columns the body's bounding box covers are tested against the boxes.
-        reach = np.hypot(_HALF[:, 0], _HALF[:, 1])
-        c0 = max(0, int(np.floor((np.min(p[:, 0] - reach) - view.left) * sx)))
-        c1 = min(self.w, int(np.ceil((np.max(p[:, 0] + reach) - view.left) * sx)) + 1)
-        r0 = max(0, int(np.floor((np.min(p[:, 1] - reach) - view.top) * sy)))
-        r1 = min(self.h, int(np.ceil((np.max(p[:, 1] + reach) - view.top) * sy)) + 1)
-        if c0 >= c1 or r0 >= r1:
-            return img
-        dx = xs[None, None, c0:c1] - p[:, 0, None, None]  # (12, 1, w')
-        dy = ys[None, r0:r1, None] - p[:, 1, None, None]  # (12, h', 1)
-        cos, sin = np.cos(p[:, 2])[:, None, None], np.sin(p[:, 2])[:, None, None]
-        u = dx * cos + dy * sin  # box-local coordinates of every pixel centre
-        v = dy * cos - dx * sin
-        inside = (np.abs(u) <= _HALF[:, 0, None, None]) & (np.abs(v) <= _HALF[:, 1, None, None])
-        # the last box (in draw order) covering a pixel wins: its index + 1, or 0 where none does
-        last = len(_ORDER) - np.argmax(inside[::-1], axis=0)
-        last[~inside.any(axis=0)] = 0
-        covered = last > 0
-        window = img[r0:r1, c0:c1]
-        window[covered] = _PART_COLOUR[last[covered]]
+        cos, sin = np.cos(p[:, 2]), np.sin(p[:, 2])
+        # Each box is tested only within its own axis-aligned bounding box, in draw order: a later box paints
+        # over an earlier one, so where boxes overlap the last drawn wins (the game's depth order).
+        ext_x = np.abs(_HALF[:, 0] * cos) + np.abs(_HALF[:, 1] * sin)
+        ext_y = np.abs(_HALF[:, 0] * sin) + np.abs(_HALF[:, 1] * cos)
+        c0s = np.maximum(0, np.floor((p[:, 0] - ext_x - view.left) * sx).astype(np.int64))
+        c1s = np.minimum(self.w, np.ceil((p[:, 0] + ext_x - view.left) * sx).astype(np.int64) + 1)
+        r0s = np.maximum(0, np.floor((p[:, 1] - ext_y - view.top) * sy).astype(np.int64))
+        r1s = np.minimum(self.h, np.ceil((p[:, 1] + ext_y - view.top) * sy).astype(np.int64) + 1)
+        for k in range(len(_ORDER)):
+            c0, c1, r0, r1 = c0s[k], c1s[k], r0s[k], r1s[k]
+            if c0 >= c1 or r0 >= r1:
+                continue
+            dx = xs[None, c0:c1] - p[k, 0]  # (1, w')
+            dy = ys[r0:r1, None] - p[k, 1]  # (h', 1)
+            u = dx * cos[k] + dy * sin[k]  # box-local coordinates of every pixel centre
+            v = dy * cos[k] - dx * sin[k]
+            inside = (np.abs(u) <= _HALF[k, 0]) & (np.abs(v) <= _HALF[k, 1])
+            img[r0:r1, c0:c1][inside] = _COLOUR[k]
         return img
 
     def _background(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
