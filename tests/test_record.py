@@ -54,6 +54,15 @@ def test_mp4_reads_back_with_every_frame(cartpole_run, tmp_path):
     assert rec.lengths == [min(n, 40) for n in rec.lengths] and len(rec.returns) == 2
 
 
+def test_the_policy_acts_as_in_its_evaluations_or_with_the_epsilon_asked(cartpole_run, tmp_path):
+    greedy = record_run(cartpole_run, tmp_path / "g.gif", episodes=3, seed=11)
+    noisy = record_run(cartpole_run, tmp_path / "n.gif", episodes=3, seed=11, epsilon=1.0)
+    assert greedy.epsilon == 0.0 and noisy.epsilon == 1.0
+    assert sum(noisy.lengths) < sum(greedy.lengths) / 2  # random pushes drop the pole soon
+    with pytest.raises(ConfigError, match="epsilon"):
+        record_run(cartpole_run, tmp_path / "x.gif", epsilon=2.0)
+
+
 def test_the_report_embeds_the_recording(cartpole_run):
     from dqnlab.report.html import write_report
 

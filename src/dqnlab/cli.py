@@ -240,12 +240,16 @@ def record(
     fps: Annotated[float | None, typer.Option(min=1.0, help="frames a second (default: the env's own pace)")]
     = None,
     max_steps: Annotated[int | None, typer.Option(min=1, help="stop each episode after this many steps")] = None,
+    epsilon: Annotated[float | None, typer.Option(min=0.0, max=1.0, help="random actions this often (default: "
+                                                  "the run's explore.eval_epsilon, 0 = greedy)")] = None,
 ) -> None:
-    """Record greedy episodes of a trained agent as a GIF or an MP4 (any environment that renders rgb_array)."""
+    """Record episodes of a trained agent, acting as in its evaluations, as a GIF or an MP4 (any environment that
+    renders rgb_array)."""
     from dqnlab.record import record_run
 
     try:
-        rec = record_run(run_dir, out_file, episodes=episodes, seed=seed, best=best, fps=fps, max_steps=max_steps)
+        rec = record_run(run_dir, out_file, episodes=episodes, seed=seed, best=best, fps=fps, max_steps=max_steps,
+                         epsilon=epsilon)
     except _user_errors() as e:
         _fail(str(e))
     returns = ", ".join(f"{r:.1f}" for r in rec.returns)

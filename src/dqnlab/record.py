@@ -32,6 +32,7 @@ class Recording:
     fps: float
     source: str
     seeds: list[int]
+    epsilon: float = 0.0
     returns: list[float] = field(default_factory=list)
     lengths: list[int] = field(default_factory=list)
 
@@ -45,9 +46,11 @@ def _fps(env, fps: float | None) -> float:
 
 
 def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int = 1, seed: int | None = None,
-               best: bool = False, fps: float | None = None, max_steps: int | None = None) -> Recording:
-    """Render ``episodes`` greedy episodes of the run's policy (seeds ``seed``, ``seed + 1``, ...; default apart
-    from training's) into ``out`` (default ``run_dir/recording.gif``), and write ``<out>.json`` beside it."""
+               best: bool = False, fps: float | None = None, max_steps: int | None = None,
+               epsilon: float | None = None) -> Recording:
+    """Render ``episodes`` episodes of the run's policy (seeds ``seed``, ``seed + 1``, ...; default apart from
+    training's) into ``out`` (default ``run_dir/recording.gif``), and write ``<out>.json`` beside it. The policy
+    acts as in its evaluations: greedy, or with ``explore.eval_epsilon`` (``epsilon`` overrides it)."""
     from dqnlab.envs import make_env
     from dqnlab.train.evaluate import eval_seed, load_policy
 
@@ -63,12 +66,16 @@ def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int
     policy = load_policy(run_dir, best=best)
     cfg = policy.config
     first = eval_seed(cfg.seed, 777) if seed is None else int(seed)
+    eps = cfg.explore.eval_epsilon if epsilon is None else float(epsilon)
+    if not 0.0 <= eps <= 1.0:
+        raise ConfigError(f"--epsilon = {eps}: must be in [0, 1]")
+    rng = np.random.default_rng(first)
     try:
         env = make_env(cfg.env, render_mode="rgb_array")
     except ConfigError as err:
         raise ConfigError(f"{cfg.env.id} cannot render rgb_array frames, so it cannot be recorded ({err})") from None
     frames: list[np.ndarray] = []
-    rec = Recording(path=str(path), frames=0, fps=0.0, source=policy.source, seeds=[])
+    rec = Recording(path=str(path), frames=0, fps=0.0, source=policy.source, seeds=[], epsilon=eps)
     try:
         if cfg.env.atari is not None:  # one picture per agent step, not per emulator frame
             env.unwrapped._dqnlab_frame_skip = cfg.env.atari.frame_skip
@@ -79,6 +86,8 @@ def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int
             total, steps, done = 0.0, 0, False
             while not done and (max_steps is None or steps < max_steps):
                 action = int(policy(np.asarray(obs)[None])[0])
+                if eps > 0 and rng.random() < eps:
+                    action = int(rng.integers(policy.n_actions))
                 obs, reward, terminated, truncated, _ = env.step(action)
                 frames.append(_frame(env))
                 total += float(reward)

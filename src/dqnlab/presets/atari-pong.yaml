@@ -9,7 +9,9 @@ description: PongNoFrameskip through ale-py (ALE/Pong-v5 without its frame skip)
 # values with Adam): Adam 1e-4, gamma 0.99, batch 32, a gradient step every 4 env steps after 100,000 steps, the
 # target copied every 1,000 gradient steps (4,000 env steps), epsilon 1.0 -> 0.01 over the first 10% (1M steps).
 # Replay: 1,000,000 transitions (Nature's), kept as single frames (replay.frames): about 7 GB when full, where
-# both 4x84x84 stacks of every transition would take 56 GB. Evaluations: 10 greedy games every 250k steps.
+# both 4x84x84 stacks of every transition would take 56 GB. Evaluations: 10 games every 250k steps at epsilon
+# 0.05 (Nature's evaluation protocol; it also presses FIRE now and then, which a greedy Breakout agent that never
+# learned to would otherwise wait for until the 108,000-frame limit; dqnlab record plays the same way).
 # Pong is learned (a score near +20) within about 2-4M steps on a GPU; learning it on 2 CPU cores is not a goal.
 seed: 0
 env:
@@ -42,6 +44,7 @@ explore:
   start: 1.0
   end: 0.01
   steps: 1000000
+  eval_epsilon: 0.05
 train:
   total_steps: 10000000
   learning_starts: 100000
