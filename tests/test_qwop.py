@@ -230,3 +230,30 @@ def test_seed1_preset_trains_from_cropped_pixels(tmp_path):
     assert s["status"] == "finished" and s["gradient_steps"] > 0
     for r in read_csv(tmp_path / "run" / "metrics.csv"):
         assert float(r["return"]) in (int(r["length"]), int(r["length"]) - 1)  # 1 per action survived
+
+
+def test_evaluations_report_distance_race_time_fell_finished():
+    """Greedy evaluations keep the env's end-of-episode info: distance, race time, fell, finished per episode,
+    and their summary (what evals.csv records)."""
+    from dqnlab.config import EnvConfig
+    from dqnlab.train.evaluate import EvalResult, Evaluator
+
+    evaluator = Evaluator(EnvConfig(id=ENV_ID, kwargs={"time_limit": 30}), episodes=3)
+    try:
+        result = evaluator.run(lambda obs: np.full(len(obs), J), seed=0)  # 001's lunge: stays up
+    finally:
+        evaluator.close()
+    assert set(result.infos) == {"distance", "time", "fell", "finished"}
+    assert result.lengths == [30] * 3 and result.infos["time"] == [pytest.approx(30 * 2 * 0.04)] * 3
+    assert result.infos["fell"] == [False] * 3 and result.infos["finished"] == [False] * 3
+    s = result.info_summary()
+    assert s["distance_mean"] == pytest.approx(np.mean(result.infos["distance"])) and s["finish_time"] is None
+    assert s["fell"] == 0.0 and s["finished"] == 0.0 and 0 < s["distance_max"] < 10
+    d = result.as_dict()
+    assert d["distance_max"] == s["distance_max"] and d["infos"]["time"] == result.infos["time"]
+    two = EvalResult(returns=[1.0, 2.0], lengths=[5, 6], seed=0, scores=[1.0, 2.0],
+                     infos={"distance": [100.2, 40.0], "time": [50.0, 80.0], "fell": [False, True],
+                            "finished": [True, False]})
+    assert two.info_summary() == {"distance_mean": pytest.approx(70.1), "distance_max": 100.2, "finished": 0.5,
+                                  "fell": 0.5, "finish_time": 50.0}
+    assert EvalResult(returns=[1.0], lengths=[5], seed=0, scores=[1.0]).info_summary() == {}

@@ -99,7 +99,7 @@ def eval_(
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
 ) -> None:
     """Evaluate a trained run greedily: mean, std, min and max of the returns (and study 002's score, on
-    MountainCar-v0)."""
+    MountainCar-v0; distance, the share finished and the fastest race time, on QWOP)."""
     from dqnlab.train.evaluate import evaluate_run
 
     try:
@@ -113,7 +113,10 @@ def eval_(
     out.print(
         f"{escape(str(run_dir))}: {d['episodes']} episodes  mean {d['mean_return']:.2f}  std {d['std_return']:.2f}  "
         f"min {d['min_return']:.2f}  max {d['max_return']:.2f}"
-        + (f"  score {d['mean_score']:.2f}" if d["scores"] != d["returns"] else ""),
+        + (f"  score {d['mean_score']:.2f}" if d["scores"] != d["returns"] else "")
+        + (f"  distance {d['distance_mean']:.1f} m (best {d['distance_max']:.1f})" if "distance_mean" in d else "")
+        + (f"  finished {d['finished']:.0%}" if "finished" in d else "")
+        + (f"  fastest {d['finish_time']:.1f} s" if d.get("finish_time") is not None else ""),
         highlight=False, soft_wrap=True,
     )
 

@@ -42,7 +42,7 @@ class Ended:
     max_positions: np.ndarray | None  # MountainCar: the highest car position of the episode (002's figures)
     variability: np.ndarray | None = None  # count of the most common action / actions (001's Figure 11)
     top_actions: np.ndarray | None = None  # the most common action's index (QWOP: 001's letter, A = 0)
-    infos: dict[str, np.ndarray] | None = None  # the env's own end-of-episode info (QWOP: distance, fell...)
+    infos: dict[str, np.ndarray] | None = None  # the env's end-of-episode info (QWOP: distance, time, fell...)
 
     def rows(self) -> list[dict[str, float | int | None]]:
         mp, var, top = self.max_positions, self.variability, self.top_actions
@@ -63,7 +63,7 @@ class EpisodeStats:
     """Running tallies of each copy's current episode; ``update`` hands back the episodes that ended."""
 
     ARRAYS = ("returns", "lengths", "train_returns", "speed_sums", "max_positions", "action_counts")
-    INFO_KEYS = ("distance", "fell", "finished")  # recorded at an episode's end where the env reports them
+    INFO_KEYS = ("distance", "time", "fell", "finished")  # kept at an episode's end where the env reports them
 
     def __init__(self, num_envs: int, env_id: str = "", n_actions: int = 0):
         self.mountaincar = env_id in SCORED_ENVS

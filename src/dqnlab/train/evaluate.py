@@ -1,10 +1,11 @@
 """Greedy evaluation: run K episodes in parallel copies of the environment and report their returns and scores
-(study 002's score on MountainCar-v0, the return elsewhere; see ``dqnlab.envs.stats``)."""
+(study 002's score on MountainCar-v0, the return elsewhere; see ``dqnlab.envs.stats``), and where the env's info
+has them at an episode's end, its distance, race time, fell and finished (QWOP)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
@@ -24,6 +25,7 @@ class EvalResult:
     lengths: list[int]
     seed: int
     scores: list[float]
+    infos: dict[str, list] = field(default_factory=dict)  # per episode, EpisodeStats.INFO_KEYS the env reported
 
     @property
     def mean(self) -> float:
@@ -37,6 +39,22 @@ class EvalResult:
     def score_mean(self) -> float:
         return float(np.mean(self.scores))
 
+    def info_summary(self) -> dict[str, float | None]:
+        """The env's end-of-episode info over the episodes (QWOP): mean and best distance, the share that finished
+        and that fell, the fastest finishing race time (None when none finished); {} where the env reports none."""
+        out: dict[str, float | None] = {}
+        if "distance" in self.infos:
+            d = np.asarray(self.infos["distance"], dtype=float)
+            out["distance_mean"], out["distance_max"] = float(d.mean()), float(d.max())
+        for key in ("finished", "fell"):
+            if key in self.infos:
+                out[key] = float(np.mean(np.asarray(self.infos[key], dtype=bool)))
+        if "finished" in self.infos and "time" in self.infos:
+            done = np.asarray(self.infos["finished"], dtype=bool)
+            times = np.asarray(self.infos["time"], dtype=float)[done]
+            out["finish_time"] = float(times.min()) if times.size else None
+        return out
+
     def as_dict(self) -> dict:
         r = np.asarray(self.returns)
         return {
@@ -49,7 +67,9 @@ class EvalResult:
             "std_score": float(np.std(self.scores)),
             "episodes": len(self.returns),
             "seed": self.seed,
+            **self.info_summary(),
             **{k: v for k, v in asdict(self).items() if k in ("returns", "lengths", "scores")},
+            **({"infos": self.infos} if self.infos else {}),
         }
 
 
@@ -78,34 +98,44 @@ class Evaluator:
         returns: list[float] = []
         lengths: list[int] = []
         scores: list[float] = []
+        infos: dict[str, list] = {}
         round_seed = seed
         while len(returns) < self.episodes:
             need = min(self.copies, self.episodes - len(returns))
-            r, n, sc = self._round(act, round_seed, epsilon, n_actions, rng)
+            r, n, sc, info = self._round(act, round_seed, epsilon, n_actions, rng)
             returns += r[:need].tolist()
             lengths += n[:need].tolist()
             scores += sc[:need].tolist()
+            for key, values in info.items():
+                infos.setdefault(key, []).extend(values[:need])
             round_seed += self.copies
-        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores)
+        infos = {k: v for k, v in infos.items() if len(v) == len(returns)}  # only what every episode reported
+        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores, infos=infos)
 
-    def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One episode in each copy: (returns, lengths, scores) by copy."""
+    def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """One episode in each copy: (returns, lengths, scores, the env's end-of-episode info) by copy."""
         obs, _ = self.envs.reset(seed=seed)
         k = self.copies
         stats = EpisodeStats(k, self.env_id)
         out = np.zeros((3, k))
+        info: dict[str, list] = {}
         running = np.ones(k, dtype=bool)
         while running.any():
             actions = np.asarray(act(obs))
             if epsilon > 0.0:
                 explore = rng.random(k) < epsilon
                 actions = np.where(explore, rng.integers(0, n_actions, size=k), actions)
-            obs, reward, terminated, truncated, _ = self.envs.step(actions.astype(np.int64))
+            obs, reward, terminated, truncated, step_info = self.envs.step(actions.astype(np.int64))
             done = terminated | truncated
-            ended = stats.update(reward, done, running, next_obs=obs, terminated=terminated)
+            ended = stats.update(reward, done, running, next_obs=obs, terminated=terminated, infos=step_info)
             out[:, ended.index] = ended.returns, ended.lengths, ended.scores
+            for key, values in (ended.infos or {}).items():
+                column = info.setdefault(key, [None] * k)
+                for i, v in zip(ended.index, values, strict=True):
+                    column[i] = v.item() if hasattr(v, "item") else v
             running &= ~done
-        return out[0], out[1].astype(np.int64), out[2]
+        info = {key: column for key, column in info.items() if all(v is not None for v in column)}
+        return out[0], out[1].astype(np.int64), out[2], info
 
 
 # ---------------------------------------------------------------- a trained run, loaded

@@ -12,8 +12,9 @@ from typing import Any, TextIO
 from dqnlab.io import atomic_write_text
 
 METRICS_COLUMNS = ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score", "train_return",
-                   "max_position", "variability", "top_action", "distance", "fell", "finished"]
-EVALS_COLUMNS = ["step", "mean", "std", "min", "max", "episodes", "train_wall_s", "score_mean", "score_std"]
+                   "max_position", "variability", "top_action", "distance", "time", "fell", "finished"]
+EVALS_COLUMNS = ["step", "mean", "std", "min", "max", "episodes", "train_wall_s", "score_mean", "score_std",
+                 "distance_mean", "distance_max", "finished", "fell", "finish_time"]
 VALUES_COLUMNS = ["episode", "t", "q_taken", "return"]
 
 

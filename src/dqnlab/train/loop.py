@@ -7,9 +7,11 @@ config, and everything it learns lands in the run folder:
     metrics.csv    a row per training episode: episode, step, return, length, epsilon, loss, wall_s, score,
                    train_return (the reward learned from, when shaped), max_position (MountainCar),
                    variability (count of the most common action / length: 001), top_action (its index),
-                   distance, fell, finished (where the env's info has them: QWOP)
+                   distance, time, fell, finished (where the env's info has them: QWOP)
     evals.csv      a row per greedy evaluation: step, mean, std, min, max, episodes, train_wall_s, score_mean,
-                   score_std (return and score kept apart; see dqnlab.envs.stats)
+                   score_std (return and score kept apart; see dqnlab.envs.stats), and where the env's info has
+                   them (QWOP) distance_mean, distance_max, finished and fell (shares of the episodes),
+                   finish_time (the fastest finishing episode's race time)
     summary.json   env_steps, wall_s, steps_per_s, final_eval_mean, final_eval_score, best_eval_mean,
                    solved_at_step, status...
     checkpoints/   step_<N>/ (see checkpoint.py), latest.json, best.safetensors + best.json
@@ -347,7 +349,7 @@ class Trainer:
         c.last_eval_min = float(r.min())
         row = {"step": c.env_steps, "mean": mean, "std": float(r.std()), "min": float(r.min()),
                "max": float(r.max()), "episodes": len(r), "train_wall_s": round(c.train_wall_s, 3),
-               "score_mean": result.score_mean, "score_std": float(np.std(result.scores))}
+               "score_mean": result.score_mean, "score_std": float(np.std(result.scores)), **result.info_summary()}
         self.evals_log.write(row)
         if self.tb is not None:
             self.tb.evaluation(row)
