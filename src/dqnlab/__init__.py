@@ -1,5 +1,9 @@
 """dqnlab: a deep Q-learning lab.
 
+Importing dqnlab registers its environments with Gymnasium (``dqnlab/QWOP-v0`` and the others of
+``dqnlab.envs``), so ``gymnasium.make("dqnlab/QWOP-v0")`` works after ``import dqnlab``; the registrations name
+their entry points as strings, so neither torch nor Box2D is imported until an environment is made or a run starts.
+
 Public API (imports stay light; torch loads on first use):
     train(config, out_dir)  -> RunResult     run a config to its end (dqnlab.train.loop.run)
     evaluate(run_dir, ...)  -> EvalResult    greedy episodes of a trained run
@@ -45,3 +49,6 @@ def make_env(env_config: Any, **kwargs: Any) -> Any:
     from dqnlab.envs import make_env as _make
 
     return _make(env_config, **kwargs)
+
+
+import dqnlab.envs  # noqa: E402, F401 - registers dqnlab's environments (gymnasium, no torch, no Box2D)
