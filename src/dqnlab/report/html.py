@@ -205,6 +205,12 @@ def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
                              "action variability (the most common action's share of the episode; letters: which "
                              "action), actions executed and distance run, per training episode"))
 
+    if plots.has_eval_distance(run_dir):
+        parts.append("<h2>QWOP: greedy distance and race time</h2>")
+        parts.append(_figure(plots.qwop_evals(run_dir, tmp / "qwop_evals.png"),
+                             "greedy evaluations against env steps: the distance run (finish at 100 m) and, where "
+                             "the episodes finished, the fastest race time (physics seconds)"))
+
     if plots.metrics(run_dir):  # study 000's plots for any run; the value scatter where values.csv exists
         captions = {
             "seed0_length.png": "episode length per training episode",

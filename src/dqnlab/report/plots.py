@@ -269,6 +269,40 @@ def seed1(run_dir: Path, out: Path) -> Path:
     return _save(fig, out)
 
 
+def has_eval_distance(run_dir: Path) -> bool:
+    return _has_data(_column(evals(run_dir), "distance_mean"))
+
+
+def qwop_evals(run_dir: Path, out: Path, track: float = 100.0) -> Path:
+    """QWOP's greedy evaluations against env steps: the distance run (mean and best of the evaluation's episodes;
+    the finish at ``track`` m) and, for evaluations whose episodes finished, the fastest race time."""
+    rows = evals(run_dir)
+    step = _column(rows, "step")
+    fig, (top, bottom) = _figure(rows=2, height=3.2)
+    mean, best = _column(rows, "distance_mean"), _column(rows, "distance_max")
+    if _has_data(mean):
+        top.plot(step, mean, marker="o", ms=3, color="tab:green", label="mean distance")
+        if not np.allclose(mean[np.isfinite(mean)], best[np.isfinite(mean)]):
+            top.plot(step, best, ls="--", color="tab:green", alpha=0.6, label="best episode")
+    else:
+        _no_data(top, "evals.csv has no distance")
+    top.axhline(track, color="tab:red", ls="--", lw=1, label=f"finish ({track:g} m)")
+    top.set_ylabel("greedy distance (m)")
+    top.set_title(f"{run_title(run_dir)}: greedy evaluations")
+    top.legend(loc="best", fontsize="small")
+    time = _column(rows, "finish_time")
+    if _has_data(time):
+        bottom.plot(step, time, marker="o", ms=3, color="tab:purple", label="fastest finish")
+        bottom.legend(loc="best", fontsize="small")
+    else:
+        _no_data(bottom, f"no evaluation finished {track:g} m yet")
+    bottom.set_ylabel("race time (s)")
+    bottom.set_xlabel("env step")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
 def seed0(run_dir: Path, out_dir: Path) -> list[Path]:
     """Study 000's figures, written into ``out_dir``: ``seed0_length.png`` (episode length per episode),
     ``seed0_values.png`` (predicted Q of the action taken against the observed discounted return, with y = x;

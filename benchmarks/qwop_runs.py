@@ -1,0 +1,64 @@
+"""One line per QWOP run folder, from its evals.csv and metrics.csv: the numbers benchmarks/TUNING-qwop.md and the
+"QWOP tuned preset" section of RESULTS.md quote.
+
+    python benchmarks/qwop_runs.py runs/tune/A runs/tune/B ...
+
+Columns: env steps and wall seconds (summary.json), the best greedy distance (m) and the step of the first
+evaluation whose episodes all finished 100 m, the fastest greedy race time (physics seconds) and its step, the
+share of evaluations that finished, the last evaluation's distance and race time, and the training episodes that
+finished (count, fastest race time).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from dqnlab.train.log import read_csv  # noqa: E402
+
+
+def _f(value: str | None) -> float | None:
+    return float(value) if value not in (None, "") else None
+
+
+def summarize(run_dir: Path) -> dict:
+    summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
+    evals = read_csv(run_dir / "evals.csv")
+    episodes = read_csv(run_dir / "metrics.csv")
+    finished = [e for e in evals if _f(e.get("finished")) == 1.0]
+    timed = [e for e in evals if _f(e.get("finish_time")) is not None]
+    fastest = min(timed, key=lambda e: float(e["finish_time"])) if timed else None
+    train_done = [r for r in episodes if r.get("finished") == "True"]
+    train_times = [float(r["time"]) for r in train_done if r.get("time")]
+    last = evals[-1] if evals else {}
+    return {
+        "run": run_dir.name,
+        "env_steps": summary.get("env_steps"),
+        "wall_s": summary.get("wall_s"),
+        "best_distance": max((_f(e.get("distance_max")) or 0.0 for e in evals), default=None),
+        "first_finish_step": int(finished[0]["step"]) if finished else None,
+        "fastest_time": _f(fastest["finish_time"]) if fastest else None,
+        "fastest_step": int(fastest["step"]) if fastest else None,
+        "evals_finished": f"{len(finished)}/{len(evals)}",
+        "final_distance": _f(last.get("distance_mean")),
+        "final_time": _f(last.get("finish_time")),
+        "train_finished": len(train_done),
+        "train_fastest_time": min(train_times) if train_times else None,
+    }
+
+
+def main(argv: list[str]) -> None:
+    rows = [summarize(Path(a)) for a in argv]
+    cols = list(rows[0]) if rows else []
+    print("| " + " | ".join(cols) + " |")
+    print("|" + "---|" * len(cols))
+    for r in rows:
+        cells = [f"{v:.1f}" if isinstance(v, float) else ("-" if v is None else str(v)) for v in r.values()]
+        print("| " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
