@@ -257,3 +257,28 @@ def test_evaluations_report_distance_race_time_fell_finished():
     assert two.info_summary() == {"distance_mean": pytest.approx(70.1), "distance_max": 100.2, "finished": 0.5,
                                   "fell": 0.5, "finish_time": 50.0}
     assert EvalResult(returns=[1.0], lengths=[5], seed=0, scores=[1.0]).info_summary() == {}
+
+
+def test_qwop_preset_trains_and_evaluates_distance(tmp_path):
+    """The tuned preset end to end for a few hundred actions: state observations, the distance reward, Double
+    DQN with a dueling head and n-step returns; its evaluation writes the greedy distance to evals.csv."""
+    from dqnlab.config import load_config
+    from dqnlab.train.log import read_csv
+    from dqnlab.train.loop import run
+
+    cfg = load_config("qwop", ["train.total_steps=400", "train.learning_starts=100", "train.eval_every=400",
+                               "train.eval_episodes=1", "replay.capacity=2000", "env.kwargs.time_limit=50"])
+    assert (cfg.env.kwargs["obs_type"], cfg.env.kwargs["reward_type"]) == ("state", "distance")
+    assert cfg.agent.double and cfg.net.head == "dueling" and cfg.agent.target == "nstep"
+    s = run(cfg, tmp_path / "run", progress=False).summary
+    assert s["status"] == "finished" and s["gradient_steps"] > 0
+    (row,) = read_csv(tmp_path / "run" / "evals.csv")
+    assert -5 < float(row["distance_mean"]) <= float(row["distance_max"]) < 100
+    assert row["finished"] == "0" and row["finish_time"] == ""
+    for r in read_csv(tmp_path / "run" / "metrics.csv"):
+        assert 0 < float(r["time"]) <= 50 * cfg.env.kwargs.get("frame_skip", 2) * 0.04 + 1e-6
+    from dqnlab.report.html import write_report
+
+    html = write_report(tmp_path / "run").read_text()  # the greedy distance and race time against env steps
+    assert "QWOP: greedy distance and race time" in html
+    assert (tmp_path / "run" / "plots" / "qwop_evals.png").stat().st_size
