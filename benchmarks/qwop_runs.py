@@ -2,6 +2,10 @@
 "QWOP tuned preset" section of RESULTS.md quote.
 
     python benchmarks/qwop_runs.py runs/tune/A runs/tune/B ...
+    python benchmarks/qwop_runs.py --noise 0.1 0.3 --episodes 20 [--best] runs/final/qwop
+
+With ``--noise``: the run's final (or ``--best``) greedy policy from starts perturbed by ``reset_noise`` (every
+part's angular velocity uniform in +-noise rad/s), where training saw only the game's fixed start.
 
 Columns: env steps and wall seconds (summary.json), the best greedy distance (m) and the step of the first
 evaluation whose episodes all finished 100 m, the fastest greedy race time (physics seconds) and its step, the
@@ -50,7 +54,40 @@ def summarize(run_dir: Path) -> dict:
     }
 
 
+def robustness(run_dir: Path, noises: list[float], episodes: int, best: bool) -> None:
+    from dqnlab.train.evaluate import Evaluator, load_policy
+
+    policy = load_policy(run_dir, best=best)
+    print(f"{run_dir} ({'best' if best else 'final'} weights), {episodes} greedy episodes per row")
+    print("| reset_noise | finished | fell | mean distance (m) | min distance (m) | fastest (s) | mean finish (s) |")
+    print("|---|---|---|---|---|---|---|")
+    for noise in noises:
+        env = policy.config.env.model_copy(update={"kwargs": {**policy.config.env.kwargs, "reset_noise": noise}})
+        evaluator = Evaluator(env, episodes)
+        try:
+            result = evaluator.run(policy, seed=12345)
+        finally:
+            evaluator.close()
+        info = result.infos
+        done = [t for t, f in zip(info["time"], info["finished"], strict=True) if f]
+        mean_finish = f"{sum(done) / len(done):.1f}" if done else "-"
+        print(f"| {noise:g} | {sum(info['finished'])}/{episodes} | {sum(info['fell'])}/{episodes} | "
+              f"{sum(info['distance']) / episodes:.1f} | {min(info['distance']):.1f} | "
+              f"{min(done) if done else float('nan'):.1f} | {mean_finish} |")
+
+
 def main(argv: list[str]) -> None:
+    if argv and argv[0] == "--noise":
+        import argparse
+
+        parser = argparse.ArgumentParser()
+        parser.add_argument("--noise", type=float, nargs="+")
+        parser.add_argument("--episodes", type=int, default=20)
+        parser.add_argument("--best", action="store_true")
+        parser.add_argument("run_dir", type=Path)
+        args = parser.parse_args(argv)
+        robustness(args.run_dir, args.noise, args.episodes, args.best)
+        return
     rows = [summarize(Path(a)) for a in argv]
     cols = list(rows[0]) if rows else []
     print("| " + " | ".join(cols) + " |")
