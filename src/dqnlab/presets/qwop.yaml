@@ -1,4 +1,4 @@
-description: dqnlab/QWOP-v0 on its state and distance reward - Double DQN, dueling head, 3-step returns; finishes 100 m after ~100-150k env steps, then gets faster (benchmarks/TUNING-qwop.md)
+description: dqnlab/QWOP-v0 on its state and distance reward - Double DQN, dueling head, 3-step returns; seed 0 first finishes 100 m after 120k env steps, and runs it in 54-58 s of race time by 1M (~27 min here)
 # Why these numbers (a tuning pass of 200k-step runs, seeds 0-1; benchmarks/TUNING-qwop.md, RESULTS.md):
 # - state observations (64 floats: every part's position, angle and velocity, and the last keys) and the distance
 #   reward (metres per second forward, a small cost per action, +100 at 100 m, -20 for a fall): the return is
@@ -12,7 +12,7 @@ description: dqnlab/QWOP-v0 on its state and distance reward - Double DQN, dueli
 #   200k steps. Adam 5e-4 (1e-3 finished later), a target copied every 1,000 gradient steps, gamma 0.99 (0.995:
 #   no faster).
 # - a gradient step every 2 env steps (2 every 4, batch 128): as good per env step at 200k as one every 4, and
-#   more training episodes finish, and faster; it halves the env steps per second (~700 here).
+#   more training episodes finish, and faster; it halves the env steps per second (~630-700 here).
 # - epsilon 1.0 -> 0.05 over 50,000 env steps on 4 copies; a 300k buffer.
 # - the start is the same every episode (reset_noise 0, as in the game), so every greedy episode of an evaluation
 #   is the same one: one episode per evaluation, every 10,000 env steps. evals.csv records its distance, whether
