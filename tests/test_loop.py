@@ -58,8 +58,8 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     assert 1500 <= s["env_steps"] < 1500 + n and s["status"] == "finished" and s["solved_at_step"] is None
     metrics = read_csv(d / "metrics.csv")
     assert list(metrics[0]) == ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score",
-                                "train_return", "max_position", "variability", "top_action", "distance", "fell",
-                                "finished"]
+                                "train_return", "max_position", "variability", "top_action", "distance", "time",
+                                "fell", "finished"]
     # CartPole: no shaping, so the score and the trained-on return are the return; no car position, no QWOP info
     assert all(r["score"] == r["return"] == r["train_return"] and r["max_position"] == r["distance"] == ""
                for r in metrics)
@@ -73,6 +73,7 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     assert steps[2] == s["env_steps"]
     assert float(evals[-1]["mean"]) == pytest.approx(s["final_eval_mean"])
     assert float(evals[-1]["score_mean"]) == pytest.approx(s["final_eval_score"]) == s["final_eval_mean"]
+    assert all(r["distance_mean"] == r["finished"] == r["finish_time"] == "" for r in evals)  # QWOP's only
     ckpt = sorted(p.name for p in (d / "checkpoints").iterdir() if p.name.startswith("step_"))
     assert ckpt and ckpt[-1] == f"step_{s['env_steps']:010d}" and len(ckpt) <= 2
     files = {p.name for p in (d / "checkpoints" / ckpt[-1]).iterdir()}
