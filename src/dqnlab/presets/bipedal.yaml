@@ -1,8 +1,9 @@
-description: BipedalWalker-v3 (study 001's wish for bipedal walking) with its 4 motor torques discretized to 3 levels each (81 actions); a starting point, not yet tuned
+description: BipedalWalker-v3 (study 001's wish for bipedal walking) with its 4 motor torques discretized to 3 levels each (81 actions); a starting point, not tuned (after 200k env steps its greedy mean was -28.5)
 # BipedalWalker's action is 4 torques in [-1, 1]; env.discretize = 3 gives every combination of -1, 0, +1
 # (81 actions). Settings are dqnlab's defaults for a harder control task (a 256-256 MLP, Double DQN, Huber,
-# 3-step returns, bursts of gradient steps on 4 copies); their learning curve is not measured yet, so treat them
-# as a starting point. Gymnasium calls BipedalWalker solved at 300.
+# 3-step returns, bursts of gradient steps on 4 copies); measured once for 200k of its 1M env steps (RESULTS.md:
+# greedy mean -28.5 at 200k, up from -103, the first training episodes walking forward), so treat them as a
+# starting point. Gymnasium calls BipedalWalker solved at 300.
 seed: 0
 env:
   id: BipedalWalker-v3
