@@ -42,7 +42,7 @@ class Ended:
     max_positions: np.ndarray | None  # MountainCar: the highest car position of the episode (002's figures)
     variability: np.ndarray | None = None  # count of the most common action / actions (001's Figure 11)
     top_actions: np.ndarray | None = None  # the most common action's index (QWOP: 001's letter, A = 0)
-    infos: dict[str, np.ndarray] | None = None  # the env's own end-of-episode info (QWOP: distance, fell...;
+    infos: dict[str, np.ndarray] | None = None  # the env's own end-of-episode info (QWOP: distance, time, fell...;
     # CrowdNav: success, collision, timeout)
 
     def rows(self) -> list[dict[str, float | int | None]]:
@@ -64,9 +64,10 @@ class EpisodeStats:
     """Running tallies of each copy's current episode; ``update`` hands back the episodes that ended."""
 
     ARRAYS = ("returns", "lengths", "train_returns", "speed_sums", "max_positions", "action_counts")
-    # recorded at an episode's end where the env reports them: QWOP's distance, fell, finished; CrowdNav's
-    # success, collision, timeout (its time, path_length and discomfort_steps too when asked for: the evaluator)
-    INFO_KEYS = ("distance", "fell", "finished", "success", "collision", "timeout")
+    # recorded at an episode's end where the env reports them: QWOP's distance, race time, fell, finished;
+    # CrowdNav's time, success, collision, timeout (its path_length and discomfort_steps too when asked for: the
+    # evaluator)
+    INFO_KEYS = ("distance", "time", "fell", "finished", "success", "collision", "timeout")
 
     def __init__(self, num_envs: int, env_id: str = "", n_actions: int = 0,
                  info_keys: tuple[str, ...] | None = None):

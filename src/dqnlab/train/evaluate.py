@@ -1,12 +1,13 @@
 """Greedy evaluation: run K episodes in parallel copies of the environment and report their returns and scores
-(study 002's score on MountainCar-v0, the return elsewhere; see ``dqnlab.envs.stats``). Where the env reports
+(study 002's score on MountainCar-v0, the return elsewhere; see ``dqnlab.envs.stats``), and where the env's info
+has them at an episode's end, its distance, race time, fell and finished (QWOP). Where the env reports
 ``success``, ``collision`` and ``timeout`` at an episode's end (dqnlab/CrowdNav-v0), the result also carries the
 crowd-navigation literature's metrics (``crowd_metrics``)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
@@ -19,7 +20,8 @@ from dqnlab.train.checkpoint import CheckpointError, _read_tensors, load_latest,
 
 MAX_PARALLEL = 16  # copies stepped together while evaluating
 CROWD_FLAGS = ("success", "collision", "timeout")
-CROWD_INFO_KEYS = (*CROWD_FLAGS, "time", "path_length", "discomfort_steps")  # kept at each episode's end
+CROWD_INFO_KEYS = (*CROWD_FLAGS, "time", "path_length", "discomfort_steps")
+INFO_KEYS = tuple(dict.fromkeys(EpisodeStats.INFO_KEYS + CROWD_INFO_KEYS))  # kept at each episode's end
 
 
 def crowd_metrics(infos: dict[str, list], lengths: list[int]) -> dict[str, float | int | None]:
@@ -56,6 +58,7 @@ class EvalResult:
     lengths: list[int]
     seed: int
     scores: list[float]
+    infos: dict[str, list] = field(default_factory=dict)  # per episode, the end-of-episode info the env reported
     crowd: dict[str, float | int | None] | None = None  # crowd_metrics, where the env reports success...
 
     @property
@@ -70,6 +73,22 @@ class EvalResult:
     def score_mean(self) -> float:
         return float(np.mean(self.scores))
 
+    def info_summary(self) -> dict[str, float | None]:
+        """The env's end-of-episode info over the episodes (QWOP): mean and best distance, the share that finished
+        and that fell, the fastest finishing race time (None when none finished); {} where the env reports none."""
+        out: dict[str, float | None] = {}
+        if "distance" in self.infos:
+            d = np.asarray(self.infos["distance"], dtype=float)
+            out["distance_mean"], out["distance_max"] = float(d.mean()), float(d.max())
+        for key in ("finished", "fell"):
+            if key in self.infos:
+                out[key] = float(np.mean(np.asarray(self.infos[key], dtype=bool)))
+        if "finished" in self.infos and "time" in self.infos:
+            done = np.asarray(self.infos["finished"], dtype=bool)
+            times = np.asarray(self.infos["time"], dtype=float)[done]
+            out["finish_time"] = float(times.min()) if times.size else None
+        return out
+
     def as_dict(self) -> dict:
         r = np.asarray(self.returns)
         return {
@@ -82,7 +101,9 @@ class EvalResult:
             "std_score": float(np.std(self.scores)),
             "episodes": len(self.returns),
             "seed": self.seed,
+            **self.info_summary(),
             **{k: v for k, v in asdict(self).items() if k in ("returns", "lengths", "scores")},
+            **({"infos": self.infos} if self.infos else {}),
             **({"crowd": self.crowd} if self.crowd is not None else {}),
         }
 
@@ -123,14 +144,15 @@ class Evaluator:
             for key, values in info.items():
                 infos.setdefault(key, []).extend(values[:need].tolist())
             round_seed += self.copies
+        infos = {k: v for k, v in infos.items() if len(v) == len(returns)}  # only what every episode reported
         crowd = crowd_metrics(infos, lengths) if all(k in infos for k in CROWD_FLAGS) else None
-        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores, crowd=crowd)
+        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores, infos=infos, crowd=crowd)
 
     def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
-        """One episode in each copy: (returns, lengths, scores, end-of-episode infos) by copy."""
+        """One episode in each copy: (returns, lengths, scores, the env's end-of-episode info) by copy."""
         obs, _ = self.envs.reset(seed=seed)
         k = self.copies
-        stats = EpisodeStats(k, self.env_id, info_keys=CROWD_INFO_KEYS)
+        stats = EpisodeStats(k, self.env_id, info_keys=INFO_KEYS)
         out = np.zeros((3, k))
         info_out: dict[str, np.ndarray] = {}
         seen: dict[str, np.ndarray] = {}
