@@ -74,18 +74,23 @@ def grid_dir(tmp_path_factory) -> Path:
 
 
 def write_fake_run(folder: Path, episodes: int, *, mountaincar: bool = False, score: bool = False,
-                   description: str = "") -> Path:
+                   crowd: bool = False, description: str = "") -> Path:
     """A hand-made run folder: config.yaml, metrics.csv (with the newer columns where asked), evals.csv."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "config.yaml").write_text(f"name: fake\ndescription: {json.dumps(description)}\nseed: 0\n")
     (folder / "summary.json").write_text(json.dumps({"status": "finished", "env_steps": episodes * 200}))
     cols = ["episode", "step", "return", "length", "epsilon", "loss", "wall_s"]
     cols += ["score", "train_return", "max_position"] if (mountaincar or score) else []
+    cols += ["variability", "top_action", "success", "collision", "timeout"] if crowd else []
     lines = [",".join(cols)]
     for e in range(1, episodes + 1):
         row = [e, e * 200, -200 + e, 200 - e, max(0.01, 1 - e / episodes), "" if e < 3 else 0.5 / e, e * 0.1]
         if mountaincar or score:
             row += [-150 + e if score else -200 + e, -190 + e, -0.5 + e / episodes if mountaincar else ""]
+        if crowd:  # every third episode a success, the rest collisions, then timeouts; turning right more and more
+            end = "success" if e % 3 == 0 else ("collision" if e < episodes / 2 else "timeout")
+            row += [min(1.0, 0.2 + e / episodes), 0 if e > episodes / 2 else e % 21,
+                    *(str(end == k) for k in ("success", "collision", "timeout"))]
         lines.append(",".join(str(c) for c in row))
     (folder / "metrics.csv").write_text("\n".join(lines) + "\n")
     (folder / "evals.csv").write_text("step,mean,std,min,max,episodes,train_wall_s,score_mean,score_std\n"
@@ -202,6 +207,22 @@ def test_band_aggregates_only_where_runs_have_data(tmp_path):
         plots.group_band({"x": [short]}, tmp_path / "bad.png", band="iqr")  # type: ignore[arg-type]
 
 
+def test_crowdnav_plot_of_episode_ends(tmp_path):
+    crowd = write_fake_run(tmp_path / "crowd", 60, crowd=True)
+    assert plots.has_crowd_ends(crowd)
+    rows = plots.metrics(crowd)
+    success = plots._flag(rows, "success")
+    assert success.tolist() == [float(e % 3 == 0) for e in range(1, 61)]
+    ends = sum(plots._flag(rows, k) for k in ("success", "collision", "timeout"))
+    assert np.all(ends == 1)  # exactly one end per episode, read back from True / False
+    assert_png(plots.crowdnav(crowd, tmp_path / "crowd.png", window=10))
+    assert not plots.has_crowd_ends(write_fake_run(tmp_path / "plain", 5))  # no such columns: no panel
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "metrics.csv").write_text("")
+    assert_png(plots.crowdnav(empty, tmp_path / "none.png"))  # "no data", not an error
+
+
 # ---------------------------------------------------------------- html
 
 
@@ -232,6 +253,14 @@ def test_run_report_mountaincar_recording_and_escaping(tmp_path):
     assert 'src="data:image/gif;base64,' in html and '<video controls muted loop src="data:video/mp4;base64,' in html
     # training, evaluations, MountainCar, 000's length and epsilon/loss (no values.csv: no scatter), the GIF
     assert count_img(html) == 6
+
+
+def test_run_report_shows_crowd_ends_only_where_logged(tmp_path, real_run):
+    html = write_report(write_fake_run(tmp_path / "crowd", 40, crowd=True)).read_text()
+    assert "Crowd navigation: how episodes ended" in html
+    # training, evaluations, the crowd figure, 000's length and epsilon/loss
+    assert count_img(html) == 5
+    assert "Crowd navigation" not in write_report(real_run).read_text()
 
 
 def test_report_of_a_folder_that_is_neither(tmp_path):

@@ -4,7 +4,8 @@ Every image is embedded as a base64 ``data:`` URI, the CSS and the one script ar
 
 - A run folder (it has ``config.yaml``): the run's name and description, a table of ``summary.json``, the training
   curve and the evaluations, study 000's figures where ``values.csv`` exists, study 002's MountainCar figures where
-  ``metrics.csv`` has highest positions, the resolved config, and ``recording.gif`` / ``recording.mp4`` if there.
+  ``metrics.csv`` has highest positions, crowd navigation's success / collision / timeout rates where it has those, the
+  resolved config, and ``recording.gif`` / ``recording.mp4`` if there.
 - A grid folder (it has ``grid.json``): the grid's table (``table.csv``), its failures with their errors, per cell
   of the (rows, cols) axes a training band and the evaluations of its finished trials (the other axes, seeds,
   pooled), and the trials with links to their own reports where those exist.
@@ -204,6 +205,12 @@ def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
         parts.append(_figure(plots.seed1(run_dir, tmp / "seed1.png"),
                              "action variability (the most common action's share of the episode; letters: which "
                              "action), actions executed and distance run, per training episode"))
+
+    if plots.has_crowd_ends(run_dir):
+        parts.append("<h2>Crowd navigation: how episodes ended</h2>")
+        parts.append(_figure(plots.crowdnav(run_dir, tmp / "crowdnav.png"),
+                             "success, collision and timeout rates over the last 50 training episodes, and each "
+                             "episode's most common action with its share of the episode"))
 
     if plots.metrics(run_dir):  # study 000's plots for any run; the value scatter where values.csv exists
         captions = {

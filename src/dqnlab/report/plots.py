@@ -16,6 +16,8 @@ What each figure shows:
   steps per episode, with the 200-step time limit.
 - ``seed1``: study 001's figures: action variability (with the most common action's letter) and actions executed
   per episode, and the distance run (QWOP).
+- ``crowdnav``: crowd navigation's ends (dqnlab/CrowdNav-v0): the trailing success, collision and timeout rates per
+  training episode, and the most common action of each episode with its share of the episode.
 - ``seed0``: study 000's three figures: episode length per episode; the predicted Q of the action taken against the
   observed discounted return (from values.csv, with the y = x line); epsilon and the loss over env steps.
 """
@@ -54,6 +56,18 @@ def _column(rows: list[dict[str, str]], name: str) -> np.ndarray:
                 out[i] = float(cell)
             except ValueError:
                 pass
+    return out
+
+
+def _flag(rows: list[dict[str, str]], name: str) -> np.ndarray:
+    """A CSV column of True / False (or 1 / 0) as 1.0 / 0.0; empty, missing or other cells are NaN."""
+    out = np.full(len(rows), np.nan)
+    for i, row in enumerate(rows):
+        cell = (row.get(name) or "").strip().lower()
+        if cell in ("true", "1", "1.0"):
+            out[i] = 1.0
+        elif cell in ("false", "0", "0.0"):
+            out[i] = 0.0
     return out
 
 
@@ -265,6 +279,49 @@ def seed1(run_dir: Path, out: Path) -> Path:
         axes[2].set_ylabel("distance (m)")
     axes[-1].set_xlabel("training episode")
     for ax in axes:
+        ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
+CROWD_ENDS = (("success", "tab:green"), ("collision", "tab:red"), ("timeout", "tab:orange"))
+
+
+def has_crowd_ends(run_dir: Path) -> bool:
+    """Whether metrics.csv records how episodes ended (success / collision / timeout: dqnlab/CrowdNav-v0)."""
+    return _has_data(_flag(metrics(run_dir), "success"))
+
+
+def crowdnav(run_dir: Path, out: Path, window: int = 50) -> Path:
+    """Crowd navigation per training episode: the success, collision and timeout rates over the trailing
+    ``window`` episodes, and the most common action of each episode (its index) with its share of the episode."""
+    rows = metrics(run_dir)
+    episode = _column(rows, "episode")
+    fig, (rates, actions) = _figure(rows=2, height=3.0)
+    ends = {name: _flag(rows, name) for name, _ in CROWD_ENDS}
+    if _has_data(ends["success"]):
+        for name, color in CROWD_ENDS:
+            rates.plot(episode, trailing_mean(ends[name], window), color=color, lw=1.5, label=name)
+        rates.legend(loc="best")
+    else:
+        _no_data(rates, "metrics.csv has no success / collision / timeout")
+    rates.set_ylim(-0.03, 1.03)
+    rates.set_ylabel(f"rate (trailing {window})")
+    rates.set_title(f"{run_title(run_dir)}: how training episodes ended")
+    top, share = _column(rows, "top_action"), _column(rows, "variability")
+    if _has_data(top):
+        actions.scatter(episode, top, s=4, color="tab:blue", label="most common action")
+        actions.set_ylabel("most common action")
+        twin = actions.twinx()
+        twin.plot(episode, trailing_mean(share, window), color="tab:purple", lw=1.2,
+                  label=f"its share (trailing {window})")
+        twin.set_ylim(0, 1.02)
+        twin.set_ylabel("share of the episode")
+        handles = actions.get_legend_handles_labels()[0] + twin.get_legend_handles_labels()[0]
+        actions.legend(handles, [h.get_label() for h in handles], loc="best")
+    else:
+        _no_data(actions, "metrics.csv has no top_action")
+    actions.set_xlabel("training episode")
+    for ax in (rates, actions):
         ax.grid(alpha=0.3)
     return _save(fig, out)
 
