@@ -1,0 +1,57 @@
+description: study 003 on dqnlab/CrowdNav-v0 - the room, 100 LIDAR beams, 21 angular velocities in [-0.3, 0.3] at 0.2 m/s, the (0.3 - w) x 15 reward, a 300-300 network with L2, gamma 0.99, lr 2.5e-4, epsilon x0.995 per episode, up to 1,000 episodes or 60k steps
+# Study 003 ("Path Planning Amidst Moving Obstacles"), as it gives it: the room with moving pedestrians (SPEC's room:
+# 10 m square, 3 boxes, 10 pedestrians by the social force), a LIDAR of 100 beams, a constant linear speed (0.2 m/s,
+# SPEC's room default) and 21 angular velocities evenly over [-0.3, 0.3] rad/s, the reward (0.3 - w) x 15 per step,
+# -200 on a collision, +500 at the goal (reward_type seed), a [300, 300] relu network with weight regularisers
+# (net seed3-lidar: L2 1e-4), gamma 0.99, lr 0.00025, epsilon 1.0 times 0.995 after every episode, one gradient step
+# per env step on a uniformly sampled minibatch (its Algorithm 1), plain DQN (003: "a single DQN model", no Double).
+# 003 reports its curve over the first ~140 episodes and that "the curve looks essentially the same onward"; it
+# gives no total. dqnlab's: 1,000 episodes (epsilon reaches its floor at episode ~600) or 60k env steps, whichever
+# comes first; 1,000 episodes were 29,300 steps and 534 s on the shared 2-core machine (one gradient step per env
+# step), as episodes end in a collision after ~30 steps: 10 pedestrians who do not see the robot walk into it.
+# Where 003 is silent, dqnlab's choices: the env's 105-float observation (the 100 ranges plus the goal's distance
+# and bearing and the robot's velocity; 003 fed only the ranges), Adam (003 names no optimizer), MSE, a 100k replay
+# with batch 64, learning from step 1,000, a target copied every 1,000 gradient steps, an epsilon floor of 0.05, no
+# evaluations during training (003 had none; `dqnlab eval RUN --episodes 500` afterwards). Records per episode the
+# most common action (top_action: 0 = -0.3 rad/s ... 10 = straight ... 20 = +0.3 rad/s), its share (variability),
+# and success / collision / timeout (see dqnlab report).
+seed: 0
+env:
+  id: dqnlab/CrowdNav-v0
+  num_envs: 1
+  kwargs:
+    scenario: room
+    reward_type: seed
+    num_beams: 100
+    num_angular: 21
+    angular_velocity_max_rad_s: 0.3
+    robot_speed_m_s: 0.2
+net:
+  name: seed3-lidar
+agent:
+  gamma: 0.99
+  lr: 0.00025
+  optimizer: adam
+  loss: mse
+  double: false
+  target_update: hard
+  target_update_interval: 1000
+  max_grad_norm: 10.0
+replay:
+  capacity: 100000
+  batch_size: 64
+explore:
+  schedule: per_episode
+  start: 1.0
+  end: 0.05
+  decay: 0.995
+train:
+  total_steps: 60000
+  learning_starts: 1000
+  train_freq: 1
+  gradient_steps: 1
+  max_episodes: 1000
+  eval_every: 0
+  eval_episodes: 10
+  checkpoint_every_episodes: 100
+  torch_threads: 1
