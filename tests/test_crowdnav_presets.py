@@ -1,0 +1,55 @@
+"""The CrowdNav presets (``crowdnav``, ``seed3-crowdnav``): each validates with the settings it is documented to
+have, trains a few hundred env steps end to end, and ``dqnlab eval`` on the result prints the crowd metrics."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from dqnlab.cli import app
+from dqnlab.config import load_config, preset_names
+from dqnlab.train.loop import run
+
+runner = CliRunner()
+TINY = ["train.total_steps=300", "train.learning_starts=100", "train.max_episodes=null", "train.eval_every=0",
+        "train.stop_threshold=null", "train.stop_after_evals=null", "train.checkpoint_every_episodes=0",
+        "replay.capacity=1000"]
+
+
+def test_seed3_preset_is_study_003():
+    cfg = load_config("seed3-crowdnav")
+    kw = cfg.env.kwargs
+    assert cfg.env.id == "dqnlab/CrowdNav-v0"
+    assert kw["scenario"] == "room" and kw["reward_type"] == "seed" and kw["num_beams"] == 100
+    assert kw["num_angular"] == 21 and kw["angular_velocity_max_rad_s"] == 0.3 and kw["robot_speed_m_s"] == 0.2
+    assert cfg.net.hidden == [300, 300] and cfg.net.weight_decay == 1e-4
+    assert cfg.agent.gamma == 0.99 and cfg.agent.lr == 2.5e-4 and not cfg.agent.double
+    assert cfg.explore.schedule == "per_episode" and cfg.explore.start == 1.0 and cfg.explore.decay == 0.995
+
+
+def test_crowdnav_preset_is_the_literature_benchmark():
+    cfg = load_config("crowdnav")
+    kw = cfg.env.kwargs
+    assert "crowdnav" in preset_names() and cfg.env.id == "dqnlab/CrowdNav-v0"
+    assert kw["scenario"] == "circle_crossing" and kw["num_pedestrians"] == 5 and not kw.get("robot_visible", False)
+    assert kw.get("reward_type", "crowdnav") == "crowdnav"
+    assert cfg.env.num_envs > 1 and cfg.env.vectorization == "auto"  # the NumPy vector env
+
+
+@pytest.mark.parametrize("preset", ["crowdnav", "seed3-crowdnav"])
+def test_preset_trains_and_eval_prints_crowd_metrics(preset, tmp_path):
+    out = tmp_path / preset
+    overrides = TINY + (["env.num_envs=4"] if preset == "crowdnav" else [])
+    result = run(load_config(preset, overrides), out, progress=False)
+    assert result.summary["status"] == "finished" and result.summary["env_steps"] >= 300
+    assert result.summary["gradient_steps"] > 0
+    text = runner.invoke(app, ["eval", str(out), "--episodes", "3"])
+    assert text.exit_code == 0, text.output
+    assert "success" in text.output and "collision" in text.output and "timeout" in text.output
+    assert "time to goal" in text.output and "discomfort" in text.output
+    js = runner.invoke(app, ["eval", str(out), "--episodes", "3", "--json"])
+    crowd = json.loads(js.output)["crowd"]
+    assert crowd["episodes"] == 3
+    assert crowd["success_rate"] + crowd["collision_rate"] + crowd["timeout_rate"] == pytest.approx(1.0)
