@@ -6,9 +6,8 @@ description: dqnlab/CrowdNav-v0 circle crossing, 5 pedestrians who do not see th
 # The task: the literature's benchmark (SPEC section 4), the robot at 1 m/s from (0, -4) to (0, 4), 25 s limit.
 # - 21 angular velocities in [-1, 1] rad/s at the full 1 m/s, no slow_down: with the 63 speed x turn actions the
 #   robot learned to stop (30-47% of its greedy steps at speed 0) and up to 78% of test episodes timed out
-#   (t1-t3); at a constant speed it must steer
-#   round the crowd and timeouts fell to 0-9% with success 0.76-0.84 over 100 episodes (t4). A 2 rad/s range with a
-#   5 m LIDAR did not help (t3). The LIDAR stays at the default 3.5 m.
+#   (t1-t3); at a constant speed it must steer round the crowd and timeouts fell to 0-9% with success 0.76-0.84
+#   over 100 episodes (t4). A 2 rad/s range with a 5 m LIDAR did not help (t3). The LIDAR stays at the default 3.5 m.
 # - 16 copies of the NumPy vector env (vectorization auto: its vector entry point) and a round of 4 gradient steps
 #   every 16 env steps: the learner, not the env, is the cost (~1,200-1,600 env steps/s on the shared machine);
 #   at 1 gradient step per 8 env steps and 100k steps (t1) the last weights mostly timed out.
