@@ -145,6 +145,7 @@ def env_steps_per_s(num_envs: int, steps: int) -> float:
 
 
 def measure(capacity: int) -> None:
+    load = os.getloadavg()[0]
     small = 20_000
     plain_small = measure_fill(small, frames=False)
     framed_small = measure_fill(small, frames=True)
@@ -171,6 +172,9 @@ def measure(capacity: int) -> None:
              f"{per['plain'] * 1e6 / 1e9:.1f} GB ({per['plain'] / per['big']:.1f}x). One frame is 7,056 bytes.", "",
              "| learner (Nature CNN, batch 32, Double DQN, Adam) | updates/s |", "|---|---|",
              f"| 1 torch thread | {upd1:.1f} |", f"| 2 torch threads | {upd2:.1f} |", "",
+             f"Load average when it started: {load:.1f} on {os.cpu_count()} CPUs. Two torch threads help only on "
+             "an idle machine: with another job on the other core they wait on each other (dqnlab's default is "
+             "train.torch_threads 1).", "",
              "| ALE/Pong-v5 through AtariPreprocessing + FrameStackObservation | env steps/s (4 frames each) |",
              "|---|---|", f"| 1 env | {env1:,.0f} |", f"| 8 envs (SyncVectorEnv) | {env8:,.0f} |", ""]
     publish(SECTION, "\n".join(lines))
