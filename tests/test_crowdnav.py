@@ -220,10 +220,10 @@ def test_same_seed_same_episode(scenario):
     assert not np.array_equal(a[0], c[0])
 
 
-@pytest.mark.parametrize("scenario", ["circle_crossing", "room"])
-def test_vector_env_equals_single_envs(scenario):
+@pytest.mark.parametrize(("scenario", "history"), [("circle_crossing", 1), ("room", 1), ("circle_crossing", 2)])
+def test_vector_env_equals_single_envs(scenario, history):
     n, seed, steps = 3, 11, 150
-    kwargs = {"scenario": scenario, "num_pedestrians": 6}
+    kwargs = {"scenario": scenario, "num_pedestrians": 6, "lidar_history": history}
     venv = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
     assert type(venv).__name__ == "CrowdNavVectorEnv"
     singles = [gym.make(ENV_ID, **kwargs) for _ in range(n)]
@@ -248,6 +248,41 @@ def test_vector_env_equals_single_envs(scenario):
             done[i] = term or trunc
             ends += done[i]
     assert ends >= 2  # the comparison went across autoresets
+
+
+def test_lidar_history_carries_the_last_scans():
+    k, nb = 3, 100
+    env = gym.make(ENV_ID, lidar_history=k)
+    assert env.observation_space.shape == (nb * k + 5,)
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == (nb * k + 5,) and env.observation_space.contains(obs)
+    scans = [obs[:nb].copy()]
+    for j in range(1, k):  # reset fills every slot with the first scan
+        np.testing.assert_array_equal(obs[j * nb:(j + 1) * nb], scans[0])
+    plain = gym.make(ENV_ID)  # the same episode with one scan: the current scan and the rest are unchanged
+    pobs, _ = plain.reset(seed=3)
+    np.testing.assert_array_equal(obs[:nb], pobs[:nb])
+    np.testing.assert_array_equal(obs[-5:], pobs[-5:])
+    for _ in range(6):
+        obs, *_ = env.step(STRAIGHT)
+        pobs, *_ = plain.step(STRAIGHT)
+        np.testing.assert_array_equal(obs[:nb], pobs[:nb])
+        np.testing.assert_array_equal(obs[-5:], pobs[-5:])
+        scans.insert(0, obs[:nb].copy())
+        for j in range(1, k):  # each step the scans move back by one
+            np.testing.assert_array_equal(obs[j * nb:(j + 1) * nb], scans[min(j, len(scans) - 1)])
+    assert not np.array_equal(obs[:nb], obs[nb:2 * nb])  # the pedestrians moved between the scans
+    obs, _ = env.reset(seed=4)  # a new episode forgets the old scans
+    for j in range(1, k):
+        np.testing.assert_array_equal(obs[j * nb:(j + 1) * nb], obs[:nb])
+    with pytest.raises(ValueError, match="lidar_history"):
+        gym.make(ENV_ID, lidar_history=0)
+
+
+def test_gymnasium_checker_with_lidar_history():
+    env = gym.make(ENV_ID, lidar_history=2).unwrapped
+    check_env(env)
+    assert env.observation_space.shape == (205,)
 
 
 def test_render_draws_the_scene():

@@ -37,12 +37,17 @@ the step's mean heading (the chord of the arc, to second order).
 
 ## Observation Space
 
-``Box(num_beams + 5,)`` float32 (105 by default), all bounded:
+``Box(num_beams * lidar_history + 5,)`` float32 (105 by default), all bounded:
 
 * ``[0, num_beams)``: LIDAR ranges / ``lidar_range_m``, in [0, 1]: ``num_beams`` (100) beams evenly over 360
   degrees, the first straight ahead, counter-clockwise; range ``lidar_range_m`` (3.5 m, up to 10 m), against
   pedestrians (circles), walls and obstacles (segments); 1 where nothing is in range. With
   ``lidar_noise_m`` > 0 each range gets N(0, lidar_noise_m) metres of noise (clipped to [0, range]).
+* ``[j * num_beams, (j + 1) * num_beams)`` for j = 1 .. ``lidar_history`` - 1 (only with ``lidar_history`` > 1;
+  default 1): the scan of j steps ago, the same way, so the policy can see which way the pedestrians move (one
+  scan shows where they are, not where they go). After a reset every slot holds the first scan; each step moves
+  the scans back by one and puts the new one first (the oldest drops out). Each scan is in the robot's frame of
+  its own time.
 * ``-5``: the goal's distance / 10 m, in [0, 4] (clipped at 40 m, which no episode reaches);
 * ``-4, -3``: cos and sin of the goal's bearing in the robot's frame (0 = straight ahead, counter-clockwise
   positive): continuous all the way round, unlike a normalised angle;
@@ -80,8 +85,9 @@ the same step. Truncated with ``timeout`` at ``time_limit_s`` (25 s in circle cr
 ``gymnasium.make("dqnlab/CrowdNav-v0", scenario="circle_crossing", reward_type="crowdnav",
 num_pedestrians=None, robot_visible=False, num_beams=100, lidar_range_m=3.5, lidar_noise_m=0.0,
 angular_velocity_max_rad_s=1.0, num_angular=21, slow_down=False, time_step_s=0.25, time_limit_s=None,
-robot_speed_m_s=None, progress_reward=0.1, substeps=2, room_size_m=10.0, num_obstacles=3, render_mode=None,
-render_size=400)``; ``None`` takes the scenario's default (circle crossing: 5 pedestrians, 25 s, 1 m/s; room:
+robot_speed_m_s=None, progress_reward=0.1, substeps=2, room_size_m=10.0, num_obstacles=3, lidar_history=1,
+render_mode=None, render_size=400)``; ``lidar_history`` (1 to 16) is how many of the last scans the observation
+carries (above); ``None`` takes the scenario's default (circle crossing: 5 pedestrians, 25 s, 1 m/s; room:
 10 pedestrians, 100 s, 0.2 m/s). ``gymnasium.make_vec("dqnlab/CrowdNav-v0", num_envs=N, ...)`` gives
 ``CrowdNavVectorEnv``, the N worlds in one NumPy pass (world i seeded ``seed + i``; NEXT_STEP autoreset).
 ``render_mode="rgb_array"``: a ``render_size`` square (H, W, 3) uint8 top-down frame (``render.py``).

@@ -50,6 +50,7 @@ class Settings:
     substeps: int = 2
     room_size_m: float = 10.0
     num_obstacles: int = 3
+    lidar_history: int = 1
 
     @property
     def num_actions(self) -> int:
@@ -65,7 +66,7 @@ class Settings:
 
     @property
     def obs_dim(self) -> int:
-        return self.num_beams + 5
+        return self.num_beams * self.lidar_history + 5
 
 
 def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", num_pedestrians: int | None = None,
@@ -73,7 +74,7 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
              lidar_noise_m: float = 0.0, angular_velocity_max_rad_s: float = 1.0, num_angular: int = 21,
              slow_down: bool = False, time_step_s: float = 0.25, time_limit_s: float | None = None,
              robot_speed_m_s: float | None = None, progress_reward: float = 0.1, substeps: int = 2,
-             room_size_m: float = 10.0, num_obstacles: int = 3) -> Settings:
+             room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1) -> Settings:
     """Check the keyword options and fill the scenario's defaults (None: circle_crossing 5 pedestrians, 25 s,
     1 m/s; room 10 pedestrians, 100 s, 0.2 m/s)."""
     if scenario not in SCENARIOS:
@@ -97,6 +98,7 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
         (substeps >= 1, "substeps", substeps, "at least 1"),
         (room_size_m >= 6.0, "room_size_m", room_size_m, "at least 6"),
         (0 <= num_obstacles <= 10, "num_obstacles", num_obstacles, "0 to 10"),
+        (1 <= lidar_history <= 16, "lidar_history", lidar_history, "1 to 16"),
     ]
     for ok, name, value, allowed in checks:
         if not ok:
@@ -104,7 +106,7 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
     return Settings(scenario, reward_type, num_pedestrians, bool(robot_visible), int(num_beams), float(lidar_range_m),
                     float(lidar_noise_m), float(angular_velocity_max_rad_s), int(num_angular), bool(slow_down),
                     float(time_step_s), time_limit_s, robot_speed_m_s, float(progress_reward), int(substeps),
-                    float(room_size_m), int(num_obstacles))
+                    float(room_size_m), int(num_obstacles), int(lidar_history))
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
@@ -158,6 +160,9 @@ class CrowdWorld:
         self.timeout = np.zeros(n, dtype=bool)
         self.goal_distance = np.zeros(n)
         self.ranges = np.zeros((n, nb))
+        # the last lidar_history scans / range, current first; a world just reset fills it with its first scan
+        self.history = np.ones((n, s.lidar_history, nb), dtype=np.float32)
+        self._fresh = np.ones(n, dtype=bool)
         self._move = np.zeros((n, 2))
         self._zeros = np.zeros(n, dtype=np.int64)
 
@@ -181,6 +186,7 @@ class CrowdWorld:
         self.discomfort_steps[i] = 0
         self.success[i] = self.collision[i] = self.timeout[i] = False
         self.goal_distance[i] = np.hypot(*(self.goal[i] - self.robot[i]))
+        self._fresh[i] = True
 
     def _reset_circle(self, i: int, rng: np.random.Generator) -> None:
         """CrowdNav's circle crossing: the robot from (0, -4) to (0, 4) facing its goal; each pedestrian at a
@@ -282,6 +288,8 @@ class CrowdWorld:
         self.robot += move
         self.heading = np.remainder(self.heading + dt * w + np.pi, 2 * np.pi) - np.pi
         self.lin_vel, self.ang_vel = v, w
+        if s.lidar_history > 1:  # the scans move back by one; observe() writes the new one in front
+            self.history[:, 1:] = self.history[:, :-1]
 
         gap = self._closest_gap(p0, move, q0)
         collision = gap < 0.0
@@ -366,7 +374,8 @@ class CrowdWorld:
     # ------------------------------------------------------------------ observation
 
     def observe(self, rngs) -> np.ndarray:
-        """Observations (N, B + 5) float32: the ranges / range, goal distance / 10 m (clipped to 4), cos and
+        """Observations (N, B k + 5) float32: the last k = lidar_history scans' ranges / range (current first;
+        observing again without a step rewrites the current one), goal distance / 10 m (clipped to 4), cos and
         sin of the goal bearing, linear velocity / robot speed, angular velocity / its maximum."""
         s = self.s
         rng_m = s.lidar_range_m
@@ -380,7 +389,16 @@ class CrowdWorld:
         ch, sh = np.cos(self.heading), np.sin(self.heading)
         inv = 1.0 / np.maximum(self.goal_distance, 1e-9)
         obs = np.empty((self.n, s.obs_dim), dtype=np.float32)
-        np.multiply(r, 1.0 / rng_m, out=obs[:, :s.num_beams])
+        nb, k = s.num_beams, s.lidar_history
+        if k == 1:
+            np.multiply(r, 1.0 / rng_m, out=obs[:, :nb])
+        else:
+            h = self.history
+            np.multiply(r, 1.0 / rng_m, out=h[:, 0])
+            if self._fresh.any():
+                h[self._fresh] = h[self._fresh, :1]
+            obs[:, :nb * k] = h.reshape(self.n, nb * k)
+        self._fresh[:] = False
         obs[:, -5] = np.minimum(self.goal_distance * (1.0 / GOAL_SCALE_M), GOAL_OBS_MAX)
         obs[:, -4] = (gx * ch + gy * sh) * inv  # the goal direction turned into the robot's frame
         obs[:, -3] = (gy * ch - gx * sh) * inv
