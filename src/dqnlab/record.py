@@ -37,12 +37,11 @@ class Recording:
     lengths: list[int] = field(default_factory=list)
 
 
-def _fps(env, fps: float | None) -> float:
+def _fps(env, fps: float | None, frame_skip: int) -> float:
+    """``fps``, or the env's own pace: its render_fps over the frames each agent step skips (Atari: 4)."""
     if fps is not None:
         return float(fps)
-    meta = env.metadata.get("render_fps") or 30
-    skip = getattr(env.unwrapped, "_dqnlab_frame_skip", 1)
-    return float(meta) / skip
+    return float(env.metadata.get("render_fps") or 30) / frame_skip
 
 
 def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int = 1, seed: int | None = None,
@@ -77,9 +76,10 @@ def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int
     frames: list[np.ndarray] = []
     rec = Recording(path=str(path), frames=0, fps=0.0, source=policy.source, seeds=[], epsilon=eps)
     try:
-        if cfg.env.atari is not None:  # one picture per agent step, not per emulator frame
-            env.unwrapped._dqnlab_frame_skip = cfg.env.atari.frame_skip
-        rec.fps = min(_fps(env, fps), GIF_MAX_FPS) if path.suffix.lower() == ".gif" else _fps(env, fps)
+        skip = cfg.env.atari.frame_skip if cfg.env.atari is not None else 1  # a picture per agent step
+        rec.fps = _fps(env, fps, skip)
+        if path.suffix.lower() == ".gif":
+            rec.fps = min(rec.fps, GIF_MAX_FPS)
         for i in range(episodes):
             obs, _ = env.reset(seed=first + i)
             frames.append(_frame(env))
