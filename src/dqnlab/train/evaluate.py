@@ -59,7 +59,6 @@ class EvalResult:
     seed: int
     scores: list[float]
     infos: dict[str, list] = field(default_factory=dict)  # per episode, the end-of-episode info the env reported
-    crowd: dict[str, float | int | None] | None = None  # crowd_metrics, where the env reports success...
 
     @property
     def mean(self) -> float:
@@ -72,6 +71,13 @@ class EvalResult:
     @property
     def score_mean(self) -> float:
         return float(np.mean(self.scores))
+
+    @property
+    def crowd(self) -> dict[str, float | int | None] | None:
+        """crowd_metrics of the episodes, where the env reported success, collision and timeout (CrowdNav)."""
+        if not all(k in self.infos for k in CROWD_FLAGS):
+            return None
+        return crowd_metrics(self.infos, self.lengths)
 
     def info_summary(self) -> dict[str, float | None]:
         """The env's end-of-episode info over the episodes (QWOP): mean and best distance, the share that finished
@@ -104,7 +110,7 @@ class EvalResult:
             **self.info_summary(),
             **{k: v for k, v in asdict(self).items() if k in ("returns", "lengths", "scores")},
             **({"infos": self.infos} if self.infos else {}),
-            **({"crowd": self.crowd} if self.crowd is not None else {}),
+            **({"crowd": crowd} if (crowd := self.crowd) is not None else {}),
         }
 
 
@@ -145,8 +151,7 @@ class Evaluator:
                 infos.setdefault(key, []).extend(values[:need].tolist())
             round_seed += self.copies
         infos = {k: v for k, v in infos.items() if len(v) == len(returns)}  # only what every episode reported
-        crowd = crowd_metrics(infos, lengths) if all(k in infos for k in CROWD_FLAGS) else None
-        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores, infos=infos, crowd=crowd)
+        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores, infos=infos)
 
     def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
         """One episode in each copy: (returns, lengths, scores, the env's end-of-episode info) by copy."""
