@@ -1,6 +1,6 @@
 """Env steps per second of dqnlab/CrowdNav-v0 (circle_crossing, 100 beams) with 5 and 20 pedestrians: one env
 (``gymnasium.make``) and the vector env (``gymnasium.make_vec``, its own NumPy vector entry point, 64 copies
-by default), random actions, resets included (NEXT_STEP autoresets in the vector env). The issue's goals: at
+by default), random actions, resets included (NEXT_STEP autoresets in the vector env). The goals set for it: at
 least 5,000 steps/s with 5 pedestrians in one env, and the vector env at least 10x that. Prints a table and
 writes it to benchmarks/RESULTS.md.
 

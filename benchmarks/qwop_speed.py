@@ -1,5 +1,5 @@
 """Env steps per second of dqnlab/QWOP-v0 (state and 84x84 pixel observations) against Gymnasium's
-BipedalWalker-v3 (no rendering and rgb_array frames), random actions, resets included. The issue's goal: QWOP
+BipedalWalker-v3 (no rendering and rgb_array frames), random actions, resets included. The goal set for it: QWOP
 from the state at least as fast as BipedalWalker without rendering, QWOP's 84x84 pixels at least 10x faster
 than BipedalWalker's rgb_array. Prints a table and writes it to benchmarks/RESULTS.md.
 
