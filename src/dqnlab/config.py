@@ -1,8 +1,8 @@
 """The run configuration: pydantic models, YAML load/dump, presets and ``--set`` overrides.
 
-One ``RunConfig`` describes a run completely (DESIGN convention 1). Every error a user can make in a config is
-caught here, before anything runs, as a ``ConfigError`` whose message names the field, the value and what is
-allowed.
+One ``RunConfig`` describes a run completely: nothing else changes what a run does. Every error a user can make
+in a config is caught here, before anything runs, as a ``ConfigError`` whose message names the field, the value
+and what is allowed.
 """
 
 from __future__ import annotations

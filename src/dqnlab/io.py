@@ -1,6 +1,6 @@
 """Atomic, safe file writes: a temporary name in the same folder, flushed, then renamed over the target.
 
-A crash at any moment leaves either the old file or the new one, never half of one (DESIGN convention 8).
+A crash at any moment leaves either the old file or the new one, never half of one.
 """
 
 from __future__ import annotations

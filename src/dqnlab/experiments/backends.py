@@ -1,5 +1,5 @@
 """Where trials run. A backend has one method, ``map(fn, items)``: it runs ``fn(item)`` for every item and yields
-``(index, Outcome)`` as each one ends, in the order they end (DESIGN convention 11).
+``(index, Outcome)`` as each one ends, in the order they end.
 
 - ``LocalBackend``: a pool of worker processes on this machine, each trial in a process of its own forked from a
   server that has imported torch once (so a trial starts in milliseconds, and a trial that crashes, even by a

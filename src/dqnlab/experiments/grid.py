@@ -23,7 +23,7 @@ A grid file (YAML)::
       reference_label: "002"
       reference: {CartPole-v1: {seed2-a: 38.1, seed2-b: 500}}
 
-gives the trials ``CartPole-v1/seed2-a/s0`` ... ``MountainCar-v0/seed2-b/s2`` (DESIGN convention 11). Every
+gives the trials ``CartPole-v1/seed2-a/s0`` ... ``MountainCar-v0/seed2-b/s2`` (a grid is data: a list of configs). Every
 trial's config is built and validated when the grid is loaded, so a mistake in any cell is reported before a
 single trial runs, naming the trial.
 """

@@ -1,5 +1,7 @@
-description: Acrobot-v1 to a greedy mean >= -100 in ~12k env steps and ~3 s of training; stops once three evaluations in a row hold >= -90
-# Why these numbers (tuned on seeds 0-2 against SB3's rl-zoo DQN: 24k env steps / 55 s to -100; TUNING.md):
+description: Acrobot-v1 to a greedy mean >= -100 (seeds 0-2, 12k env steps and a median of 2.8 s of training); stops once three evaluations in a row hold >= -90
+# Why these numbers (tuned on seeds 0-2: benchmarks/TUNING-classic.md). Against SB3's rl-zoo DQN
+# (benchmarks/classic_vs_sb3.py --seeds 3, benchmarks/RESULTS.md), medians over seeds 0-2: -100 after 12k env steps
+# and 2.8 s of training (2.77-2.81 s); SB3 after 24k env steps and 44.1 s.
 # - n-step returns (n = 8): the reward is -1 until the tip swings up, so the signal is the episode's end; a
 #   window of 8 carries it back 8 states per update. One-step targets took 44k steps to a first -100 and did
 #   not hold it; n = 4 solved as fast but ended lower (-94 over 100 episodes).

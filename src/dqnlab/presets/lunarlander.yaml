@@ -1,5 +1,8 @@
-description: LunarLander-v3 to a greedy mean >= 200 (~105-155k env steps, ~40-65 s of training on 2 cores); stops once two evaluations in a row hold it
-# Why these numbers (a first tuning pass, seeds 0-2; TUNING.md). Needs Box2D and pygame (gymnasium[box2d]).
+description: LunarLander-v3 to a greedy mean >= 200 (Gymnasium's solved level); stops once two evaluations in a row hold it
+# Why these numbers (a first tuning pass, seeds 0-2; benchmarks/TUNING-classic.md). Needs Box2D and pygame
+# (gymnasium[box2d]). Not yet benchmarked over seeds in benchmarks/RESULTS.md; in the tuning pass the first
+# evaluation >= 200 came after 60k-105k env steps, seeds 0 and 1 stopped at 160k and 195k, and seed 2 never
+# held 200 twice within 300k.
 # - 8 copies of the env act in one forward pass; Box2D stepping is a large part of the time, the learner the rest.
 # - a 128-128 network and lr 1e-3: the 8-dimensional state and the shaped reward need more than CartPole's 64-64,
 #   and at 4 gradient steps every 8 env steps a gradient step is still under half a millisecond.

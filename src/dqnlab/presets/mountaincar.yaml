@@ -1,5 +1,7 @@
-description: MountainCar-v0 (plain -1 reward) to a greedy mean >= -110 in ~25k env steps and ~10 s of training; stops once two evaluations in a row hold it
-# Why these numbers (tuned on seeds 0-2 against SB3's rl-zoo DQN: median 88k env steps / 99 s to -110; TUNING.md):
+description: MountainCar-v0 (plain -1 reward) to a greedy mean >= -110 (seeds 0-2, median 24k env steps and 10 s of training); stops once two evaluations in a row hold it
+# Why these numbers (tuned on seeds 0-2: benchmarks/TUNING-classic.md). Against SB3's rl-zoo DQN
+# (benchmarks/classic_vs_sb3.py --seeds 3, benchmarks/RESULTS.md), medians over seeds 0-2: -110 after 24k env steps
+# (16k-26k) and 10.0 s of training (6.5-11.0 s); SB3 after 94k env steps and 91.3 s.
 # - n-step returns (n = 16) are what makes it fast: MountainCar's only signal is the episode ending at the flag,
 #   and a 16-step window carries it back 16 states per update. With one-step targets (the rl-zoo recipe on a
 #   64-64 net) no training episode reached the flag in 120k steps; n = 8 solved but one seed took 62k steps;

@@ -1,7 +1,7 @@
 description: study 003 on dqnlab/CrowdNav-v0 - the room, 100 LIDAR beams, 21 angular velocities in [-0.3, 0.3] at 0.2 m/s, the (0.3 - w) x 15 reward, a 300-300 network with L2, gamma 0.99, lr 2.5e-4, epsilon x0.995 per episode, up to 1,000 episodes or 60k steps
-# Study 003 ("Path Planning Amidst Moving Obstacles"), as it gives it: the room with moving pedestrians (SPEC's room:
+# Study 003 ("Path Planning Amidst Moving Obstacles"), as it gives it: the room with moving pedestrians (the env's room:
 # 10 m square, 3 boxes, 10 pedestrians by the social force), a LIDAR of 100 beams, a constant linear speed (0.2 m/s,
-# SPEC's room default) and 21 angular velocities evenly over [-0.3, 0.3] rad/s, the reward (0.3 - w) x 15 per step,
+# the env's room default) and 21 angular velocities evenly over [-0.3, 0.3] rad/s, the reward (0.3 - w) x 15 per step,
 # -200 on a collision, +500 at the goal (reward_type seed), a [300, 300] relu network with weight regularisers
 # (net seed3-lidar: L2 1e-4), gamma 0.99, lr 0.00025, epsilon 1.0 times 0.995 after every episode, one gradient step
 # per env step on a uniformly sampled minibatch (its Algorithm 1), plain DQN (003: "a single DQN model", no Double).

@@ -1,4 +1,4 @@
-"""Replay memories. Every replay returns a ``Batch`` (DESIGN convention 9)."""
+"""Replay memories. Every replay returns the same ``Batch`` (``dqnlab.replay.uniform.Batch``), whatever its kind."""
 
 from dqnlab.replay.prioritized import PrioritizedReplay, SumTree
 from dqnlab.replay.uniform import Batch, UniformReplay

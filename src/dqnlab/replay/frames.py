@@ -1,4 +1,4 @@
-"""Observation storage that keeps each distinct frame once (issue 8: a million Atari transitions in ~7 GB).
+"""Observation storage that keeps each distinct frame once (so a million Atari transitions fit in ~7 GB).
 
 A pixel observation is a stack of k frames (``FrameStackObservation``: shape (k, H, W), uint8). Consecutive
 observations of an episode share k - 1 of their frames, and a transition's ``next_obs`` is the next transition's

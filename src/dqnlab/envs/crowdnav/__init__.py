@@ -1,4 +1,4 @@
-"""``dqnlab/CrowdNav-v0``: robot navigation among pedestrians with a LIDAR (SPEC section 4); see
+"""``dqnlab/CrowdNav-v0``: robot navigation among pedestrians with a LIDAR; see
 ``dqnlab.envs.crowdnav.env``.
 
 ``register()`` adds the id to Gymnasium's registry with string entry points, so nothing of the environment is

@@ -1,5 +1,5 @@
 """``dqnlab/CrowdNav-v0``: a robot with a LIDAR goes to its goal among pedestrians who walk to goals of their own
-(SPEC section 4).
+(Helbing and Molnar's social force model).
 
 ## Description
 

@@ -1,4 +1,4 @@
-"""The social force model of Helbing and Molnar (1995) for all pedestrians of all worlds at once (SPEC section 4).
+"""The social force model of Helbing and Molnar (1995) for all pedestrians of all worlds at once.
 
 Each pedestrian ``a`` accelerates toward its goal at its desired speed and is pushed away from the others and from
 walls:

@@ -1,4 +1,4 @@
-"""``dqnlab/QWOP-v0``: dqnlab's own QWOP-like runner (SPEC section 3); see ``dqnlab.envs.qwop.env``.
+"""``dqnlab/QWOP-v0``: dqnlab's own QWOP-like runner; see ``dqnlab.envs.qwop.env``.
 
 ``register()`` adds the id to Gymnasium's registry without importing Box2D: the entry point is a string, so
 Box2D (the ``box2d`` package) is imported only when the environment is made. ``QWOPEnv``, ``ACTION_KEYS``,

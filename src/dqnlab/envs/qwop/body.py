@@ -1,4 +1,4 @@
-"""The QWOP runner in Box2D: a track, 12 boxes, 11 revolute joints, and the keys -> motors logic (SPEC section 3).
+"""The QWOP runner in Box2D: a track, 12 boxes, 11 revolute joints, and the keys -> motors logic (the game's values).
 
 The physics runs in the game's own frame: x to the right, **y down**, gravity (0, +10), so every constant below
 (positions, angles, joint limits, motor speeds) is the measured value unchanged. 1 unit = 0.1 m. The standing
@@ -6,7 +6,7 @@ pose, joint anchors and reference angles are the values people measured in the g
 mid-stride with its feet about 0.22 units above the track and is let settle before the first action.
 
 Joints are built as (child, parent): Box2D's joint angle is ``parent.angle - child.angle - reference``, which is
-the sign convention of SPEC's limits and key speeds.
+the sign convention of the game's joint limits and key speeds.
 """
 
 from __future__ import annotations
@@ -158,7 +158,7 @@ def standing_pose(blend: float = STRIDE_BLEND) -> tuple[np.ndarray, np.ndarray]:
 
 STANDING_POSES, STANDING_ANCHORS = standing_pose()
 
-# Keys -> motor speeds (SPEC). Q/W: hips and shoulders; O/P: knees and hip limits.
+# Keys -> motor speeds (the game's). Q/W: hips and shoulders; O/P: knees and hip limits.
 HIP_SPEED, SHOULDER_SPEED, KNEE_SPEED = 2.5, 2.0, 2.5
 O_HIP_LIMITS = {"left_hip": (-1.0, 1.0), "right_hip": (-1.3, 0.7)}
 P_HIP_LIMITS = {"left_hip": (-1.5, 0.5), "right_hip": (-0.8, 1.2)}

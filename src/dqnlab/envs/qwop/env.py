@@ -1,4 +1,4 @@
-"""``dqnlab/QWOP-v0``: a QWOP-like ragdoll sprinter on a 100 m track, in Box2D (SPEC section 3).
+"""``dqnlab/QWOP-v0``: a QWOP-like ragdoll sprinter on a 100 m track, in Box2D, built to the game's values.
 
 ## Description
 
@@ -28,7 +28,7 @@ left/right thigh, calf, foot, upper arm, forearm: x, height, angle, vx, vy, then
 the previous action (0 or 1; all 0 after reset); values clipped to +-100. x is relative to the torso in
 metres, except the torso's own, which is its distance along the race in hundreds of metres (x / 1000 units);
 height is metres above the track; angle is the part's angle (counter-clockwise, y up), wrapped to (-pi, pi]
-and divided by pi; vx, vy in m/s (vy upward). (SPEC lists no angular velocities; they are not included.)
+and divided by pi; vx, vy in m/s (vy upward). (No angular velocities: these five per part are the state.)
 
 ``obs_type="pixels"``: uint8 frames drawn straight into a NumPy array (no window, no display), ``pixel_size``
 (default 84x84, an int or (height, width)). ``pixel_color="grey"`` (default) gives ``(H, W)``, ``"rgb"``
