@@ -12,7 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 import dqnlab.envs  # noqa: F401 - registers dqnlab/CrowdNav-v0
 from dqnlab.envs.crowdnav import lidar, social_force
-from dqnlab.envs.crowdnav.world import CrowdWorld, settings
+from dqnlab.envs.crowdnav.world import CrowdWorld, Settings, settings
 
 ENV_ID = "dqnlab/CrowdNav-v0"
 STRAIGHT = 10  # the middle of the 21 angular velocities: 0 rad/s
@@ -37,6 +37,15 @@ def episode(env: gym.Env, actions, seed: int):
             break
     return np.array(out), np.array(rewards), info
 
+
+
+def test_settings_are_built_by_name():
+    s = settings(scenario="room", lidar_history=3)
+    assert (s.scenario, s.num_pedestrians, s.time_limit_s, s.robot_speed_m_s, s.lidar_history) == \
+        ("room", 10, 100.0, 0.2, 3)
+    assert s == Settings(**{f: getattr(s, f) for f in Settings.__dataclass_fields__})
+    with pytest.raises(TypeError):
+        Settings("room", "crowdnav")  # type: ignore[misc] - fields by name only, never by position
 
 def test_registered_with_string_entry_points():
     spec = gym.spec(ENV_ID)

@@ -29,9 +29,9 @@ GOAL_SCALE_M = 10.0  # the goal distance is observed in units of 10 m
 GOAL_OBS_MAX = 4.0  # ... clipped to 40 m (farther than any episode can take the robot)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Settings:
-    """The options of ``gymnasium.make("dqnlab/CrowdNav-v0", ...)`` once checked."""
+    """The options of ``gymnasium.make("dqnlab/CrowdNav-v0", ...)`` once checked (built by ``settings``, by name)."""
 
     scenario: str = "circle_crossing"
     reward_type: str = "crowdnav"
@@ -103,10 +103,14 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
     for ok, name, value, allowed in checks:
         if not ok:
             raise ValueError(f"{name} = {value!r}: must be {allowed}")
-    return Settings(scenario, reward_type, num_pedestrians, bool(robot_visible), int(num_beams), float(lidar_range_m),
-                    float(lidar_noise_m), float(angular_velocity_max_rad_s), int(num_angular), bool(slow_down),
-                    float(time_step_s), time_limit_s, robot_speed_m_s, float(progress_reward), int(substeps),
-                    float(room_size_m), int(num_obstacles), int(lidar_history))
+    return Settings(
+        scenario=scenario, reward_type=reward_type, num_pedestrians=num_pedestrians,
+        robot_visible=bool(robot_visible), num_beams=int(num_beams), lidar_range_m=float(lidar_range_m),
+        lidar_noise_m=float(lidar_noise_m), angular_velocity_max_rad_s=float(angular_velocity_max_rad_s),
+        num_angular=int(num_angular), slow_down=bool(slow_down), time_step_s=float(time_step_s),
+        time_limit_s=time_limit_s, robot_speed_m_s=robot_speed_m_s, progress_reward=float(progress_reward),
+        substeps=int(substeps), room_size_m=float(room_size_m), num_obstacles=int(num_obstacles),
+        lidar_history=int(lidar_history))
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:

@@ -46,8 +46,6 @@ _ORDER = np.array([_INDEX[n] for n in DRAW_ORDER])
 _HALF = np.array([PARTS[i].half for i in _ORDER], dtype=np.float64)  # (12, 2) in draw order
 _COLOUR = np.array([7 if n == "torso" else 8 if n == "head" else 6 if n.startswith("left") else 9
                     for n in DRAW_ORDER], dtype=np.uint8)
-# index image value k+1 = the k-th part in draw order; 0 = background
-_PART_COLOUR = np.concatenate([[0], _COLOUR]).astype(np.uint8)
 
 FULL_VIEW_WIDTH = 32.0  # units (3.2 m) across the full view; its height follows the aspect ratio
 FULL_VIEW_TRACK_AT = 0.8  # the track's top at this fraction of the full view's height
