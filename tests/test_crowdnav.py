@@ -38,7 +38,6 @@ def episode(env: gym.Env, actions, seed: int):
     return np.array(out), np.array(rewards), info
 
 
-
 def test_settings_are_built_by_name():
     s = settings(scenario="room", lidar_history=3)
     assert (s.scenario, s.num_pedestrians, s.time_limit_s, s.robot_speed_m_s, s.lidar_history) == \
