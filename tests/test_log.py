@@ -1,5 +1,7 @@
 import io
 
+import pytest
+
 from dqnlab.train.log import CsvLog, Progress, read_csv, truncate_csv
 
 
@@ -30,3 +32,35 @@ def test_csv_torn_last_line_is_ignored_and_truncate(tmp_path):
     assert [r["episode"] for r in read_csv(f)] == ["1", "2", "3", "4"]
     truncate_csv(f, ["episode", "step"], lambda r: int(r["step"]) <= 20)
     assert f.read_text() == "episode,step\n1,10\n2,20\n"
+
+
+def test_csv_unknown_key_is_an_error_naming_it_and_the_columns(tmp_path):
+    log = CsvLog(tmp_path / "evals.csv", ["step", "mean"])
+    with pytest.raises(ValueError, match=r"evals.csv: no column for 'success_rate'; its columns are step, mean"):
+        log.write({"step": 1, "mean": 2.0, "success_rate": 0.5})
+    log.write({"step": 1})  # a declared column left out is an empty cell
+    lenient = CsvLog(tmp_path / "other.csv", ["step"], strict=False)
+    lenient.write({"step": 2, "extra": 3})  # dropped
+    log.close()
+    lenient.close()
+    assert (tmp_path / "evals.csv").read_text() == "step,mean\n1,\n"
+    assert (tmp_path / "other.csv").read_text() == "step\n2\n"
+
+
+def test_csv_on_disk_keeps_its_header(tmp_path):
+    """A run folder of an older version (more columns) or a resumed run continues under the header it has."""
+    f = tmp_path / "metrics.csv"
+    f.write_text("episode,step,distance\n1,10,\n")
+    log = CsvLog(f, ["episode", "step", "variability"])
+    log.write({"episode": 2, "step": 20, "variability": 0.5})  # declared, not on disk: left out
+    log.write({"episode": 3, "distance": 1.5})  # on disk: written
+    with pytest.raises(ValueError, match="'speed'"):
+        log.write({"episode": 4, "speed": 1.0})
+    log.close()
+    assert f.read_text() == "episode,step,distance\n1,10,\n2,20,\n3,,1.5\n"
+    truncate_csv(f, ["episode", "step"], lambda r: int(r["episode"]) <= 2)
+    assert f.read_text() == "episode,step,distance\n1,10,\n2,20,\n"
+    torn = tmp_path / "torn.csv"
+    torn.write_text("epis")  # a crash while writing the header: written anew
+    CsvLog(torn, ["episode"]).close()
+    assert torn.read_text() == "episode\n"

@@ -57,12 +57,12 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     # the budget is met in whole vector steps
     assert 1500 <= s["env_steps"] < 1500 + n and s["status"] == "finished" and s["solved_at_step"] is None
     metrics = read_csv(d / "metrics.csv")
+    # CartPole: the columns that apply, and no empty ones of MountainCar, QWOP or CrowdNav
     assert list(metrics[0]) == ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score",
-                                "train_return", "max_position", "variability", "top_action", "distance", "time",
-                                "fell", "finished", "success", "collision", "timeout"]
-    # CartPole: no shaping, so the score and the trained-on return are the return; no car position, no QWOP info
-    assert all(r["score"] == r["return"] == r["train_return"] and r["max_position"] == r["distance"] == ""
-               for r in metrics)
+                                "train_return", "variability", "top_action"]
+    # no shaping, so the score and the trained-on return are the return
+    assert all(r["score"] == r["return"] == r["train_return"] for r in metrics)
+    assert all(v != "" for r in metrics for k, v in r.items() if k != "loss")  # no loss before learning starts
     # the most common action's share of the episode (study 001's variability): two actions, so at least half
     assert all(0.5 <= float(r["variability"]) <= 1.0 and r["top_action"] in ("0", "1") for r in metrics)
     assert [int(r["episode"]) for r in metrics] == list(range(1, len(metrics) + 1))
@@ -73,7 +73,8 @@ def test_run_folder_contents(tmp_path, tiny_overrides):
     assert steps[2] == s["env_steps"]
     assert float(evals[-1]["mean"]) == pytest.approx(s["final_eval_mean"])
     assert float(evals[-1]["score_mean"]) == pytest.approx(s["final_eval_score"]) == s["final_eval_mean"]
-    assert all(r["distance_mean"] == r["finished"] == r["finish_time"] == "" for r in evals)  # QWOP's only
+    assert list(evals[0]) == ["step", "mean", "std", "min", "max", "episodes", "train_wall_s", "score_mean",
+                              "score_std"]  # no QWOP or CrowdNav columns
     ckpt = sorted(p.name for p in (d / "checkpoints").iterdir() if p.name.startswith("step_"))
     assert ckpt and ckpt[-1] == f"step_{s['env_steps']:010d}" and len(ckpt) <= 2
     files = {p.name for p in (d / "checkpoints" / ckpt[-1]).iterdir()}

@@ -165,7 +165,7 @@ def test_plots_of_a_real_run(real_run, tmp_path):
     assert [p.name for p in written] == ["seed0_length.png", "seed0_values.png", "seed0_epsilon_loss.png"]
     for p in written:
         assert_png(p)
-    assert not plots.has_max_position(real_run)
+    assert not plots.has_data(real_run, "metrics.csv", "max_position")
 
 
 def test_plots_tolerate_missing_and_empty_files(tmp_path):
@@ -183,7 +183,7 @@ def test_plots_tolerate_missing_and_empty_files(tmp_path):
 
 def test_mountaincar_and_score_columns(tmp_path):
     mc = write_fake_run(tmp_path / "mc", 40, mountaincar=True, score=True)
-    assert plots.has_max_position(mc)
+    assert plots.has_data(mc, "metrics.csv", "max_position")
     assert_png(plots.mountaincar(mc, tmp_path / "mc.png"))
     assert_png(plots.training_curve(mc, tmp_path / "curve.png"))
     assert_png(plots.eval_curve([mc], tmp_path / "evals.png"))
@@ -192,7 +192,7 @@ def test_mountaincar_and_score_columns(tmp_path):
     plain = write_fake_run(tmp_path / "plain", 5, mountaincar=True)  # score column equal to return
     assert plots._score(plots.metrics(plain))[0][0] == -199
     no_position = write_fake_run(tmp_path / "np", 5, score=True)  # columns there, max_position empty
-    assert not plots.has_max_position(no_position)
+    assert not plots.has_data(no_position, "metrics.csv", "max_position")
 
 
 def test_band_aggregates_only_where_runs_have_data(tmp_path):
@@ -209,14 +209,14 @@ def test_band_aggregates_only_where_runs_have_data(tmp_path):
 
 def test_crowdnav_plot_of_episode_ends(tmp_path):
     crowd = write_fake_run(tmp_path / "crowd", 60, crowd=True)
-    assert plots.has_crowd_ends(crowd)
+    assert plots.has_data(crowd, "metrics.csv", "success")  # True / False cells count as data
     rows = plots.metrics(crowd)
     success = plots._flag(rows, "success")
     assert success.tolist() == [float(e % 3 == 0) for e in range(1, 61)]
     ends = sum(plots._flag(rows, k) for k in ("success", "collision", "timeout"))
     assert np.all(ends == 1)  # exactly one end per episode, read back from True / False
     assert_png(plots.crowdnav(crowd, tmp_path / "crowd.png", window=10))
-    assert not plots.has_crowd_ends(write_fake_run(tmp_path / "plain", 5))  # no such columns: no panel
+    assert not plots.has_data(write_fake_run(tmp_path / "plain", 5), "metrics.csv", "success")  # no such column
     empty = tmp_path / "empty"
     empty.mkdir()
     (empty / "metrics.csv").write_text("")
@@ -249,17 +249,17 @@ def test_run_report_mountaincar_recording_and_escaping(tmp_path):
     (mc / "recording.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42")
     html = write_report(mc).read_text()
     assert "&lt;script&gt;alert(1)&lt;/script&gt; &amp; co" in html and "<script>alert" not in html
-    assert "MountainCar (study 002)" in html and "study 000" in html and "train.record_values=true adds" in html
+    assert "MountainCar (study 002)" in html and "study 000" not in html  # no values.csv: no study 000 panel
     assert 'src="data:image/gif;base64,' in html and '<video controls muted loop src="data:video/mp4;base64,' in html
-    # training, evaluations, MountainCar, 000's length and epsilon/loss (no values.csv: no scatter), the GIF
-    assert count_img(html) == 6
+    # training, evaluations, MountainCar, the GIF
+    assert count_img(html) == 4
 
 
 def test_run_report_shows_crowd_ends_only_where_logged(tmp_path, real_run):
     html = write_report(write_fake_run(tmp_path / "crowd", 40, crowd=True)).read_text()
     assert "Crowd navigation: how episodes ended" in html
-    # training, evaluations, the crowd figure, 000's length and epsilon/loss
-    assert count_img(html) == 5
+    # training, evaluations, the crowd figure
+    assert count_img(html) == 3
     assert "Crowd navigation" not in write_report(real_run).read_text()
 
 

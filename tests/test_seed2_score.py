@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from dqnlab.config import ConfigError, EnvConfig, load_config
+from dqnlab.envs import families_for
 from dqnlab.envs.stats import FLAG_BONUS, SPEED_SCALE, EpisodeStats, seed2_speed_reward
 from dqnlab.train.evaluate import Evaluator
 from dqnlab.train.log import read_csv
@@ -38,7 +39,7 @@ def test_reward_and_score_by_hand(policy, flag):
     expected_score = float(np.mean(speeds)) + (FLAG_BONUS if flag else 0.0)
     env = gym.make("MountainCar-v0")
     obs, _ = env.reset(seed=3)
-    stats = EpisodeStats(1, "MountainCar-v0")
+    stats = EpisodeStats(1, families_for(EnvConfig(id="MountainCar-v0")))
     shaped = []
     while True:
         obs, reward, terminated, truncated, _ = env.step(int(policy(obs[None])[0]))

@@ -99,8 +99,10 @@ def eval_(
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
 ) -> None:
     """Evaluate a trained run greedily: mean, std, min and max of the returns (and study 002's score, on
-    MountainCar-v0; distance, the share finished and the fastest race time, on QWOP; on dqnlab/CrowdNav-v0
-    success, collision and timeout rates, mean time to goal, path length and discomfort frequency)."""
+    MountainCar-v0), then the evaluation metrics of the env's metrics families, a line each (QWOP: distance, the
+    shares finished and fell, the fastest race time; dqnlab/CrowdNav-v0: success, collision and timeout rates,
+    mean time to goal, path length and discomfort frequency)."""
+    from dqnlab.envs.metrics import eval_lines
     from dqnlab.train.evaluate import evaluate_run
 
     try:
@@ -114,24 +116,11 @@ def eval_(
     out.print(
         f"{escape(str(run_dir))}: {d['episodes']} episodes  mean {d['mean_return']:.2f}  std {d['std_return']:.2f}  "
         f"min {d['min_return']:.2f}  max {d['max_return']:.2f}"
-        + (f"  score {d['mean_score']:.2f}" if d["scores"] != d["returns"] else "")
-        + (f"  distance {d['distance_mean']:.1f} m (best {d['distance_max']:.1f})" if "distance_mean" in d else "")
-        + (f"  finished {d['finished']:.0%}" if "finished" in d else "")
-        + (f"  fastest {d['finish_time']:.1f} s" if d.get("finish_time") is not None else ""),
+        + (f"  score {d['mean_score']:.2f}" if d["scores"] != d["returns"] else ""),
         highlight=False, soft_wrap=True,
     )
-    crowd = d.get("crowd")
-    if crowd:
-        def num(v, spec: str) -> str:
-            return "-" if v is None else format(v, spec)
-
-        out.print(
-            f"  success {crowd['success_rate']:.3f}  collision {crowd['collision_rate']:.3f}  "
-            f"timeout {crowd['timeout_rate']:.3f}  time to goal {num(crowd['mean_time_to_goal_s'], '.2f')} s  "
-            f"path {num(crowd['mean_path_length_m'], '.2f')} m  "
-            f"discomfort {num(crowd['discomfort_frequency'], '.3f')}",
-            highlight=False, soft_wrap=True,
-        )
+    for line in eval_lines(result.info_summary()):
+        out.print(line, highlight=False, soft_wrap=True)
 
 
 @app.command()

@@ -9,13 +9,15 @@ import gymnasium as gym
 
 from dqnlab.config import ConfigError, EnvConfig
 from dqnlab.envs import crowdnav, qwop, testing
+from dqnlab.envs.metrics import evals_columns, families_for, metrics_columns
 from dqnlab.envs.stats import EpisodeStats
 
 testing.register()
 qwop.register()
 crowdnav.register()
 
-__all__ = ["EpisodeStats", "make_env", "make_vec_env", "check_env", "require_next_step_autoreset"]
+__all__ = ["EpisodeStats", "families_for", "metrics_columns", "evals_columns", "make_env", "make_vec_env",
+           "check_env", "require_next_step_autoreset"]
 
 
 def _register_ale(env_id: str) -> None:

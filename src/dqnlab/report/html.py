@@ -3,9 +3,10 @@
 Every image is embedded as a base64 ``data:`` URI, the CSS and the one script are inline; nothing is fetched.
 
 - A run folder (it has ``config.yaml``): the run's name and description, a table of ``summary.json``, the training
-  curve and the evaluations, study 000's figures where ``values.csv`` exists, study 002's MountainCar figures where
-  ``metrics.csv`` has highest positions, crowd navigation's success / collision / timeout rates where it has those, the
-  resolved config, and ``recording.gif`` / ``recording.mp4`` if there.
+  curve and the evaluations, the panels of the metrics families (``dqnlab.envs.metrics``) where the run folder has
+  their data (study 002's MountainCar figures, study 001's actions and distance, QWOP's greedy distance, crowd
+  navigation's ends, study 000's figures where ``values.csv`` exists), the resolved config, and
+  ``recording.gif`` / ``recording.mp4`` if there.
 - A grid folder (it has ``grid.json``): the grid's table (``table.csv``), its failures with their errors, per cell
   of the (rows, cols) axes a training band and the evaluations of its finished trials (the other axes, seeds,
   pooled), and the trials with links to their own reports where those exist.
@@ -29,6 +30,7 @@ from urllib.parse import quote
 
 import yaml
 
+from dqnlab.envs.metrics import Panel, report_panels
 from dqnlab.errors import RunFolderError
 from dqnlab.io import atomic_write_text
 from dqnlab.report import plots
@@ -164,6 +166,15 @@ def _text_cell(text: str) -> str:
 # ---------------------------------------------------------------- a run
 
 
+def _panel_figures(panel: Panel, run_dir: Path, tmp: Path) -> str:
+    """A metrics family's panel drawn: one figure, or several in a row (``caption`` by file name)."""
+    draw = getattr(plots, panel.plot)
+    if isinstance(panel.caption, str):
+        return _figure(draw(run_dir, tmp / f"{panel.plot}.png"), panel.caption)
+    pngs = draw(run_dir, tmp / panel.plot)
+    return f'<div class="figures">{"".join(_figure(p, panel.caption[p.name]) for p in pngs)}</div>'
+
+
 def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
     config_text = (run_dir / "config.yaml").read_text() if (run_dir / "config.yaml").exists() else ""
     try:
@@ -195,40 +206,10 @@ def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
     parts.append("<h2>Training</h2>")
     parts.append(f'<div class="figures">{"".join(figures)}</div>')
 
-    if plots.has_max_position(run_dir):
-        parts.append("<h2>MountainCar (study 002)</h2>")
-        parts.append(_figure(plots.mountaincar(run_dir, tmp / "mountaincar.png"),
-                             "highest car position per episode (flag at 0.5) and steps per episode (limit 200)"))
-
-    if plots.has_column(run_dir, "distance"):
-        parts.append("<h2>Actions and distance (study 001)</h2>")
-        parts.append(_figure(plots.seed1(run_dir, tmp / "seed1.png"),
-                             "action variability (the most common action's share of the episode; letters: which "
-                             "action), actions executed and distance run, per training episode"))
-
-    if plots.has_eval_distance(run_dir):
-        parts.append("<h2>QWOP: greedy distance and race time</h2>")
-        parts.append(_figure(plots.qwop_evals(run_dir, tmp / "qwop_evals.png"),
-                             "greedy evaluations against env steps: the distance run (finish at 100 m) and, where "
-                             "the episodes finished, the fastest race time (physics seconds)"))
-    if plots.has_crowd_ends(run_dir):
-        parts.append("<h2>Crowd navigation: how episodes ended</h2>")
-        parts.append(_figure(plots.crowdnav(run_dir, tmp / "crowdnav.png"),
-                             "success, collision and timeout rates over the last 50 training episodes, and each "
-                             "episode's most common action with its share of the episode"))
-
-    if plots.metrics(run_dir):  # study 000's plots for any run; the value scatter where values.csv exists
-        captions = {
-            "seed0_length.png": "episode length per training episode",
-            "seed0_values.png": "predicted Q of the action taken against the observed discounted return; "
-                                "points on the dashed line are predicted exactly",
-            "seed0_epsilon_loss.png": "epsilon and the loss at each episode's end, over env steps",
-        }
-        pngs = plots.seed0(run_dir, tmp / "seed0")
-        if not (run_dir / "values.csv").exists():
-            captions["seed0_length.png"] += " (train.record_values=true adds the predicted Q against the return)"
-        parts.append("<h2>Episode lengths, values and exploration (study 000)</h2>")
-        parts.append(f'<div class="figures">{"".join(_figure(p, captions[p.name]) for p in pngs)}</div>')
+    for panel in report_panels():  # each metrics family's panels, where the run folder has their data
+        if plots.has_data(run_dir, panel.file, panel.column):
+            parts.append(f"<h2>{escape(panel.title)}</h2>")
+            parts.append(_panel_figures(panel, run_dir, tmp))
 
     gif, mp4 = run_dir / "recording.gif", run_dir / "recording.mp4"
     if gif.exists() or mp4.exists():

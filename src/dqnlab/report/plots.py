@@ -91,9 +91,14 @@ def evals(run_dir: Path) -> list[dict[str, str]]:
     return read_csv(Path(run_dir) / "evals.csv")
 
 
-def has_max_position(run_dir: Path) -> bool:
-    """Whether metrics.csv has any highest-position data (MountainCar runs)."""
-    return _has_data(_column(metrics(run_dir), "max_position"))
+def has_data(run_dir: Path, file: str, column: str | None = None) -> bool:
+    """Whether the run folder's ``file`` has a value (a finite number, or True / False) in ``column``; with
+    ``column`` None, whether ``file`` exists. What decides each report panel (``dqnlab.envs.metrics.Panel``)."""
+    path = Path(run_dir) / file
+    if column is None:
+        return path.is_file()
+    rows = read_csv(path)
+    return _has_data(_column(rows, column)) or _has_data(_flag(rows, column))
 
 
 def trailing_mean(values: np.ndarray, window: int) -> np.ndarray:
@@ -242,10 +247,6 @@ def mountaincar(run_dir: Path, out: Path) -> Path:
     return _save(fig, out)
 
 
-def has_column(run_dir: Path, name: str) -> bool:
-    return _has_data(_column(metrics(run_dir), name))
-
-
 def seed1(run_dir: Path, out: Path) -> Path:
     """Study 001's figures, per training episode: action variability (the most common action's share, Figure
     12) with the most common action's letter where it changes, actions executed (Figure 13), and the distance run
@@ -283,10 +284,6 @@ def seed1(run_dir: Path, out: Path) -> Path:
     return _save(fig, out)
 
 
-def has_eval_distance(run_dir: Path) -> bool:
-    return _has_data(_column(evals(run_dir), "distance_mean"))
-
-
 def qwop_evals(run_dir: Path, out: Path, track: float = 100.0) -> Path:
     """QWOP's greedy evaluations against env steps: the distance run (mean and best of the evaluation's episodes;
     the finish at ``track`` m) and, for evaluations whose episodes finished, the fastest race time."""
@@ -318,11 +315,6 @@ def qwop_evals(run_dir: Path, out: Path, track: float = 100.0) -> Path:
 
 
 CROWD_ENDS = (("success", "tab:green"), ("collision", "tab:red"), ("timeout", "tab:orange"))
-
-
-def has_crowd_ends(run_dir: Path) -> bool:
-    """Whether metrics.csv records how episodes ended (success / collision / timeout: dqnlab/CrowdNav-v0)."""
-    return _has_data(_flag(metrics(run_dir), "success"))
 
 
 def crowdnav(run_dir: Path, out: Path, window: int = 50) -> Path:
@@ -511,4 +503,4 @@ def training_band(run_dirs: Sequence[Path], out: Path, label: str, window: int =
 
 
 __all__ = ["training_curve", "training_band", "group_band", "eval_curve", "mountaincar", "seed0",
-           "trailing_mean", "has_max_position", "FLAG_POSITION", "TIME_LIMIT"]
+           "trailing_mean", "has_data", "FLAG_POSITION", "TIME_LIMIT"]

@@ -1,8 +1,8 @@
 """Greedy evaluation: run K episodes in parallel copies of the environment and report their returns and scores
-(study 002's score on MountainCar-v0, the return elsewhere; see ``dqnlab.envs.stats``), and where the env's info
-has them at an episode's end, its distance, race time, fell and finished (QWOP). Where the env reports
-``success``, ``collision`` and ``timeout`` at an episode's end (dqnlab/CrowdNav-v0), the result also carries the
-crowd-navigation literature's metrics (``crowd_metrics``)."""
+(study 002's score on MountainCar-v0, the return elsewhere; see ``dqnlab.envs.stats``), and the evaluation metrics
+of the run's metrics families (``dqnlab.envs.metrics``), from the env's info at each episode's end: QWOP's
+distance, race time, fell and finished; CrowdNav's success, collision and timeout rates, time to goal, path
+length and discomfort (``crowd_metrics``)."""
 
 from __future__ import annotations
 
@@ -15,41 +15,13 @@ import numpy as np
 import torch
 
 from dqnlab.config import EnvConfig, RunConfig, from_yaml_text
-from dqnlab.envs import EpisodeStats, make_vec_env, require_next_step_autoreset
+from dqnlab.envs import EpisodeStats, families_for, make_vec_env, require_next_step_autoreset
+from dqnlab.envs.crowdnav.metrics import ENDS as CROWD_FLAGS
+from dqnlab.envs.crowdnav.metrics import crowd_metrics
+from dqnlab.envs.metrics import eval_info_keys, summarize
 from dqnlab.train.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors
 
 MAX_PARALLEL = 16  # copies stepped together while evaluating
-CROWD_FLAGS = ("success", "collision", "timeout")
-CROWD_INFO_KEYS = (*CROWD_FLAGS, "time", "path_length", "discomfort_steps")
-INFO_KEYS = tuple(dict.fromkeys(EpisodeStats.INFO_KEYS + CROWD_INFO_KEYS))  # kept at each episode's end
-
-
-def crowd_metrics(infos: dict[str, list], lengths: list[int]) -> dict[str, float | int | None]:
-    """The standard metrics of crowd navigation from each episode's end-of-episode info: success, collision and
-    timeout rates, mean time to the goal over the successes (s), mean path length (m; over all episodes and over
-    the successes), and discomfort frequency: the share of all steps with a gap under 0.2 m to a pedestrian."""
-    success = np.asarray(infos["success"], dtype=bool)
-    n = len(success)
-
-    def mean(key: str, mask: np.ndarray | None = None) -> float | None:
-        if key not in infos:
-            return None
-        values = np.asarray(infos[key], dtype=np.float64)
-        values = values if mask is None else values[mask]
-        return float(values.mean()) if values.size else None
-
-    steps = max(int(np.sum(lengths)), 1)
-    discomfort = infos.get("discomfort_steps")
-    return {
-        "episodes": n,
-        "success_rate": float(success.mean()) if n else 0.0,
-        "collision_rate": float(np.mean(infos["collision"])) if n else 0.0,
-        "timeout_rate": float(np.mean(infos["timeout"])) if n else 0.0,
-        "mean_time_to_goal_s": mean("time", success),
-        "mean_path_length_m": mean("path_length"),
-        "mean_path_length_success_m": mean("path_length", success),
-        "discomfort_frequency": None if discomfort is None else float(np.sum(discomfort)) / steps,
-    }
 
 
 @dataclass
@@ -79,21 +51,11 @@ class EvalResult:
             return None
         return crowd_metrics(self.infos, self.lengths)
 
-    def info_summary(self) -> dict[str, float | None]:
-        """The env's end-of-episode info over the episodes (QWOP): mean and best distance, the share that finished
-        and that fell, the fastest finishing race time (None when none finished); {} where the env reports none."""
-        out: dict[str, float | None] = {}
-        if "distance" in self.infos:
-            d = np.asarray(self.infos["distance"], dtype=float)
-            out["distance_mean"], out["distance_max"] = float(d.mean()), float(d.max())
-        for key in ("finished", "fell"):
-            if key in self.infos:
-                out[key] = float(np.mean(np.asarray(self.infos[key], dtype=bool)))
-        if "finished" in self.infos and "time" in self.infos:
-            done = np.asarray(self.infos["finished"], dtype=bool)
-            times = np.asarray(self.infos["time"], dtype=float)[done]
-            out["finish_time"] = float(times.min()) if times.size else None
-        return out
+    def info_summary(self) -> dict[str, float | int | None]:
+        """The evaluation metrics of the run's metrics families over the episodes (their evals.csv fields: QWOP's
+        mean and best distance, shares finished and fell, fastest race time; CrowdNav's rates, time to goal, path
+        length, discomfort); {} where the env reports none of their info."""
+        return summarize(self.infos, self.lengths)
 
     def as_dict(self) -> dict:
         r = np.asarray(self.returns)
@@ -119,8 +81,9 @@ class Evaluator:
 
     def __init__(self, env_cfg: EnvConfig, episodes: int):
         self.episodes = episodes
-        self.env_id = env_cfg.id
+        self.families = families_for(env_cfg)
         self.copies = min(episodes, MAX_PARALLEL)
+        self.info_keys = eval_info_keys(self.families)
         self.envs: gym.vector.VectorEnv = make_vec_env(env_cfg, self.copies)
         require_next_step_autoreset(self.envs)
 
@@ -157,7 +120,7 @@ class Evaluator:
         """One episode in each copy: (returns, lengths, scores, the env's end-of-episode info) by copy."""
         obs, _ = self.envs.reset(seed=seed)
         k = self.copies
-        stats = EpisodeStats(k, self.env_id, info_keys=INFO_KEYS)
+        stats = EpisodeStats(k, self.families, info_keys=self.info_keys)
         out = np.zeros((3, k))
         info_out: dict[str, np.ndarray] = {}
         seen: dict[str, np.ndarray] = {}

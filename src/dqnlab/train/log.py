@@ -11,12 +11,9 @@ from typing import Any, TextIO
 
 from dqnlab.io import atomic_write_text
 
-METRICS_COLUMNS = ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score", "train_return",
-                   "max_position", "variability", "top_action", "distance", "time", "fell", "finished", "success",
-                   "collision", "timeout"]
-EVALS_COLUMNS = ["step", "mean", "std", "min", "max", "episodes", "train_wall_s", "score_mean", "score_std",
-                 "distance_mean", "distance_max", "finished", "fell", "finish_time"]
 VALUES_COLUMNS = ["episode", "t", "q_taken", "return"]
+# metrics.csv and evals.csv have the columns of the run's metrics families: dqnlab.envs.metrics.metrics_columns
+# and evals_columns
 
 
 def _fmt(value: Any) -> str:
@@ -27,19 +24,43 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-class CsvLog:
-    """Append-only CSV; each row is flushed as it is written, so a crash loses at most the line in flight."""
+def _header(path: Path) -> list[str] | None:
+    """The column names of an existing CSV's first line; None when the file is missing, empty or its first line
+    is torn."""
+    try:
+        with open(path, newline="") as fh:
+            first = fh.readline()
+    except FileNotFoundError:
+        return None
+    return first.rstrip("\r\n").split(",") if first.endswith("\n") else None
 
-    def __init__(self, path: Path, columns: list[str]):
+
+class CsvLog:
+    """Append-only CSV; each row is flushed as it is written, so a crash loses at most the line in flight.
+
+    ``columns``: the columns the run declares. A file already on disk (a resumed run, a run folder of an older
+    version) keeps its own header, and its rows continue under it: a declared column it lacks is left out. A
+    key of a row that is not a declared column is a mistake: with ``strict`` (the default) it raises ValueError
+    naming the key and the columns; otherwise it is dropped."""
+
+    def __init__(self, path: Path, columns: list[str], strict: bool = True):
         self.path = path
-        self.columns = columns
-        new = not path.exists() or path.stat().st_size == 0
+        self.declared = list(columns)
+        self.strict = strict
+        header = _header(path)
+        self.columns = header if header is not None else self.declared
+        if header is None:
+            with open(path, "w", newline="") as fh:  # new, or a header torn by a crash before any row
+                fh.write(",".join(self.columns) + "\n")
         self._fh: TextIO = open(path, "a", newline="")
-        if new:
-            self._fh.write(",".join(columns) + "\n")
-            self._fh.flush()
+        self._known = set(self.declared) | set(self.columns)
 
     def write(self, row: dict[str, Any]) -> None:
+        if self.strict:
+            unknown = [k for k in row if k not in self._known]
+            if unknown:
+                raise ValueError(f"{self.path.name}: no column for {', '.join(map(repr, unknown))}; its columns "
+                                 f"are {', '.join(self.declared)}")
         self._fh.write(",".join(_fmt(row.get(c)) for c in self.columns) + "\n")
         self._fh.flush()
 
@@ -64,7 +85,9 @@ def read_csv(path: Path) -> list[dict[str, str]]:
 
 def truncate_csv(path: Path, columns: list[str], keep: Any) -> None:
     """Rewrite ``path`` with only the rows for which ``keep(row)`` is true (used on resume, so the records
-    continue from the checkpoint and the rows of the lost stretch do not appear twice)."""
+    continue from the checkpoint and the rows of the lost stretch do not appear twice). The file keeps its own
+    header; ``columns`` are for a file that has none yet."""
+    columns = _header(path) or columns
     rows = [r for r in read_csv(path) if keep(r)]
     out = io.StringIO()
     out.write(",".join(columns) + "\n")

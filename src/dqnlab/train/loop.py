@@ -1,17 +1,16 @@
 """The run loop: collect with epsilon-greedy actions, store, learn, evaluate, stop, checkpoint.
 
-``run(config, out_dir)`` is a plain top-level function (DESIGN convention 11): everything it does comes from the
+``run(config, out_dir)`` is a plain top-level function: everything it does comes from the
 config, and everything it learns lands in the run folder:
 
     config.yaml    the resolved config
     metrics.csv    a row per training episode: episode, step, return, length, epsilon, loss, wall_s, score,
-                   train_return (the reward learned from, when shaped), max_position (MountainCar),
-                   variability (count of the most common action / length: 001), top_action (its index),
-                   distance, time, fell, finished (where the env's info has them: QWOP)
+                   train_return (the reward learned from, when shaped), and the columns of the env's metrics
+                   families (dqnlab.envs.metrics: max_position on MountainCar, variability and top_action,
+                   distance / time / fell / finished on QWOP, success / collision / timeout on CrowdNav...)
     evals.csv      a row per greedy evaluation: step, mean, std, min, max, episodes, train_wall_s, score_mean,
-                   score_std (return and score kept apart; see dqnlab.envs.stats), and where the env's info has
-                   them (QWOP) distance_mean, distance_max, finished and fell (shares of the episodes),
-                   finish_time (the fastest finishing episode's race time)
+                   score_std (return and score kept apart; see dqnlab.envs.stats), and the families' evaluation
+                   metrics (QWOP's distance and race time, CrowdNav's success / collision / timeout rates...)
     summary.json   env_steps, wall_s, steps_per_s, final_eval_mean, final_eval_score, best_eval_mean,
                    solved_at_step, status...
     checkpoints/   step_<N>/ (see checkpoint.py), latest.json, best.safetensors + best.json
@@ -36,7 +35,8 @@ from dqnlab import __version__
 from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.agent.explore import epsilon as epsilon_at
 from dqnlab.config import ConfigError, RunConfig, dump_yaml, load_config
-from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step_autoreset, snapshot
+from dqnlab.envs import (EpisodeStats, check_env, evals_columns, families_for, make_vec_env, metrics_columns,
+                         require_next_step_autoreset, snapshot)
 from dqnlab.envs.stats import seed2_speed_reward
 from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
@@ -45,7 +45,7 @@ from dqnlab.replay import PrioritizedReplay, UniformReplay
 from dqnlab.replay.nstep import NStepFolder, discounted_sums
 from dqnlab.train import checkpoint as ckpt
 from dqnlab.train.evaluate import Evaluator, eval_seed, read_run_config
-from dqnlab.train.log import EVALS_COLUMNS, METRICS_COLUMNS, VALUES_COLUMNS, CsvLog, Progress, truncate_csv
+from dqnlab.train.log import VALUES_COLUMNS, CsvLog, Progress, truncate_csv
 
 AUTO_REPLAY_LIMIT_BYTES = 1 << 30
 
@@ -197,7 +197,7 @@ class Trainer:
         self._obs: np.ndarray | None = None  # the loop's state between steps, for checkpoints
         self._prev_done: np.ndarray | None = None
         self._lives: np.ndarray | None = None  # env.atari.terminal_on_life_loss: lives after the last step
-        self._stats = EpisodeStats(self.num_envs, cfg.env.id, self.n_actions)
+        self._stats = EpisodeStats(self.num_envs, families_for(cfg.env), self.n_actions)
         self._resume_loop: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self.tb = None  # TensorBoardLog, with train.tensorboard
 
@@ -440,8 +440,8 @@ class Trainer:
         as an interruption would (checkpoint, status 'interrupted'), so that ``resume`` continues."""
         cfg, tc, c = self.cfg, self.cfg.train, self.c
         agent, replay, rng = self.agent, self.replay, self.rng
-        self.metrics_log = CsvLog(self.run_dir / "metrics.csv", METRICS_COLUMNS)
-        self.evals_log = CsvLog(self.run_dir / "evals.csv", EVALS_COLUMNS)
+        self.metrics_log = CsvLog(self.run_dir / "metrics.csv", metrics_columns(cfg.env))
+        self.evals_log = CsvLog(self.run_dir / "evals.csv", evals_columns(cfg.env))
         if tc.tensorboard:
             from dqnlab.train.tensorboard import TensorBoardLog
 
@@ -537,7 +537,7 @@ class Trainer:
                         while c.next_eval_at <= c.env_steps:
                             c.next_eval_at += tc.eval_every
                         mean = self.evaluate()
-                        scored = f", score {c.last_eval_score:.2f}" if stats.mountaincar else ""
+                        scored = f", score {c.last_eval_score:.2f}" if stats.scored else ""
                         self.progress.message(f"eval at step {c.env_steps}: mean return {mean:.1f}{scored}")
                     if self._due_checkpoint:
                         self._due_checkpoint = False
@@ -653,8 +653,8 @@ def resume(run_dir: str | Path, *, progress: bool = True, pause_at: int | None =
     trainer = Trainer(cfg, run_dir, progress=progress)
     trainer.restore(checkpoint)
     step, episodes = checkpoint.step, trainer.c.episodes
-    truncate_csv(run_dir / "metrics.csv", METRICS_COLUMNS, lambda r: int(r["episode"]) <= episodes)
-    truncate_csv(run_dir / "evals.csv", EVALS_COLUMNS, lambda r: int(r["step"]) <= step)
+    truncate_csv(run_dir / "metrics.csv", metrics_columns(cfg.env), lambda r: int(r["episode"]) <= episodes)
+    truncate_csv(run_dir / "evals.csv", evals_columns(cfg.env), lambda r: int(r["step"]) <= step)
     if (run_dir / "values.csv").exists():
         truncate_csv(run_dir / "values.csv", VALUES_COLUMNS, lambda r: int(r["episode"]) <= episodes)
     return RunResult(run_dir, trainer.loop(pause_at))
