@@ -327,6 +327,13 @@ def test_eval_reports_crowd_metrics(tmp_path):
     for r in rows:
         flags = [r[k] for k in ("success", "collision", "timeout")]
         assert sorted(flags) == ["False", "False", "True"]
+    assert "distance" not in rows[0] and "max_position" not in rows[0]  # only the columns that apply
+    evals = read_csv(tmp_path / "run" / "evals.csv")  # the final evaluation's crowd metrics
+    assert evals and "distance_mean" not in evals[0]
+    for r in evals:
+        rates = [float(r[f"{k}_rate"]) for k in ("success", "collision", "timeout")]
+        assert sum(rates) == pytest.approx(1.0) and all(0 <= x <= 1 for x in rates)
+        assert float(r["mean_path_length_m"]) > 0 and 0 <= float(r["discomfort_frequency"]) <= 1
     result = evaluate(tmp_path / "run", episodes=6, epsilon=1.0)  # random actions: varied ends
     crowd = result.crowd
     assert crowd is not None and crowd["episodes"] == 6

@@ -170,6 +170,8 @@ def test_eval_json(tmp_path, tiny_overrides):
     assert data["std_return"] == pytest.approx(np.std(data["returns"]))
     again = json.loads(runner.invoke(app, ["eval", str(d), "--episodes", "3", "--json"]).output)
     assert again == data, "the same seed must give the same evaluation"
+    text = runner.invoke(app, ["eval", str(d), "--episodes", "3"]).output
+    assert text.count("\n") == 1 and "mean" in text  # CartPole: the returns only, no line of another env's metrics
 
 
 def test_existing_run_folder_is_not_overwritten(tmp_path, tiny_overrides):

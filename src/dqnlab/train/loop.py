@@ -35,8 +35,8 @@ from dqnlab import __version__
 from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.agent.explore import epsilon as epsilon_at
 from dqnlab.config import ConfigError, RunConfig, dump_yaml, load_config
-from dqnlab.envs import (EpisodeStats, check_env, evals_columns, families_for, make_vec_env, metrics_columns,
-                         require_next_step_autoreset, snapshot)
+from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step_autoreset, snapshot
+from dqnlab.envs.metrics import evals_columns, families_for, metrics_columns
 from dqnlab.envs.stats import seed2_speed_reward
 from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
