@@ -16,8 +16,7 @@ import torch
 
 from dqnlab.config import EnvConfig, RunConfig, from_yaml_text
 from dqnlab.envs import EpisodeStats, families_for, make_vec_env, require_next_step_autoreset
-from dqnlab.envs.crowdnav.metrics import ENDS as CROWD_FLAGS
-from dqnlab.envs.crowdnav.metrics import crowd_metrics
+from dqnlab.envs.crowdnav.metrics import ENDS, crowd_metrics
 from dqnlab.envs.metrics import eval_info_keys, summarize
 from dqnlab.train.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors
 
@@ -46,8 +45,9 @@ class EvalResult:
 
     @property
     def crowd(self) -> dict[str, float | int | None] | None:
-        """crowd_metrics of the episodes, where the env reported success, collision and timeout (CrowdNav)."""
-        if not all(k in self.infos for k in CROWD_FLAGS):
+        """crowd_metrics of the episodes, where the env reported success, collision and timeout (CrowdNav): the
+        ``crowd`` object of ``dqnlab eval --json`` (the same numbers as the flat evals.csv fields)."""
+        if not all(k in self.infos for k in ENDS):
             return None
         return crowd_metrics(self.infos, self.lengths)
 
