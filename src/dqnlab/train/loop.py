@@ -1,7 +1,7 @@
 """The run loop: collect with epsilon-greedy actions, store, learn, evaluate, stop, checkpoint.
 
-``run(config, out_dir)`` is a plain top-level function: everything it does comes from the
-config, and everything it learns lands in the run folder:
+``run(config, out_dir)`` is a plain top-level function: everything it does comes from the config, and everything
+it learns lands in the run folder:
 
     config.yaml    the resolved config
     metrics.csv    a row per training episode: episode, step, return, length, epsilon, loss, wall_s, score,
