@@ -12,7 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 import dqnlab.envs  # noqa: F401 - registers dqnlab/CrowdNav-v0
 from dqnlab.envs.crowdnav import lidar, social_force
-from dqnlab.envs.crowdnav.world import CrowdWorld, settings
+from dqnlab.envs.crowdnav.world import CrowdWorld, Settings, settings
 
 ENV_ID = "dqnlab/CrowdNav-v0"
 STRAIGHT = 10  # the middle of the 21 angular velocities: 0 rad/s
@@ -37,6 +37,14 @@ def episode(env: gym.Env, actions, seed: int):
             break
     return np.array(out), np.array(rewards), info
 
+
+def test_settings_are_built_by_name():
+    s = settings(scenario="room", lidar_history=3)
+    assert (s.scenario, s.num_pedestrians, s.time_limit_s, s.robot_speed_m_s, s.lidar_history) == \
+        ("room", 10, 100.0, 0.2, 3)
+    assert s == Settings(**{f: getattr(s, f) for f in Settings.__dataclass_fields__})
+    with pytest.raises(TypeError):
+        Settings("room", "crowdnav")  # type: ignore[misc] - fields by name only, never by position
 
 def test_registered_with_string_entry_points():
     spec = gym.spec(ENV_ID)
@@ -319,6 +327,13 @@ def test_eval_reports_crowd_metrics(tmp_path):
     for r in rows:
         flags = [r[k] for k in ("success", "collision", "timeout")]
         assert sorted(flags) == ["False", "False", "True"]
+    assert "distance" not in rows[0] and "max_position" not in rows[0]  # only the columns that apply
+    evals = read_csv(tmp_path / "run" / "evals.csv")  # the final evaluation's crowd metrics
+    assert evals and "distance_mean" not in evals[0]
+    for r in evals:
+        rates = [float(r[f"{k}_rate"]) for k in ("success", "collision", "timeout")]
+        assert sum(rates) == pytest.approx(1.0) and all(0 <= x <= 1 for x in rates)
+        assert float(r["mean_path_length_m"]) > 0 and 0 <= float(r["discomfort_frequency"]) <= 1
     result = evaluate(tmp_path / "run", episodes=6, epsilon=1.0)  # random actions: varied ends
     crowd = result.crowd
     assert crowd is not None and crowd["episodes"] == 6
