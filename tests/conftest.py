@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
+import dqnlab_test_envs  # noqa: F401  (registers dqnlab-test/Flaky-v0 here; grid workers import it by FLAKY)
+
 
 class CountEnv(gym.Env):
     """obs = [episode number, step in episode]; terminates at step ``end`` (if the episode number is even),

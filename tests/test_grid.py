@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from dqnlab_test_envs import FLAKY
 
 from dqnlab.config import ConfigError
 from dqnlab.errors import RunFolderError
@@ -142,10 +143,10 @@ def test_failing_trials_are_retried_once_then_reported(tmp_path):
     once = tmp_path / "failed-once"
     g = load_grid(grid_file(tmp_path, base=None, set={**TINY, "env.num_envs": 1}, axes={"case": {
         "ok": {"env.id": "CartPole-v1"},
-        "flaky": {"env.id": "dqnlab-test/Flaky-v0", "env.kwargs": {"at_step": 300, "once_file": str(once)}},
-        "crash": {"env.id": "dqnlab-test/Flaky-v0",
+        "flaky": {"env.id": FLAKY, "env.kwargs": {"at_step": 300, "once_file": str(once)}},
+        "crash": {"env.id": FLAKY,
                   "env.kwargs": {"at_step": 300, "mode": "crash", "once_file": str(tmp_path / "crashed-once")}},
-        "broken": {"env.id": "dqnlab-test/Flaky-v0", "env.kwargs": {"at_step": 300}},
+        "broken": {"env.id": FLAKY, "env.kwargs": {"at_step": 300}},
     }}, table={"rows": "case"}))
     out = tmp_path / "out"
     events = []
@@ -176,7 +177,7 @@ def test_failing_trials_are_retried_once_then_reported(tmp_path):
 def test_worker_death_is_reported(tmp_path):
     """A trial whose process is killed every time (an OOM kill, say) is reported, with how it died."""
     g = load_grid(grid_file(tmp_path, base=None, set={**TINY, "env.num_envs": 1}, axes={"case": {
-        "killed": {"env.id": "dqnlab-test/Flaky-v0", "env.kwargs": {"at_step": 50, "mode": "crash"}}}}))
+        "killed": {"env.id": FLAKY, "env.kwargs": {"at_step": 50, "mode": "crash"}}}}))
     result = run_grid(g, tmp_path / "out", LocalBackend(1))
     assert result.counts == {"failed": 1}
     error = result.trials[0].error

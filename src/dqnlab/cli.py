@@ -35,6 +35,22 @@ def _fail(message: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
+def _note_if_live(folder: Path) -> None:
+    """Readers of a folder that a training, resume or grid still writes go on, after a note on stderr."""
+    from dqnlab.lock import still_training_note
+
+    note = still_training_note(folder)
+    if note:
+        err.print(escape(note), highlight=False, soft_wrap=True)
+
+
+CheckpointOpt = Annotated[
+    str | None,
+    typer.Option("--checkpoint", help="which weights: STEP (the env step of a checkpoint kept), best or last "
+                 "(default last)"),
+]
+
+
 def _user_errors():
     from dqnlab.errors import RunFolderError
     from dqnlab.train.checkpoint import CheckpointError
@@ -58,21 +74,36 @@ def _training(start):
 def train(
     config: Annotated[str, typer.Argument(help="a preset name (see `dqnlab presets`) or a YAML file")],
     seed: Annotated[int | None, typer.Option(help="the run's seed (overrides the config)")] = None,
-    out_dir: Annotated[Path | None, typer.Option("--out", help="run folder (default runs/<name>)")] = None,
+    out_dir: Annotated[Path | None, typer.Option("--out", help="run folder (default runs/<preset name>, or "
+                                                 "runs/<file stem> for FILE.yaml)")] = None,
     set_: SetOpt = None,
-    overwrite: Annotated[bool, typer.Option(help="replace an existing run folder")] = False,
+    overwrite: Annotated[bool, typer.Option(help="replace an existing run folder (not one still being "
+                                            "written)")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress line")] = False,
     tensorboard: Annotated[bool, typer.Option(help="also write TensorBoard event files (run folder's tb/)")]
     = False,
 ) -> None:
-    """Train an agent from a preset or a YAML config, into a run folder."""
-    from dqnlab.config import load_config
-    from dqnlab.train.loop import run
+    """Train an agent from a preset or a YAML config, into a run folder (default runs/<preset name>, or
+    runs/<file stem> for a YAML file, whatever `name` it holds)."""
+    from dqnlab.config import default_run_dir, load_config
 
     overrides = [*(set_ or []), *(["train.tensorboard=true"] if tensorboard else [])]
-    result = _training(lambda: run(load_config(config, overrides, seed), out_dir, progress=not quiet,
-                                   overwrite=overwrite))
+    try:  # before torch is imported: a mistake in the config is told at once
+        cfg = load_config(config, overrides, seed)
+        _check_env_id(cfg.env.id)
+    except ConfigError as e:
+        _fail(str(e))
+    folder = out_dir if out_dir is not None else default_run_dir(config, cfg)
+    from dqnlab.train.loop import run
+
+    result = _training(lambda: run(cfg, folder, progress=not quiet, overwrite=overwrite))
     _print_summary(result.run_dir, result.summary)
+
+
+def _check_env_id(env_id: str) -> None:
+    from dqnlab.envs import check_env_id
+
+    check_env_id(env_id)
 
 
 @app.command()
@@ -86,31 +117,44 @@ def resume(
     result = _training(lambda: _resume(run_dir, progress=not quiet))
     if result.note:
         out.print(f"{escape(str(run_dir))}: {result.note}", highlight=False)
+    if result.resumed_from is not None:
+        path, step = result.resumed_from
+        out.print(f"resumed from {escape(path)} (env step {step})", highlight=False)
     _print_summary(result.run_dir, result.summary)
 
 
 @app.command("eval")
 def eval_(
     run_dir: Annotated[Path, typer.Argument(help="a run folder with a checkpoint")],
-    episodes: Annotated[int, typer.Option(min=1, help="greedy episodes")] = 10,
+    episodes: Annotated[int, typer.Option(min=1, help="episodes to play")] = 10,
     seed: Annotated[int | None, typer.Option(help="seed of the first episode (default: apart from training's)")]
     = None,
-    best: Annotated[bool, typer.Option(help="the best-evaluated weights instead of the last")] = False,
+    epsilon: Annotated[float | None, typer.Option(min=0.0, max=1.0, help="random actions this often (default: "
+                                                  "the run's explore.eval_epsilon; 0 = greedy)")] = None,
+    checkpoint: CheckpointOpt = None,
+    best: Annotated[bool, typer.Option(help="the best-evaluated weights (= --checkpoint best)")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
 ) -> None:
-    """Evaluate a trained run greedily: mean, std, min and max of the returns (and study 002's score, on
-    MountainCar-v0; distance, the share finished and the fastest race time, on QWOP; on dqnlab/CrowdNav-v0
-    success, collision and timeout rates, mean time to goal, path length and discomfort frequency)."""
+    """Evaluate a trained run as its evaluations during training did (greedy, or at the run's
+    explore.eval_epsilon; --epsilon overrides it): mean, std, min and max of the returns (and study 002's score,
+    on MountainCar-v0; distance, the share finished and the fastest race time, on QWOP; on dqnlab/CrowdNav-v0
+    success, collision and timeout rates, mean time to goal, path length and discomfort frequency). Says which
+    checkpoint and env step it used (--json: "checkpoint", "step", "epsilon")."""
+    _note_if_live(run_dir)
     from dqnlab.train.evaluate import evaluate_run
 
     try:
-        result = evaluate_run(run_dir, episodes=episodes, seed=seed, best=best)
+        result = evaluate_run(run_dir, episodes=episodes, seed=seed, best=best, epsilon=epsilon,
+                              checkpoint=checkpoint)
     except _user_errors() as e:
         _fail(str(e))
     d = result.as_dict()
     if as_json:
         sys.stdout.write(json.dumps(d) + "\n")
         return
+    acting = "greedy" if d["epsilon"] == 0 else f"epsilon {d['epsilon']:g} (a random action that often)"
+    out.print(f"checkpoint {escape(d['checkpoint'])} (env step {d['step'] if d['step'] is not None else '?'}), "
+              f"{acting}", highlight=False, soft_wrap=True)
     out.print(
         f"{escape(str(run_dir))}: {d['episodes']} episodes  mean {d['mean_return']:.2f}  std {d['std_return']:.2f}  "
         f"min {d['min_return']:.2f}  max {d['max_return']:.2f}"
@@ -161,6 +205,7 @@ def compare(
         from dqnlab.experiments.trial import read_done
 
         folder = out_dir if out_dir is not None else Path("runs") / spec.name
+        _note_if_live(folder)
         for t in spec.trials:
             state = "finished" if read_done(folder / t.folder) else (
                 "started" if (folder / t.folder / "config.yaml").exists() else "pending")
@@ -222,6 +267,7 @@ def report_(
 ) -> None:
     """Write report.html (config, summary, table, every plot; self-contained, opens offline) into a run or grid
     folder."""
+    _note_if_live(folder)
     from dqnlab.report.html import write_report
 
     try:
@@ -236,10 +282,11 @@ def record(
     run_dir: Annotated[Path, typer.Argument(help="a run folder with a checkpoint")],
     out_file: Annotated[Path | None, typer.Option("--out", help="FILE.gif or FILE.mp4 (default: "
                                                   "RUN_DIR/recording.gif, which the report shows)")] = None,
-    episodes: Annotated[int, typer.Option(min=1, help="greedy episodes, one after another")] = 1,
+    episodes: Annotated[int, typer.Option(min=1, help="episodes, one after another")] = 1,
     seed: Annotated[int | None, typer.Option(help="seed of the first episode (default: apart from training's)")]
     = None,
-    best: Annotated[bool, typer.Option(help="the best-evaluated weights instead of the last")] = False,
+    checkpoint: CheckpointOpt = None,
+    best: Annotated[bool, typer.Option(help="the best-evaluated weights (= --checkpoint best)")] = False,
     fps: Annotated[float | None, typer.Option(min=1.0, help="frames a second (default: the env's own pace)")]
     = None,
     max_steps: Annotated[int | None, typer.Option(min=1, help="stop each episode after this many steps")] = None,
@@ -248,16 +295,19 @@ def record(
 ) -> None:
     """Record episodes of a trained agent, acting as in its evaluations, as a GIF or an MP4 (any environment that
     renders rgb_array)."""
+    _note_if_live(run_dir)
     from dqnlab.record import record_run
 
     try:
         rec = record_run(run_dir, out_file, episodes=episodes, seed=seed, best=best, fps=fps, max_steps=max_steps,
-                         epsilon=epsilon)
+                         epsilon=epsilon, checkpoint=checkpoint)
     except _user_errors() as e:
         _fail(str(e))
     returns = ", ".join(f"{r:.1f}" for r in rec.returns)
-    out.print(f"recording: {escape(rec.path)} ({rec.frames} frames at {rec.fps:g} fps; return {returns})",
-              highlight=False)
+    acting = "greedy" if rec.epsilon == 0 else f"epsilon {rec.epsilon:g}"
+    out.print(f"recording: {escape(rec.path)} ({rec.frames} frames at {rec.fps:g} fps; return {returns}; "
+              f"checkpoint {escape(str(rec.checkpoint))}, env step {rec.step if rec.step is not None else '?'}, "
+              f"{acting})", highlight=False)
 
 
 @app.command()
@@ -296,10 +346,13 @@ def presets() -> None:
 def envs(
     contains: Annotated[str, typer.Argument(help="only ids containing this text (case-insensitive)")] = "",
 ) -> None:
-    """List the registered Gymnasium environment ids (a `*` marks a NumPy vector entry point: fast num_envs)."""
+    """List the registered Gymnasium environment ids (a `*` marks a NumPy vector entry point: fast num_envs), with
+    the ALE/... Atari ids where ale-py (the atari extra) is installed."""
     import gymnasium as gym
 
-    import dqnlab.envs  # noqa: F401  (registers dqnlab's own environments, where there are any)
+    from dqnlab.envs import register_ale  # registers dqnlab's own environments
+
+    register_ale()
 
     for env_id, spec in sorted(gym.registry.items()):
         if contains.lower() in env_id.lower():
@@ -312,13 +365,16 @@ def config(
     set_: SetOpt = None,
     seed: Annotated[int | None, typer.Option(help="the run's seed")] = None,
 ) -> None:
-    """Print the resolved config of a preset or file, with overrides, as YAML (a starting point for your own)."""
+    """Print the resolved config of a preset or file, with overrides, as YAML (a starting point for your own). The
+    env id is checked as `train` checks it. Trained from a file, a run goes to runs/<file stem>."""
     from dqnlab.config import dump_yaml, load_config
 
     try:
-        sys.stdout.write(dump_yaml(load_config(source, set_ or [], seed)))
+        cfg = load_config(source, set_ or [], seed)
+        _check_env_id(cfg.env.id)
     except ConfigError as e:
         _fail(str(e))
+    sys.stdout.write(dump_yaml(cfg))
 
 
 def _print_summary(run_dir: Path, s: dict) -> None:

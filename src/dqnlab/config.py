@@ -1,8 +1,8 @@
 """The run configuration: pydantic models, YAML load/dump, presets and ``--set`` overrides.
 
-One ``RunConfig`` describes a run completely (DESIGN convention 1). Every error a user can make in a config is
-caught here, before anything runs, as a ``ConfigError`` whose message names the field, the value and what is
-allowed.
+One ``RunConfig`` describes a run completely (the resolved config is written into the run folder and into every
+checkpoint). Every error a user can make in a config is caught here, before anything runs, as a ``ConfigError``
+whose message names the field, the value and what is allowed.
 """
 
 from __future__ import annotations
@@ -313,7 +313,7 @@ def _read_yaml(text: str, source: str) -> dict[str, Any]:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ConfigError(f"{source}: not valid YAML: {err}") from None
+        raise ConfigError(_yaml_error(err, text, source)) from None
     except RecursionError:
         raise ConfigError(f"{source}: nested too deeply to be a config") from None
     if data is None:
@@ -321,6 +321,22 @@ def _read_yaml(text: str, source: str) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: a config must be a mapping of sections, got {type(data).__name__}")
     return data
+
+
+def _yaml_error(err: yaml.YAMLError, text: str, source: str) -> str:
+    """The file, the line and what is wrong, with a hint for the tab YAML forbids in indentation."""
+    mark = getattr(err, "problem_mark", None)
+    if mark is None:
+        return f"{source}: not valid YAML: {err}"
+    lines = text.splitlines()
+    line = lines[mark.line] if mark.line < len(lines) else ""
+    problem = getattr(err, "problem", None) or str(err)
+    context = getattr(err, "context", None)
+    hint = ""
+    if "\t" in line[: len(line) - len(line.lstrip())] or "'\\t'" in problem:
+        hint = "; YAML forbids tabs for indentation: indent with spaces"
+    return (f"{source}, line {mark.line + 1}, column {mark.column + 1}: not valid YAML: "
+            f"{problem}{f' ({context})' if context else ''}{hint}\n    {line.rstrip()}")
 
 
 def _preset_data(name: str) -> dict[str, Any]:
@@ -357,11 +373,26 @@ def _resolve_extends(data: dict[str, Any], depth: int = 0) -> dict[str, Any]:
     return _deep_merge(base, data)
 
 
+def is_file_source(source: str | Path) -> bool:
+    """Whether ``source`` names a YAML file (by its suffix, or because it is a file) rather than a preset."""
+    text = str(source)
+    return text.endswith((".yaml", ".yml")) or Path(text).is_file()
+
+
+def default_run_dir(source: str | Path | RunConfig, config: RunConfig) -> Path:
+    """The run folder when none is given: ``runs/<file stem>`` for a YAML file given by path (so that
+    ``dqnlab config cartpole > my-run.yaml && dqnlab train my-run.yaml`` trains into runs/my-run, whatever
+    ``name`` the file keeps), ``runs/<name>`` for a preset (its name) or a RunConfig."""
+    if not isinstance(source, RunConfig) and is_file_source(source):
+        return Path("runs") / Path(str(source)).stem
+    return Path("runs") / config.name
+
+
 def load_raw(source: str | Path) -> dict[str, Any]:
     """The mapping of a preset name or a YAML file, `extends` resolved, not yet validated."""
     text = str(source)
     path = Path(text)
-    if text.endswith((".yaml", ".yml")) or path.is_file():
+    if is_file_source(text):
         if not path.is_file():
             raise ConfigError(f"config file '{text}' does not exist")
         data = _read_yaml(path.read_text(), text)

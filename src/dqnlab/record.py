@@ -35,6 +35,8 @@ class Recording:
     epsilon: float = 0.0
     returns: list[float] = field(default_factory=list)
     lengths: list[int] = field(default_factory=list)
+    checkpoint: str | None = None  # the checkpoint folder (or best.safetensors) the policy came from
+    step: int | None = None  # the env step its weights were saved at
 
 
 def _fps(env, fps: float | None, frame_skip: int) -> float:
@@ -46,10 +48,11 @@ def _fps(env, fps: float | None, frame_skip: int) -> float:
 
 def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int = 1, seed: int | None = None,
                best: bool = False, fps: float | None = None, max_steps: int | None = None,
-               epsilon: float | None = None) -> Recording:
+               epsilon: float | None = None, checkpoint: str | int | None = None) -> Recording:
     """Render ``episodes`` episodes of the run's policy (seeds ``seed``, ``seed + 1``, ...; default apart from
     training's) into ``out`` (default ``run_dir/recording.gif``), and write ``<out>.json`` beside it. The policy
-    acts as in its evaluations: greedy, or with ``explore.eval_epsilon`` (``epsilon`` overrides it)."""
+    acts as in its evaluations: greedy, or with ``explore.eval_epsilon`` (``epsilon`` overrides it).
+    ``checkpoint``: "last" (default), "best" (also ``best``) or the env step of a checkpoint kept."""
     from dqnlab.envs import make_env
     from dqnlab.train.evaluate import eval_seed, load_policy
 
@@ -62,7 +65,7 @@ def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int
         raise ConfigError(f"--out = {str(path)!r}: the file must end in .gif or .mp4")
     if episodes < 1:
         raise ConfigError(f"--episodes = {episodes}: must be >= 1")
-    policy = load_policy(run_dir, best=best)
+    policy = load_policy(run_dir, best=best, checkpoint=checkpoint)
     cfg = policy.config
     first = eval_seed(cfg.seed, 777) if seed is None else int(seed)
     eps = cfg.explore.eval_epsilon if epsilon is None else float(epsilon)
@@ -74,7 +77,8 @@ def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int
     except ConfigError as err:
         raise ConfigError(f"{cfg.env.id} cannot render rgb_array frames, so it cannot be recorded ({err})") from None
     frames: list[np.ndarray] = []
-    rec = Recording(path=str(path), frames=0, fps=0.0, source=policy.source, seeds=[], epsilon=eps)
+    rec = Recording(path=str(path), frames=0, fps=0.0, source=policy.source, seeds=[], epsilon=eps,
+                    checkpoint=policy.checkpoint, step=policy.step)
     try:
         skip = cfg.env.atari.frame_skip if cfg.env.atari is not None else 1  # a picture per agent step
         rec.fps = _fps(env, fps, skip)

@@ -3,34 +3,51 @@ must pass before a run starts (the id exists, the action space is discrete)."""
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 import gymnasium as gym
 
 from dqnlab.config import ConfigError, EnvConfig
-from dqnlab.envs import crowdnav, qwop, testing
+from dqnlab.envs import crowdnav, qwop
 from dqnlab.envs.stats import EpisodeStats
 
-testing.register()
 qwop.register()
 crowdnav.register()
 
-__all__ = ["EpisodeStats", "make_env", "make_vec_env", "check_env", "require_next_step_autoreset"]
+__all__ = ["EpisodeStats", "make_env", "make_vec_env", "check_env", "check_env_id", "register_ale",
+           "require_next_step_autoreset"]
+
+
+def register_ale() -> bool:
+    """Register ale-py's ALE/... ids with Gymnasium where ale-py is installed (the atari extra); False if not."""
+    try:
+        import ale_py
+    except ImportError:
+        return False
+    gym.register_envs(ale_py)
+    return True
 
 
 def _register_ale(env_id: str) -> None:
     """ALE/... ids are registered by ale-py (the atari extra), imported only when such an id is asked for."""
     if env_id in gym.registry or not env_id.startswith("ALE/"):
         return
-    try:
-        import ale_py
-    except ImportError:
+    if not register_ale():
         raise ConfigError(f"env.id = {env_id!r}: Atari needs ale-py, which is not installed here "
-                          "(pip install 'dqnlab[atari]')") from None
-    gym.register_envs(ale_py)
+                          "(pip install 'dqnlab[atari]')")
 
 
 def _spec(env_id: str) -> gym.envs.registration.EnvSpec:
+    """The spec of ``env_id``; ``module:id`` (as ``gymnasium.make`` takes it) imports ``module`` first, which
+    registers ``id``: how an environment of your own is named in a config or on the command line."""
+    module, _, env_id = env_id.rpartition(":")
+    if module:
+        try:
+            importlib.import_module(module)
+        except ImportError as err:
+            raise ConfigError(f"env.id = {module + ':' + env_id!r}: the module {module!r} that should register "
+                              f"{env_id!r} cannot be imported ({err})") from None
     _register_ale(env_id)
     try:
         return gym.spec(env_id)
@@ -41,6 +58,11 @@ def _spec(env_id: str) -> gym.envs.registration.EnvSpec:
             + ", ".join(known[:40])
             + (", ..." if len(known) > 40 else "")
         ) from None
+
+
+def check_env_id(env_id: str) -> None:
+    """ConfigError (with close matches) unless ``env_id`` is a registered id; makes nothing."""
+    _spec(env_id)
 
 
 def make_env(cfg: EnvConfig, render_mode: str | None = None, **extra: Any) -> gym.Env:

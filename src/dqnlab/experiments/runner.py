@@ -10,7 +10,7 @@ The grid folder::
     table.md       the results laid out as the grid's table (002's Table 1), with published numbers beside
     table.csv      the same numbers, one row per table row
 
-Reports read these files (DESIGN convention 11): ``dqnlab report DIR`` works on a grid folder at any time.
+Reports read these files, never live objects: ``dqnlab report DIR`` works on a grid folder at any time.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from dqnlab.config import ConfigError
 from dqnlab.errors import RunFolderError
 from dqnlab.experiments.grid import Grid, config_sha
 from dqnlab.io import atomic_write_json, atomic_write_text
+from dqnlab.lock import LOCK_NAME, locked
 
 MAX_ATTEMPTS = 2  # a trial that fails is retried once, then reported as failed
 
@@ -72,11 +73,18 @@ def prepare(grid: Grid, out_dir: Path, overwrite: bool) -> list[TrialState]:
     configs, unless ``overwrite`` starts the grid afresh."""
     from dqnlab.experiments.trial import read_done
 
+    def held(p: Path) -> bool:
+        return p.name == LOCK_NAME  # the lock this process holds on the grid folder
+
     if overwrite and out_dir.exists():
-        if not (out_dir / "grid.yaml").exists() and any(out_dir.iterdir()):
+        if not (out_dir / "grid.yaml").exists() and any(not held(p) for p in out_dir.iterdir()):
             raise RunFolderError(f"{out_dir} is not a grid folder (no grid.yaml); refusing to delete it")
-        shutil.rmtree(out_dir)
-    if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / "grid.yaml").exists():
+        for p in out_dir.iterdir():
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            elif not held(p):
+                p.unlink()
+    if out_dir.exists() and any(not held(p) for p in out_dir.iterdir()) and not (out_dir / "grid.yaml").exists():
         raise RunFolderError(f"{out_dir} holds files but is not a grid folder (no grid.yaml); pick another --out")
     states, changed = [], []
     for trial in grid.trials:
@@ -118,13 +126,20 @@ def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None,
     """Run what is left of ``grid`` into ``out_dir`` (default runs/<name>) on ``backend`` (default: a local pool
     of as many workers as CPUs), then write trials.csv and the table. ``on_event(kind, trial, record)`` hears
     of each trial as it starts a round ("start"), ends ("finished" / "retry" / "failed" / "interrupted"), or
-    was finished already ("skipped")."""
+    was finished already ("skipped"). The grid folder is locked while it runs (a second ``compare`` into it is
+    refused); each trial locks its own run folder."""
+    out = (Path(out_dir) if out_dir is not None else Path("runs") / grid.name).absolute()  # workers may be elsewhere
+    with locked(out, "grid folder"):
+        return _run_grid(grid, out, backend, overwrite, on_event)
+
+
+def _run_grid(grid: Grid, out: Path, backend: Any, overwrite: bool,
+              on_event: Callable[[str, TrialState, dict[str, Any] | None], None] | None) -> GridResult:
     from dqnlab.experiments.backends import LocalBackend
     from dqnlab.experiments.table import write_tables
     from dqnlab.experiments.trial import FAILED, run_trial
 
     t0 = time.perf_counter()
-    out = (Path(out_dir) if out_dir is not None else Path("runs") / grid.name).absolute()  # workers may be elsewhere
     backend = backend or LocalBackend()
     states = prepare(grid, out, overwrite)
     runs = _previous_runs(out)

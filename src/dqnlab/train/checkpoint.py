@@ -234,6 +234,28 @@ def _read_tensors(file: Path) -> dict[str, torch.Tensor]:
         raise CheckpointError(f"{file}: missing or damaged ({err})") from None
 
 
+def available_steps(ckpt_dir: Path) -> list[int]:
+    """The env steps of the checkpoint folders kept (``train.keep_checkpoints`` of them), oldest first."""
+    steps = []
+    for p in _step_folders(ckpt_dir):
+        try:
+            steps.append(int(p.name.removeprefix("step_")))
+        except ValueError:
+            pass
+    return sorted(steps)
+
+
+def load_step(ckpt_dir: Path, step: int) -> Checkpoint:
+    """The checkpoint of env step ``step``; CheckpointError naming the steps there are if it is not kept."""
+    path = ckpt_dir / _step_name(step)
+    if not path.is_dir():
+        steps = available_steps(ckpt_dir)
+        kept = ", ".join(map(str, steps)) if steps else "none"
+        raise CheckpointError(f"{ckpt_dir.parent}: no checkpoint at env step {step}; the steps kept are: {kept} "
+                              "(or ask for best or last)")
+    return Checkpoint(path)
+
+
 def load_latest(ckpt_dir: Path) -> Checkpoint:
     """The newest readable checkpoint; if the newest is damaged, the one before it. CheckpointError if none."""
     if not ckpt_dir.is_dir():

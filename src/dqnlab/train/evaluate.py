@@ -6,6 +6,7 @@ crowd-navigation literature's metrics (``crowd_metrics``)."""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -14,9 +15,9 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from dqnlab.config import EnvConfig, RunConfig, from_yaml_text
+from dqnlab.config import ConfigError, EnvConfig, RunConfig, from_yaml_text
 from dqnlab.envs import EpisodeStats, make_vec_env, require_next_step_autoreset
-from dqnlab.train.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors
+from dqnlab.train.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors, load_step
 
 MAX_PARALLEL = 16  # copies stepped together while evaluating
 CROWD_FLAGS = ("success", "collision", "timeout")
@@ -59,6 +60,9 @@ class EvalResult:
     seed: int
     scores: list[float]
     infos: dict[str, list] = field(default_factory=dict)  # per episode, the end-of-episode info the env reported
+    checkpoint: str | None = None  # evaluate_run: the checkpoint evaluated (its folder, or best.safetensors)
+    step: int | None = None  # evaluate_run: the env step its weights were saved at
+    epsilon: float | None = None  # evaluate_run: the share of random actions (0: greedy)
 
     @property
     def mean(self) -> float:
@@ -111,6 +115,7 @@ class EvalResult:
             **{k: v for k, v in asdict(self).items() if k in ("returns", "lengths", "scores")},
             **({"infos": self.infos} if self.infos else {}),
             **({"crowd": crowd} if (crowd := self.crowd) is not None else {}),
+            **{k: v for k in ("checkpoint", "step", "epsilon") if (v := getattr(self, k)) is not None},
         }
 
 
@@ -188,11 +193,14 @@ class Evaluator:
 class Policy:
     """A trained Q-network, ready to act: ``policy(obs[B, ...]) -> actions[B]``; ``q_values`` gives Q(s, .)."""
 
-    def __init__(self, config: RunConfig, qnet: torch.nn.Module, n_actions: int, source: str):
+    def __init__(self, config: RunConfig, qnet: torch.nn.Module, n_actions: int, source: str,
+                 checkpoint: str | None = None, step: int | None = None):
         self.config = config
         self.qnet = qnet.eval()
         self.n_actions = n_actions
-        self.source = source
+        self.source = source  # the weights file
+        self.checkpoint = checkpoint or source  # the checkpoint folder (or best.safetensors)
+        self.step = step  # the env step the weights were saved at
 
     @torch.inference_mode()
     def q_values(self, obs: np.ndarray) -> np.ndarray:
@@ -209,41 +217,82 @@ def read_run_config(run_dir: Path) -> RunConfig:
     return from_yaml_text(file.read_text(), str(file))
 
 
-def load_policy(run_dir: str | Path, best: bool = False) -> Policy:
-    """The policy a run ended with (its newest checkpoint), or its best-evaluated weights with ``best``."""
+def which_checkpoint(checkpoint: str | int | None = None, best: bool = False) -> str | int:
+    """``--checkpoint STEP|best|last`` (``--best``: best) as "best", "last" or a step; ConfigError otherwise."""
+    if checkpoint is None:
+        return "best" if best else "last"
+    text = str(checkpoint).strip().lower()
+    which: str | int
+    if text in ("best", "last"):
+        which = text
+    else:
+        try:
+            which = int(text)
+        except ValueError:
+            raise ConfigError(f"--checkpoint = {checkpoint!r}: allowed are an env step (an integer), best or "
+                              "last") from None
+        if which < 0:
+            raise ConfigError(f"--checkpoint = {checkpoint!r}: an env step is >= 0")
+    if best and which != "best":
+        raise ConfigError(f"--best and --checkpoint {checkpoint} ask for two checkpoints; give one")
+    return which
+
+
+def load_policy(run_dir: str | Path, best: bool = False, checkpoint: str | int | None = None) -> Policy:
+    """The policy a run ended with (its newest checkpoint), or its best-evaluated weights with ``best``, or
+    ``checkpoint``: "last", "best" or the env step of a checkpoint kept."""
     from dqnlab.envs import check_env
     from dqnlab.nets import build_qnet
 
+    which = which_checkpoint(checkpoint, best)
     run_dir = Path(run_dir)
     cfg = read_run_config(run_dir)
     obs_space, n_actions = check_env(cfg.env)
     qnet = build_qnet(cfg.net, obs_space.shape, n_actions)
-    if best:
+    if which == "best":
         file = run_dir / "checkpoints" / "best.safetensors"
         if not file.is_file():
             raise CheckpointError(f"{run_dir}: no best weights yet (no {file.name}; the run has not evaluated)")
         tensors, source = _read_tensors(file), str(file)
+        folder, step = source, _best_step(file.with_suffix(".json"))
     else:
-        ckpt = load_latest(run_dir / "checkpoints")
+        ckpt = load_latest(run_dir / "checkpoints") if which == "last" else load_step(run_dir / "checkpoints", which)
         tensors, source = ckpt.weights, str(ckpt.path / "weights.safetensors")
+        folder, step = str(ckpt.path), ckpt.step
     load_module_tensors(qnet, tensors, "online", source)
-    return Policy(cfg, qnet, n_actions, source)
+    return Policy(cfg, qnet, n_actions, source, checkpoint=folder, step=step)
+
+
+def _best_step(file: Path) -> int | None:
+    """The env step best.json says the best weights were saved at (None if it cannot be read)."""
+    try:
+        step = json.loads(file.read_text())["step"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return step if isinstance(step, int) else None
 
 
 def evaluate_run(
     run_dir: str | Path, episodes: int = 10, seed: int | None = None, best: bool = False,
-    epsilon: float | None = None,
+    epsilon: float | None = None, checkpoint: str | int | None = None,
 ) -> EvalResult:
-    """Greedy returns of a trained run over ``episodes`` episodes (seeds distinct from training's by default)."""
-    policy = load_policy(run_dir, best=best)
+    """Returns of a trained run over ``episodes`` episodes (seeds distinct from training's by default), acting
+    as in its evaluations: greedy, or with ``explore.eval_epsilon`` random actions (``epsilon`` overrides it).
+    ``checkpoint``: "last" (default), "best" (also ``best``) or the env step of a checkpoint kept. The result
+    names the checkpoint, its env step and the epsilon used."""
+    if epsilon is not None and not 0.0 <= epsilon <= 1.0:
+        raise ConfigError(f"--epsilon = {epsilon}: must be in [0, 1] (0: greedy)")
+    policy = load_policy(run_dir, best=best, checkpoint=checkpoint)
     cfg = policy.config
     seed = eval_seed(cfg.seed, 999) if seed is None else seed
     evaluator = Evaluator(cfg.env, episodes)
     try:
         eps = cfg.explore.eval_epsilon if epsilon is None else epsilon
-        return evaluator.run(policy, seed, eps, policy.n_actions)
+        result = evaluator.run(policy, seed, eps, policy.n_actions)
     finally:
         evaluator.close()
+    result.checkpoint, result.step, result.epsilon = policy.checkpoint, policy.step, float(eps)
+    return result
 
 
 def eval_seed(run_seed: int, eval_index: int) -> int:

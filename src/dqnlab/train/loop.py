@@ -35,11 +35,12 @@ import torch
 from dqnlab import __version__
 from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.agent.explore import epsilon as epsilon_at
-from dqnlab.config import ConfigError, RunConfig, dump_yaml, load_config
+from dqnlab.config import ConfigError, RunConfig, default_run_dir, dump_yaml, load_config
 from dqnlab.envs import EpisodeStats, check_env, make_vec_env, require_next_step_autoreset, snapshot
 from dqnlab.envs.stats import seed2_speed_reward
 from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
+from dqnlab.lock import LOCK_NAME, locked
 from dqnlab.nets import build_qnet
 from dqnlab.replay import PrioritizedReplay, UniformReplay
 from dqnlab.replay.nstep import NStepFolder, discounted_sums
@@ -55,6 +56,7 @@ class RunResult:
     run_dir: Path
     summary: dict[str, Any]
     note: str | None = None  # e.g. why nothing was done
+    resumed_from: tuple[str, int] | None = None  # resume: the checkpoint folder and its env step
 
 
 @dataclass
@@ -605,7 +607,7 @@ class Trainer:
 
 
 def _prepare_folder(run_dir: Path, overwrite: bool) -> None:
-    if run_dir.exists() and any(run_dir.iterdir()):
+    if run_dir.exists() and any(p.name != LOCK_NAME for p in run_dir.iterdir()):
         if not overwrite:
             raise RunFolderError(
                 f"{run_dir} already holds files; pick another --out, continue it with "
@@ -613,13 +615,18 @@ def _prepare_folder(run_dir: Path, overwrite: bool) -> None:
             )
         if not (run_dir / "config.yaml").exists():
             raise RunFolderError(f"{run_dir} is not a run folder (no config.yaml); refusing to delete it")
-        shutil.rmtree(run_dir)
+        for p in run_dir.iterdir():  # all but the lock this process holds
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            elif p.name != LOCK_NAME:
+                p.unlink()
     run_dir.mkdir(parents=True, exist_ok=True)
 
 
 def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, progress: bool = True,
         overwrite: bool = False, pause_at: int | None = None) -> RunResult:
-    """Train a config (a RunConfig, preset name or YAML path) into ``out_dir`` (default ``runs/<name>``).
+    """Train a config (a RunConfig, preset name or YAML path) into ``out_dir`` (default ``runs/<name>``, or
+    ``runs/<file stem>`` for a YAML path). Refuses (RunFolderError) a folder another process is writing.
     ``pause_at``: stop after that many env steps, checkpointed, for ``resume`` to continue (train in chunks)."""
     cfg = config if isinstance(config, RunConfig) else load_config(config)
     obs_space, n_actions = check_env(cfg.env)  # config errors before any file is written
@@ -633,15 +640,21 @@ def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, pr
         from dqnlab.train.tensorboard import require_tensorboard
 
         require_tensorboard()
-    run_dir = Path(out_dir) if out_dir is not None else Path("runs") / cfg.name
-    _prepare_folder(run_dir, overwrite)
-    trainer = Trainer(cfg, run_dir, progress=progress)
-    return RunResult(run_dir, trainer.loop(pause_at))
+    run_dir = Path(out_dir) if out_dir is not None else default_run_dir(config, cfg)
+    with locked(run_dir):  # before --overwrite deletes anything: a folder still being written is refused
+        _prepare_folder(run_dir, overwrite)
+        trainer = Trainer(cfg, run_dir, progress=progress)
+        return RunResult(run_dir, trainer.loop(pause_at))
 
 
 def resume(run_dir: str | Path, *, progress: bool = True, pause_at: int | None = None) -> RunResult:
     """Continue an interrupted run from its newest readable checkpoint to its configured end."""
-    run_dir = Path(run_dir)
+    read_run_config(Path(run_dir))  # not a run folder: say so before a lock file is made in it
+    with locked(run_dir):
+        return _resume_locked(Path(run_dir), progress, pause_at)
+
+
+def _resume_locked(run_dir: Path, progress: bool, pause_at: int | None) -> RunResult:
     cfg = read_run_config(run_dir)
     checkpoint = ckpt.load_latest(run_dir / "checkpoints")
     try:
@@ -653,11 +666,12 @@ def resume(run_dir: str | Path, *, progress: bool = True, pause_at: int | None =
     trainer = Trainer(cfg, run_dir, progress=progress)
     trainer.restore(checkpoint)
     step, episodes = checkpoint.step, trainer.c.episodes
+    trainer.progress.message(f"resuming from {checkpoint.path} (env step {step})")
     truncate_csv(run_dir / "metrics.csv", METRICS_COLUMNS, lambda r: int(r["episode"]) <= episodes)
     truncate_csv(run_dir / "evals.csv", EVALS_COLUMNS, lambda r: int(r["step"]) <= step)
     if (run_dir / "values.csv").exists():
         truncate_csv(run_dir / "values.csv", VALUES_COLUMNS, lambda r: int(r["episode"]) <= episodes)
-    return RunResult(run_dir, trainer.loop(pause_at))
+    return RunResult(run_dir, trainer.loop(pause_at), resumed_from=(str(checkpoint.path), step))
 
 
 __all__ = ["run", "resume", "RunResult", "RunFolderError", "RunStopped", "ConfigError"]

@@ -1,5 +1,8 @@
-"""Environments that fail on purpose, for the tests of fault handling across processes (grid trials run in
-worker processes, where a test's own registrations do not exist). Registered as ``dqnlab-test/...``.
+"""Environments that fail on purpose, for the tests of fault handling across processes. Grid trials run in worker
+processes, where conftest's registrations do not exist: a test names the env as ``dqnlab_test_envs:<id>``
+(``FLAKY``), and Gymnasium (and dqnlab's env checks) import this module first, in whichever process makes the
+env. Importing it registers ``dqnlab-test/Flaky-v0``; the tests folder is on ``sys.path`` under pytest, and
+worker processes inherit that path.
 
 ``dqnlab-test/Flaky-v0`` is CartPole-v1 that, at its ``at_step``-th step, raises RuntimeError (``mode="raise"``)
 or kills its own process (``mode="crash"``, as an out-of-memory kill would). With ``once_file`` it fails only
@@ -42,6 +45,7 @@ class FlakyCartPole(CartPoleEnv):
         return True
 
 
-def register() -> None:
-    if "dqnlab-test/Flaky-v0" not in gym.registry:
-        gym.register("dqnlab-test/Flaky-v0", entry_point=FlakyCartPole, max_episode_steps=500)
+FLAKY = "dqnlab_test_envs:dqnlab-test/Flaky-v0"  # an env.id any process can make
+
+if "dqnlab-test/Flaky-v0" not in gym.registry:
+    gym.register("dqnlab-test/Flaky-v0", entry_point=FlakyCartPole, max_episode_steps=500)
