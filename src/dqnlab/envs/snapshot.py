@@ -1,10 +1,12 @@
 """Snapshots of a vector environment's inner state, so that a resumed run continues its episodes exactly.
 
 Nothing here pickles: a snapshot is NumPy arrays (saved in npz without pickle) plus JSON-able values. It covers
-the environments whose whole state is known: CartPole's NumPy vector env, and synchronous vector envs of
-Gymnasium's classic-control environments (CartPole, Acrobot, MountainCar, Pendulum: a ``state`` array and an RNG,
-behind the TimeLimit / OrderEnforcing / PassiveEnvChecker wrappers). For any other environment ``capture``
-returns None, and a resumed run starts fresh episodes instead.
+the environments whose whole state is known, and only those, by their exact class (``WHOLE_STATE``): CartPole's
+NumPy vector env, and synchronous vector envs of Gymnasium's classic-control CartPole, Acrobot and Pendulum (a
+``state`` array and an RNG, behind the TimeLimit / OrderEnforcing / PassiveEnvChecker wrappers; MountainCar keeps
+its state as a tuple once stepped, so it is not captured). Having a ``state`` array is not enough: a subclass or a third-party environment may keep more (a step
+counter, a target, a second RNG) that a snapshot would silently drop. For any other environment ``capture``
+returns None, and a resumed run starts fresh episodes instead (``NOT_CAPTURED`` says so).
 """
 
 from __future__ import annotations
@@ -13,9 +15,19 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+from gymnasium.envs.classic_control.acrobot import AcrobotEnv
+from gymnasium.envs.classic_control.cartpole import CartPoleEnv, CartPoleVectorEnv
+from gymnasium.envs.classic_control.pendulum import PendulumEnv
 
 Snapshot = tuple[dict[str, np.ndarray], dict[str, Any]]
+
+# Environments whose whole state is ``state``, ``np_random`` (and CartPole's ``steps_beyond_terminated``); checked
+# by exact class, since a subclass may add state of its own.
+WHOLE_STATE: tuple[type, ...] = (CartPoleEnv, AcrobotEnv, PendulumEnv)
+
+NOT_CAPTURED = ("{env}'s inner state is not one dqnlab knows how to save whole (it does so for CartPole, "
+                "Acrobot and Pendulum), so this resume starts fresh episodes; the agent, its "
+                "replay and counters continue")
 
 
 def capture(envs: gym.vector.VectorEnv) -> Snapshot | None:
@@ -65,6 +77,8 @@ def _wrappers(env: gym.Env) -> list[gym.Env]:
 
 def _capture_single(env: gym.Env) -> Snapshot | None:
     inner = env.unwrapped
+    if type(inner) not in WHOLE_STATE:  # not `isinstance`: a subclass may keep state a snapshot would miss
+        return None
     state = getattr(inner, "state", None)
     if not isinstance(state, np.ndarray):
         return None

@@ -667,11 +667,14 @@ def _resume_locked(run_dir: Path, progress: bool, pause_at: int | None) -> RunRe
     trainer.restore(checkpoint)
     step, episodes = checkpoint.step, trainer.c.episodes
     trainer.progress.message(f"resuming from {checkpoint.path} (env step {step})")
+    fresh = None if checkpoint.meta.get("env_snapshot") else snapshot.NOT_CAPTURED.format(env=cfg.env.id)
+    if fresh:
+        trainer.progress.message(f"note: {fresh}")
     truncate_csv(run_dir / "metrics.csv", METRICS_COLUMNS, lambda r: int(r["episode"]) <= episodes)
     truncate_csv(run_dir / "evals.csv", EVALS_COLUMNS, lambda r: int(r["step"]) <= step)
     if (run_dir / "values.csv").exists():
         truncate_csv(run_dir / "values.csv", VALUES_COLUMNS, lambda r: int(r["episode"]) <= episodes)
-    return RunResult(run_dir, trainer.loop(pause_at), resumed_from=(str(checkpoint.path), step))
+    return RunResult(run_dir, trainer.loop(pause_at), note=fresh, resumed_from=(str(checkpoint.path), step))
 
 
 __all__ = ["run", "resume", "RunResult", "RunFolderError", "RunStopped", "ConfigError"]
