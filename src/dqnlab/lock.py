@@ -78,6 +78,7 @@ def locked(folder: str | Path, what: str = "run folder") -> Iterator[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / LOCK_NAME
+    tries = 0
     while True:
         fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
         try:
@@ -85,6 +86,10 @@ def locked(folder: str | Path, what: str = "run folder") -> Iterator[Path]:
         except BlockingIOError:
             info = _read(fd)
             os.close(fd)
+            tries += 1
+            if tries < 5:  # a reader's ``holder`` check holds it for a moment
+                time.sleep(0.05)
+                continue
             raise RunFolderError(
                 f"{folder}: this {what} is being written by {_describe(info)}; wait for it to end or stop it "
                 f"(kill {info.get('pid') if info else 'PID'}) first. A lock left by a process that died is "
