@@ -12,7 +12,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-from dqnlab_test_envs import FLAKY
 
 from dqnlab.config import ConfigError
 from dqnlab.errors import RunFolderError
@@ -21,6 +20,7 @@ from dqnlab.experiments.backends import LocalBackend
 from dqnlab.experiments.runner import run_grid
 from dqnlab.experiments.table import write_tables
 from dqnlab.train.log import read_csv
+from dqnlab_test_envs import FLAKY
 
 TINY = {"train.total_steps": 1200, "train.eval_every": 600, "train.eval_episodes": 2,
         "train.stop_after_evals": None, "train.stop_threshold": None}

@@ -159,3 +159,6 @@ def test_a_grid_folder_is_locked_too(tmp_path, held):
     result = runner.invoke(app, ["compare", str(grid), "--out", str(out), "--workers", "1"])
     assert result.exit_code == 2 and f"process {proc.pid}" in result.output
     assert not (out / "grid.yaml").exists(), "--overwrite must not touch a grid folder another process writes"
+    listed = runner.invoke(app, ["compare", str(grid), "--out", str(out), "--list"])
+    assert listed.exit_code == 0 and f"still being written by process {proc.pid}" in listed.output
+    assert "pending" in listed.output

@@ -4,9 +4,10 @@ Nothing here pickles: a snapshot is NumPy arrays (saved in npz without pickle) p
 the environments whose whole state is known, and only those, by their exact class (``WHOLE_STATE``): CartPole's
 NumPy vector env, and synchronous vector envs of Gymnasium's classic-control CartPole, Acrobot and Pendulum (a
 ``state`` array and an RNG, behind the TimeLimit / OrderEnforcing / PassiveEnvChecker wrappers; MountainCar keeps
-its state as a tuple once stepped, so it is not captured). Having a ``state`` array is not enough: a subclass or a third-party environment may keep more (a step
-counter, a target, a second RNG) that a snapshot would silently drop. For any other environment ``capture``
-returns None, and a resumed run starts fresh episodes instead (``NOT_CAPTURED`` says so).
+its state as a tuple once stepped, so it is not captured). Having a ``state`` array is not enough: a subclass or
+a third-party environment may keep more (a step counter, a target, a second RNG) that a snapshot would silently
+drop. For any other environment ``capture`` returns None, and a resumed run starts fresh episodes instead
+(``NOT_CAPTURED`` says so).
 """
 
 from __future__ import annotations
