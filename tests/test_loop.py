@@ -171,7 +171,8 @@ def test_eval_json(tmp_path, tiny_overrides):
     again = json.loads(runner.invoke(app, ["eval", str(d), "--episodes", "3", "--json"]).output)
     assert again == data, "the same seed must give the same evaluation"
     text = runner.invoke(app, ["eval", str(d), "--episodes", "3"]).output
-    assert text.count("\n") == 1 and "mean" in text  # CartPole: the returns only, no line of another env's metrics
+    # the checkpoint it used, then the returns; CartPole has no line of another env's metrics
+    assert text.count("\n") == 2 and "checkpoint" in text.splitlines()[0] and "mean" in text.splitlines()[1]
 
 
 def test_existing_run_folder_is_not_overwritten(tmp_path, tiny_overrides):
