@@ -3,6 +3,7 @@ clear messages and exit codes (2: a config, folder or checkpoint the command can
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -134,6 +135,43 @@ def eval_(
         )
 
 
+class _GridProgressLine:
+    """The grid's progress while trials run: a live line on a terminal, a plain line every ``every_s`` seconds
+    otherwise."""
+
+    def __init__(self, every_s: float = 5.0):
+        self.every_s = every_s
+        self.live = None
+        self._last = 0.0
+        if out.is_terminal:
+            from rich.live import Live
+
+            self.live = Live("", console=out, transient=True, auto_refresh=False)
+
+    def __enter__(self) -> _GridProgressLine:
+        if self.live is not None:
+            self.live.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.live is not None:
+            self.live.stop()
+
+    def __call__(self, progress) -> None:
+        import time
+
+        from rich.text import Text
+
+        from dqnlab.experiments.runner import progress_text
+
+        line = progress_text(progress)
+        if self.live is not None:
+            self.live.update(Text(line), refresh=True)
+        elif time.monotonic() - self._last >= self.every_s:
+            self._last = time.monotonic()
+            out.print(line, highlight=False, markup=False)
+
+
 @app.command()
 def compare(
     grid: Annotated[str, typer.Argument(help="a grid file (YAML) or a shipped grid: seed0, seed2, classic")],
@@ -145,9 +183,11 @@ def compare(
     overwrite: Annotated[bool, typer.Option(help="discard this grid folder's results and start afresh")] = False,
     report: Annotated[bool, typer.Option(help="write report.html with the table and plots at the end")] = True,
     list_: Annotated[bool, typer.Option("--list", help="list the trials and their state; run nothing")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress line, no line per trial")] = False,
 ) -> None:
     """Run a grid of trials in parallel; finished trials are kept, so running it again does only what is left.
-    Writes table.md, table.csv, trials.csv and report.html in the grid folder."""
+    Writes table.md, table.csv, trials.csv and report.html in the grid folder. Ctrl-C, or SIGINT / SIGTERM to
+    this process, stops the running trials with a checkpoint (exit 130); the same command again resumes them."""
     from dqnlab.experiments import load_grid
     from dqnlab.experiments.backends import make_backend
     from dqnlab.experiments.runner import run_grid
@@ -158,20 +198,19 @@ def compare(
     except _user_errors() as e:
         _fail(str(e))
     if list_:
-        from dqnlab.experiments.trial import read_done
+        from dqnlab.experiments.trial import trial_status
 
         folder = out_dir if out_dir is not None else Path("runs") / spec.name
         for t in spec.trials:
-            state = "finished" if read_done(folder / t.folder) else (
-                "started" if (folder / t.folder / "config.yaml").exists() else "pending")
-            typer.echo(f"{t.id:<48} {state:<9} {t.config.env.id} {t.config.net.name}")
+            state = trial_status(folder, t.id, t.folder)
+            typer.echo(f"{t.id:<48} {state:<11} {t.config.env.id} {t.config.net.name}")
         typer.echo(f"{len(spec.trials)} trials; grid folder {folder}")
         return
     total = len(spec.trials)
     seen = {"n": 0}
 
     def on_event(kind, trial, record):
-        if kind == "start":
+        if kind == "start" or quiet:
             return
         if kind in ("finished", "skipped", "failed"):
             seen["n"] += 1
@@ -189,11 +228,16 @@ def compare(
                       highlight=False)
         elif kind == "failed":
             out.print(f"{where}: [red]failed twice[/]: {escape(trial.error.splitlines()[0])}", highlight=False)
-        elif kind == "interrupted":
-            out.print(f"{where}: interrupted after a checkpoint", highlight=False)
+        elif kind == "interrupted" and record is not None:
+            out.print(f"{where}: interrupted after a checkpoint at env step {record['summary']['env_steps']}",
+                      highlight=False)
+        elif kind == "interrupted":  # a second signal: stopped at once
+            out.print(f"{where}: interrupted at once; it resumes from its last checkpoint, if any", highlight=False)
 
+    progress = None if quiet else _GridProgressLine()
     try:
-        result = run_grid(spec, out_dir, pool, overwrite=overwrite, on_event=on_event)
+        with progress or contextlib.nullcontext():
+            result = run_grid(spec, out_dir, pool, overwrite=overwrite, on_event=on_event, on_progress=progress)
     except _user_errors() as e:
         _fail(str(e))
     counts = ", ".join(f"{n} {k}" for k, n in sorted(result.counts.items()))

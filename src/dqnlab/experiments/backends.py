@@ -1,20 +1,28 @@
 """Where trials run. A backend has one method, ``map(fn, items)``: it runs ``fn(item)`` for every item and yields
-``(index, Outcome)`` as each one ends, in the order they end (DESIGN convention 11).
+``(index, Outcome)`` as each one ends, in the order they end; a backend is nothing more.
 
 - ``LocalBackend``: a pool of worker processes on this machine, each trial in a process of its own forked from a
   server that has imported torch once (so a trial starts in milliseconds, and a trial that crashes, even by a
-  kill, takes nothing else down). Ctrl-C or SIGTERM stops handing out trials; the running ones checkpoint and
-  stop (each trial's loop handles the signal), and ``map`` ends once they have.
+  kill, takes nothing else down). Each worker runs in a process group of its own, so a terminal's Ctrl-C reaches
+  only this process, which passes SIGINT / SIGTERM on to every running trial (through a shared value each
+  worker watches, so a trial that is still starting gets it once its loop handles signals): Ctrl-C in a terminal
+  and a ``kill -INT`` of this process alone do the same. It stops handing out trials; the running ones
+  checkpoint and stop, and ``map`` ends once they have. A second signal is sent to the workers at once: their
+  trials stop without a new checkpoint. ``map(..., tick=f)`` calls ``f()`` every ``tick_s`` seconds while it
+  waits (progress lines).
 - ``RayBackend``: the same, as Ray tasks with one CPU each, on a Ray started for the grid or on the cluster at
   ``address``. Ray is imported only here, and only when this backend is made.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import multiprocessing.connection
 import os
 import signal
+import threading
+import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -29,15 +37,36 @@ class Outcome:
 
     value: Any = None
     error: str | None = None
+    interrupted: bool = False  # stopped by a signal before it could checkpoint and return (no value)
 
     @property
     def ok(self) -> bool:
         return self.error is None
 
 
-def _child(fn: Callable[[Any], Any], item: Any, conn) -> None:
+def _pass_on_stop(stop) -> None:
+    """In a worker: once the parent asks to stop (``stop.value``, a signal number), send that signal to this
+    process, as soon as the trial has put its own handler in place (a signal that came while the trial started,
+    before the loop handles signals, would otherwise end it without a checkpoint, or be lost)."""
+    initial = signal.getsignal(signal.SIGINT)
+
+    def watch() -> None:
+        while not stop.value:
+            time.sleep(0.05)
+        while signal.getsignal(signal.SIGINT) == initial:  # the loop has not installed its handler (yet)
+            time.sleep(0.01)
+        os.kill(os.getpid(), stop.value)
+
+    threading.Thread(target=watch, daemon=True, name="dqnlab-stop").start()
+
+
+def _child(fn: Callable[[Any], Any], item: Any, conn, stop) -> None:
+    os.setpgid(0, 0)  # out of the terminal's group: a Ctrl-C reaches the parent only, which passes it on once
+    _pass_on_stop(stop)
     try:
         result = ("ok", fn(item))
+    except KeyboardInterrupt:  # a second signal: stopped at once
+        result = ("interrupted", "stopped at once by a second signal")
     except BaseException as err:  # noqa: BLE001 - every failure goes back in words
         tail = traceback.format_exception(err)[-1].strip()
         result = ("error", f"{tail}\n{''.join(traceback.format_exception(err))}")
@@ -54,19 +83,25 @@ class LocalBackend:
         self.workers = max(1, workers or os.cpu_count() or 1)
         self.stop_requested = False
 
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Outcome]]:
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any], *, tick: Callable[[], None] | None = None,
+            tick_s: float = 1.0) -> Iterator[tuple[int, Outcome]]:
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(["dqnlab.experiments.trial"])
         pending = list(enumerate(items))[::-1]
         running: dict[Any, tuple[int, mp.process.BaseProcess, Any]] = {}
         old = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
 
+        stop = ctx.Value("i", 0, lock=False)  # the signal every worker is to pass to its trial (0: none yet)
+
         def handle(signum, frame):  # noqa: ARG001
-            self.stop_requested = True
-            if signum == signal.SIGTERM:  # Ctrl-C reaches the workers by itself; a SIGTERM is passed on
-                for _, proc, _ in running.values():
-                    if proc.pid is not None:
-                        os.kill(proc.pid, signal.SIGTERM)
+            if not self.stop_requested:  # the workers (in groups of their own) stop with a checkpoint
+                self.stop_requested = True
+                stop.value = signum
+                return
+            for _, proc, _ in running.values():  # a second signal: passed on, the trials stop at once
+                if proc.pid is not None:
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(proc.pid, signum)
 
         try:
             for sig in old:
@@ -78,13 +113,16 @@ class LocalBackend:
                 while pending and len(running) < self.workers and not self.stop_requested:
                     index, item = pending.pop()
                     recv, send = ctx.Pipe(duplex=False)
-                    proc = ctx.Process(target=_child, args=(fn, item, send), daemon=False)
+                    proc = ctx.Process(target=_child, args=(fn, item, send, stop), daemon=False)
                     proc.start()
                     send.close()
                     running[proc.sentinel] = (index, proc, recv)
-                for sentinel in mp.connection.wait(list(running)):
+                ended = mp.connection.wait(list(running), timeout=tick_s if tick is not None else None)
+                for sentinel in ended:
                     index, proc, recv = running.pop(sentinel)
                     yield index, self._collect(proc, recv)
+                if tick is not None and running:
+                    tick()
         finally:
             for sig, handler in old.items():
                 signal.signal(sig, handler)
@@ -108,6 +146,8 @@ class LocalBackend:
             how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit status {code}"
             return Outcome(error=f"the worker process died ({how}) before the trial ended")
         kind, payload = message
+        if kind == "interrupted":
+            return Outcome(error=payload, interrupted=True)
         return Outcome(value=payload) if kind == "ok" else Outcome(error=payload)
 
 
@@ -124,7 +164,8 @@ class RayBackend:
         self.address = address
         self.stop_requested = False
 
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Outcome]]:
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any], *, tick: Callable[[], None] | None = None,
+            tick_s: float = 1.0) -> Iterator[tuple[int, Outcome]]:
         ray = self.ray
         started = False
         if not ray.is_initialized():
@@ -143,7 +184,10 @@ class RayBackend:
             refs = {task.remote(item): index for index, item in enumerate(items)}
             try:
                 while refs:
-                    done, _ = ray.wait(list(refs), num_returns=1)
+                    done, _ = ray.wait(list(refs), num_returns=1, timeout=tick_s if tick is not None else None)
+                    if not done:
+                        tick()
+                        continue
                     index = refs.pop(done[0])
                     try:
                         yield index, Outcome(value=ray.get(done[0]))

@@ -3,14 +3,16 @@
 The grid folder::
 
     grid.yaml      the grid file as given
-    grid.json      every trial: id, labels, run folder, status (finished / failed / interrupted / pending), error;
-                   and every invocation ("runs"): when, backend, workers, trials run, wall seconds
+    grid.json      every trial: id, labels, run folder, status (finished / running / failed / interrupted /
+                   pending, as ``trial.trial_status`` reads it from the files), error; and every invocation
+                   ("runs"): when, backend, workers, trials run, wall seconds
+    running/       <trial id>.json while a worker runs that trial (its process id and host)
     trials/<id>/   an ordinary run folder per trial, with done.json once it has finished (failed.json if not)
     trials.csv     one row per trial: labels, status, final score and return, episodes, env steps, wall time
     table.md       the results laid out as the grid's table (002's Table 1), with published numbers beside
     table.csv      the same numbers, one row per table row
 
-Reports read these files (DESIGN convention 11): ``dqnlab report DIR`` works on a grid folder at any time.
+Reports read these files, never live objects: ``dqnlab report DIR`` works on a grid folder at any time.
 """
 
 from __future__ import annotations
@@ -37,10 +39,11 @@ class TrialState:
     labels: dict[str, str]
     run_dir: str  # relative to the grid folder
     config_sha: str
-    status: str = "pending"
+    status: str = "pending"  # always as ``trial_status`` reads it from the files
     error: str | None = None
     attempts: int = 0
     skipped: bool = False  # finished before this invocation
+    tries: int = 0  # attempts in this invocation (a trial that fails is retried once per invocation)
 
     def as_json(self) -> dict[str, Any]:
         return {"id": self.id, "labels": self.labels, "run_dir": self.run_dir, "status": self.status,
@@ -54,6 +57,22 @@ class GridResult:
     wall_s: float
     interrupted: bool = False
     counts: dict[str, int] = field(default_factory=dict)
+
+
+@dataclass
+class GridProgress:
+    """Where a grid stands while it runs: trials done (finished or failed), running (id, env steps so far, total
+    steps), and left (neither)."""
+
+    finished: int
+    failed: int
+    running: list[tuple[str, int | None, int]]
+    left: int
+    total: int
+
+    @property
+    def done(self) -> int:
+        return self.finished + self.failed
 
 
 def _stored_sha(run_dir: Path) -> str | None:
@@ -70,7 +89,7 @@ def _stored_sha(run_dir: Path) -> str | None:
 def prepare(grid: Grid, out_dir: Path, overwrite: bool) -> list[TrialState]:
     """The grid folder and every trial's state; refuses (RunFolderError) a folder whose trials ran with other
     configs, unless ``overwrite`` starts the grid afresh."""
-    from dqnlab.experiments.trial import read_done
+    from dqnlab.experiments.trial import read_failure, trial_status
 
     if overwrite and out_dir.exists():
         if not (out_dir / "grid.yaml").exists() and any(out_dir.iterdir()):
@@ -85,8 +104,10 @@ def prepare(grid: Grid, out_dir: Path, overwrite: bool) -> list[TrialState]:
         stored = _stored_sha(run_dir)
         if stored is not None and stored != trial.config_sha:
             changed.append(trial.id)
-        elif read_done(run_dir) is not None:
-            state.status, state.skipped = "finished", True
+        state.status = trial_status(out_dir, trial.id, trial.folder)
+        state.skipped = state.status == "finished"
+        if state.status == "failed":
+            state.error, state.attempts = read_failure(run_dir)
         states.append(state)
     if changed:
         shown = ", ".join(changed[:3]) + (f" and {len(changed) - 3} more" if len(changed) > 3 else "")
@@ -113,15 +134,83 @@ def _previous_runs(out_dir: Path) -> list[dict[str, Any]]:
     return runs if isinstance(runs, list) else []
 
 
+def refresh_statuses(out_dir: Path, states: list[TrialState]) -> bool:
+    """Read every unfinished trial's state from its files again (see ``trial_status``); whether any changed."""
+    from dqnlab.experiments.trial import trial_status
+
+    changed = False
+    for s in states:
+        if not s.skipped:
+            status = trial_status(out_dir, s.id, s.run_dir)
+            changed |= status != s.status
+            s.status = status
+    return changed
+
+
+def progress_of(out_dir: Path, states: list[TrialState], total_steps: dict[str, int]) -> GridProgress:
+    """The grid's progress from its states, with the env steps of each running trial read from its folder."""
+    from dqnlab.experiments.trial import trial_steps
+
+    running = [(s.id, trial_steps(out_dir / s.run_dir), total_steps[s.id]) for s in states if s.status == "running"]
+    finished = sum(s.status == "finished" for s in states)
+    failed = sum(s.status == "failed" for s in states)
+    return GridProgress(finished, failed, running, len(states) - finished - failed - len(running), len(states))
+
+
+def progress_text(p: GridProgress, shown: int = 4) -> str:
+    """One line: ``3 done, 2 running (s0 1,200/15,000 steps, s1 -/15,000 steps), 4 left``."""
+    running = [f"{tid} {'-' if steps is None else format(steps, ',')}/{total:,} steps"
+               for tid, steps, total in p.running[:shown]]
+    if len(p.running) > shown:
+        running.append(f"{len(p.running) - shown} more")
+    failed = f" ({p.failed} failed)" if p.failed else ""
+    return (f"{p.done}/{p.total} done{failed}, {len(p.running)} running"
+            f"{' (' + ', '.join(running) + ')' if running else ''}, {p.left} left")
+
+
+def _trial_spec(grid: Grid, out: Path, s: TrialState) -> dict[str, Any]:
+    from dqnlab.experiments.trial import marker_path
+
+    config = next(t.config for t in grid.trials if t.id == s.id)
+    return {"id": s.id, "config": config.model_dump(mode="json"), "config_sha": s.config_sha,
+            "run_dir": str(out / s.run_dir), "attempt": s.attempts, "marker": str(marker_path(out, s.id))}
+
+
+def _take_outcome(out: Path, s: TrialState, outcome: Any, stopping: bool, notify: Callable) -> bool:
+    """Record how one attempt of a trial ended; True if it is to be tried again in this invocation."""
+    from dqnlab.experiments.trial import FAILED, marker_path
+
+    marker_path(out, s.id).unlink(missing_ok=True)  # a worker that was killed could not remove it
+    if outcome.ok and outcome.value["status"] == "finished":
+        s.error = None
+        notify("finished", s, outcome.value)
+        return False
+    if outcome.ok or outcome.interrupted:  # stopped by a signal (after a checkpoint): the next invocation resumes
+        notify("interrupted", s, outcome.value)
+        return False
+    s.error = outcome.error
+    run_dir = out / s.run_dir
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(run_dir / FAILED, {"id": s.id, "error": s.error, "attempts": s.attempts})
+    if s.tries < MAX_ATTEMPTS and not stopping:
+        notify("retry", s, None)
+        return True
+    notify("failed", s, None)
+    return False
+
+
 def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None, *, overwrite: bool = False,
-             on_event: Callable[[str, TrialState, dict[str, Any] | None], None] | None = None) -> GridResult:
+             on_event: Callable[[str, TrialState, dict[str, Any] | None], None] | None = None,
+             on_progress: Callable[[GridProgress], None] | None = None,
+             progress_every_s: float = 1.0) -> GridResult:
     """Run what is left of ``grid`` into ``out_dir`` (default runs/<name>) on ``backend`` (default: a local pool
     of as many workers as CPUs), then write trials.csv and the table. ``on_event(kind, trial, record)`` hears
     of each trial as it starts a round ("start"), ends ("finished" / "retry" / "failed" / "interrupted"), or
-    was finished already ("skipped")."""
+    was finished already ("skipped"). ``on_progress(progress)`` hears every ``progress_every_s`` seconds while
+    trials run (and grid.json is rewritten then if a trial's state changed)."""
     from dqnlab.experiments.backends import LocalBackend
     from dqnlab.experiments.table import write_tables
-    from dqnlab.experiments.trial import FAILED, run_trial
+    from dqnlab.experiments.trial import run_trial
 
     t0 = time.perf_counter()
     out = (Path(out_dir) if out_dir is not None else Path("runs") / grid.name).absolute()  # workers may be elsewhere
@@ -131,45 +220,35 @@ def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None,
     this_run = {"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "backend": getattr(backend, "name", "?"),
                 "workers": getattr(backend, "workers", None), "trials_run": 0, "wall_s": None}
     runs.append(this_run)
-    by_id = {t.id: t for t in grid.trials}
+    total_steps = {t.id: t.config.train.total_steps for t in grid.trials}
     notify = on_event or (lambda kind, trial, record: None)
     for s in states:
         if s.skipped:
             notify("skipped", s, None)
     write_state(grid, out, states, runs)
+
+    def tick() -> None:
+        if refresh_statuses(out, states):
+            write_state(grid, out, states, runs)
+        if on_progress is not None:
+            on_progress(progress_of(out, states, total_steps))
+
     todo = [s for s in states if s.status != "finished"]
     while todo and not backend.stop_requested:
-        specs = []
         for s in todo:
-            s.attempts += 1
-            specs.append({"id": s.id, "config": by_id[s.id].config.model_dump(mode="json"),
-                          "config_sha": s.config_sha, "run_dir": str(out / s.run_dir), "attempt": s.attempts})
+            s.tries += 1
+            s.attempts = s.tries
             notify("start", s, None)
+        specs = [_trial_spec(grid, out, s) for s in todo]
         retry = []
-        for index, outcome in backend.map(run_trial, specs):
-            s = todo[index]
+        for index, outcome in backend.map(run_trial, specs, tick=tick, tick_s=progress_every_s):
             this_run["trials_run"] += 1
-            if outcome.ok and outcome.value["status"] == "finished":
-                s.status, s.error = "finished", None
-                notify("finished", s, outcome.value)
-            elif outcome.ok:  # stopped by Ctrl-C / SIGTERM after a checkpoint: the next invocation resumes it
-                s.status = "interrupted"
-                notify("interrupted", s, outcome.value)
-            elif s.attempts < MAX_ATTEMPTS and not backend.stop_requested:
-                s.status, s.error = "retrying", outcome.error
-                retry.append(s)
-                notify("retry", s, None)
-            else:
-                s.status, s.error = "failed", outcome.error
-                run_dir = out / s.run_dir
-                run_dir.mkdir(parents=True, exist_ok=True)
-                atomic_write_json(run_dir / FAILED, {"id": s.id, "error": s.error, "attempts": s.attempts})
-                notify("failed", s, None)
+            if _take_outcome(out, todo[index], outcome, backend.stop_requested, notify):
+                retry.append(todo[index])
+            refresh_statuses(out, states)
             write_state(grid, out, states, runs)
         todo = retry
-    for s in states:
-        if s.status == "retrying":  # stopped before the retry ran
-            s.status = "interrupted"
+    refresh_statuses(out, states)
     this_run["wall_s"] = round(time.perf_counter() - t0, 3)
     write_state(grid, out, states, runs)
     write_tables(out)
