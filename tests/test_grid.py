@@ -119,7 +119,7 @@ def test_rerun_skips_finished_trials_and_table_equals_summaries(tmp_path):
         scores = [s[f"{net}/s{k}"]["final_eval_score"] for k in (0, 1)]
         row = table[net]
         assert float(row["all mean"]) == pytest.approx(sum(scores) / 2)
-        assert float(row["all std"]) == pytest.approx(abs(scores[0] - scores[1]) / 2)
+        assert float(row["all std"]) == pytest.approx(abs(scores[0] - scores[1]) / 2 ** 0.5)  # sample std
         assert float(row["all episodes"]) == pytest.approx(sum(s[f"{net}/s{k}"]["episodes"] for k in (0, 1)) / 2)
         assert row["all finished"] == "2" and row["all failed"] == "0"
     assert table["seed2-a"]["all reference"] == "1.5"

@@ -142,10 +142,12 @@ def test_bootstrap_ci_by_hand():
 def test_summarize_by_hand():
     s = summarize([1, 2, 3, 4])
     assert s["mean"] == 2.5 and s["iqm"] == 2.5 and s["n"] == 4
-    assert s["std"] == pytest.approx(math.sqrt(1.25))  # population std: mean of squared deviations 1.25
-    assert 1.0 <= s["ci_low"] <= 2.5 <= s["ci_high"] <= 4.0
+    assert s["std"] == pytest.approx(math.sqrt(5 / 3))  # sample std: squared deviations 5.0 over n - 1 = 3
+    assert 1.0 <= s["ci_low"] <= 2.5 <= s["ci_high"] <= 4.0 and s["few"]
     one = summarize([5.0])
-    assert one == {"mean": 5.0, "std": 0.0, "iqm": 5.0, "ci_low": 5.0, "ci_high": 5.0, "n": 1}
+    assert one == {"mean": 5.0, "std": None, "iqm": 5.0, "ci_low": 5.0, "ci_high": 5.0, "n": 1, "few": True}
+    five = summarize([2, 4, 4, 4, 6])  # squared deviations 4 + 0 + 0 + 0 + 4 = 8, over 4: variance 2
+    assert five["std"] == pytest.approx(math.sqrt(2)) and not five["few"] and five["iqm"] == 4.0
 
 
 # ---------------------------------------------------------------- plots

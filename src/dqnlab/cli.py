@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Annotated
 
@@ -136,13 +137,14 @@ def eval_(
 
 
 class _GridProgressLine:
-    """The grid's progress while trials run: a live line on a terminal, a plain line every ``every_s`` seconds
-    otherwise."""
+    """The grid's progress while trials run: a live line on a terminal; otherwise a plain line when the counts
+    change, and every ``every_s`` seconds."""
 
     def __init__(self, every_s: float = 5.0):
         self.every_s = every_s
         self.live = None
         self._last = 0.0
+        self._counts: tuple[int, int, int] | None = None
         if out.is_terminal:
             from rich.live import Live
 
@@ -158,8 +160,6 @@ class _GridProgressLine:
             self.live.stop()
 
     def __call__(self, progress) -> None:
-        import time
-
         from rich.text import Text
 
         from dqnlab.experiments.runner import progress_text
@@ -167,8 +167,10 @@ class _GridProgressLine:
         line = progress_text(progress)
         if self.live is not None:
             self.live.update(Text(line), refresh=True)
-        elif time.monotonic() - self._last >= self.every_s:
-            self._last = time.monotonic()
+            return
+        counts = (progress.done, len(progress.running), progress.left)
+        if counts != self._counts or time.monotonic() - self._last >= self.every_s:
+            self._last, self._counts = time.monotonic(), counts
             out.print(line, highlight=False, markup=False)
 
 

@@ -247,6 +247,8 @@ def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None,
                 retry.append(todo[index])
             refresh_statuses(out, states)
             write_state(grid, out, states, runs)
+            if on_progress is not None:
+                on_progress(progress_of(out, states, total_steps))
         todo = retry
     refresh_statuses(out, states)
     this_run["wall_s"] = round(time.perf_counter() - t0, 3)

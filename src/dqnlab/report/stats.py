@@ -3,6 +3,11 @@
 NumPy only. ``iqm`` follows rliable (Agarwal et al. 2021): the mean of the middle 50% of the values, as
 ``scipy.stats.trim_mean(x, 0.25)`` computes it: sort, cut ``int(0.25 * n)`` values off each end, average the rest.
 So 1 to 3 values keep them all (the plain mean), 4 values average the middle 2, 5 the middle 3.
+
+Few seeds say little: with 3 values the IQM is their mean and its 95% bootstrap interval is [min, max] (each
+value resampled three times has probability 1/27 > 2.5%), so ``summarize`` flags (``few``) every summary of fewer
+than ``MIN_VALUES_FOR_CI`` values, for tables to mark. The std is the sample std (ddof=1): the seeds are a sample
+of what the config does, not all of it.
 """
 
 from __future__ import annotations
@@ -13,6 +18,8 @@ from typing import Any
 import numpy as np
 
 Statistic = Callable[[np.ndarray], float]
+
+MIN_VALUES_FOR_CI = 5  # fewer values than this: the interval is marked as a range of a few seeds, not a CI
 
 
 def _values(values: Iterable[float] | np.ndarray) -> np.ndarray:
@@ -50,13 +57,21 @@ def bootstrap_ci(values: Iterable[float] | np.ndarray, statistic: Statistic = iq
     return float(low), float(high)
 
 
+def sample_std(values: Iterable[float] | np.ndarray) -> float | None:
+    """The sample standard deviation (ddof=1, the square root of the unbiased variance); None for one value,
+    whose spread is unknown (not 0)."""
+    x = _values(values)
+    return float(x.std(ddof=1)) if x.size > 1 else None
+
+
 def summarize(values: Iterable[float] | np.ndarray, n_boot: int = 2000, confidence: float = 0.95,
               seed: int = 0) -> dict[str, Any]:
-    """mean, std (population, ddof=0), iqm, ci_low / ci_high (the bootstrap interval of the IQM) and n."""
+    """mean, std (sample, ddof=1; None for one value), iqm, ci_low / ci_high (the bootstrap interval of the IQM),
+    n, and few (n < ``MIN_VALUES_FOR_CI``: the interval is little more than the range of the values)."""
     x = _values(values)
     low, high = bootstrap_ci(x, iqm, n_boot=n_boot, confidence=confidence, seed=seed)
-    return {"mean": float(x.mean()), "std": float(x.std(ddof=0)), "iqm": iqm(x), "ci_low": low, "ci_high": high,
-            "n": int(x.size)}
+    return {"mean": float(x.mean()), "std": sample_std(x), "iqm": iqm(x), "ci_low": low, "ci_high": high,
+            "n": int(x.size), "few": bool(x.size < MIN_VALUES_FOR_CI)}
 
 
-__all__ = ["iqm", "bootstrap_ci", "summarize"]
+__all__ = ["MIN_VALUES_FOR_CI", "iqm", "bootstrap_ci", "sample_std", "summarize"]
