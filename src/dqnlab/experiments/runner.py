@@ -158,7 +158,7 @@ def progress_of(out_dir: Path, states: list[TrialState], total_steps: dict[str, 
 
 
 def progress_text(p: GridProgress, shown: int = 4) -> str:
-    """One line: ``3 done, 2 running (s0 1,200/15,000 steps, s1 -/15,000 steps), 4 left``."""
+    """One line: ``3/9 done, 2 running (s0 1,200/15,000 steps, s1 -/15,000 steps), 4 left``."""
     running = [f"{tid} {'-' if steps is None else format(steps, ',')}/{total:,} steps"
                for tid, steps, total in p.running[:shown]]
     if len(p.running) > shown:

@@ -179,8 +179,8 @@ def _markdown(grid, spec, row_labels, col_labels, cells, rows) -> str:
         out += [f"{FEW} fewer than {MIN_VALUES_FOR_CI} seeds: the interval says little (with 3 seeds the IQM is "
                 "their mean and the interval is [min, max]); run more seeds for a confidence interval.", ""]
     if spec["metric"] == "score" and any(r["final_score"] != r["final_return"] for r in rows):
-        table("Final greedy return (the environment's own reward; mean ± sample std; the worst evaluation episode of any "
-              "trial in brackets):", "return_mean",
+        table("Final greedy return (the environment's own reward; mean ± sample std; the worst evaluation episode "
+              "of any trial in brackets):", "return_mean",
               lambda c: f"{_fmt(c['return_mean'])} ± {_fmt(c['return_std'])} (worst {_fmt(c['return_worst'])})")
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
