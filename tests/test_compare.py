@@ -167,6 +167,8 @@ def test_rows_are_the_non_seed_axes_and_five_seeds_are_not_marked(tmp_path):
     assert "| seed2-a | 3.00 ± 1.58 |" in md and "| seed2-b | 8.00 ± 1.41 (3 of 5 not run yet) |" in md
     assert re.search(r"\| seed2-a \| 3\.00 \[[\d.]+, [\d.]+\] \(n = 5\);", md)  # no mark
     assert re.search(r"\| seed2-b \| 8\.00 \[7\.00, 9\.00\]† \(n = 2\);", md)
+    grid = json.loads((out / "grid.json").read_text())
+    assert (grid["rows"], grid["cols"]) == ("net.name", None)  # the report's figures group as the table does
     rows = {r["net.name"]: r for r in read_csv(out / "table.csv")}
     assert (rows["seed2-a"]["all n"], rows["seed2-a"]["all few_seeds"]) == ("5", "False")
     assert (rows["seed2-b"]["all n"], rows["seed2-b"]["all finished"]) == ("2", "2")

@@ -120,9 +120,15 @@ def prepare(grid: Grid, out_dir: Path, overwrite: bool) -> list[TrialState]:
 
 
 def write_state(grid: Grid, out_dir: Path, states: list[TrialState], runs: list[dict[str, Any]]) -> None:
+    """grid.json. Its rows / cols are the table's (the report groups its figures by them): the first row axis
+    and the column axis, as ``table_axes`` lays them out."""
+    from dqnlab.experiments.table import table_axes
+
+    row_axes, cols = table_axes(grid.axes, grid.table.rows, grid.table.cols)
     atomic_write_json(out_dir / "grid.json", {
         "name": grid.name, "description": grid.description, "source": grid.source, "axes": grid.axes,
-        "rows": grid.table.rows, "cols": grid.table.cols, "runs": runs, "trials": [s.as_json() for s in states]})
+        "rows": row_axes[0] if row_axes else None, "cols": cols, "runs": runs,
+        "trials": [s.as_json() for s in states]})
 
 
 def _previous_runs(out_dir: Path) -> list[dict[str, Any]]:
