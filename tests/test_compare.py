@@ -88,6 +88,32 @@ def test_sigint_to_the_compare_process_alone_stops_trials_with_checkpoints(tmp_p
                                                                 "s2": "finished"}
 
 
+def test_trials_of_a_killed_compare_process_stop_with_checkpoints(tmp_path):
+    """A compare process killed outright (SIGKILL, no handler runs) leaves no trial training on unwatched: each
+    worker sees it gone and stops its trial with a checkpoint."""
+    path = grid_file(tmp_path, axes={"seed": [0, 1]}, set={**TINY, "train.total_steps": 50000, "train.eval_every": 0})
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "dqnlab", "compare", str(path), "--out", str(out), "--workers",
+                             "2", "--no-report", "-q"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(out.glob("trials/*/checkpoints/latest.json"))) < 2:
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.kill()
+    proc.wait(timeout=30)
+
+    def statuses() -> list[str]:
+        return [json.loads((out / "trials" / t / "summary.json").read_text())["status"] for t in ("s0", "s1")]
+
+    deadline = time.time() + 60
+    while time.time() < deadline and statuses() != ["interrupted", "interrupted"]:
+        time.sleep(0.2)
+    assert statuses() == ["interrupted", "interrupted"]
+    for t in ("s0", "s1"):
+        steps = json.loads((out / "trials" / t / "summary.json").read_text())["env_steps"]
+        assert 0 < steps < 50000 and (out / "trials" / t / "checkpoints" / f"step_{steps:010d}").is_dir()
+
+
 def test_list_and_grid_json_agree_on_every_state(tmp_path):
     """finished (done.json), running (a live worker's marker), failed (failed.json), interrupted (started, no
     done.json), pending; a marker whose process is gone is not running."""

@@ -8,7 +8,8 @@
   worker watches, so a trial that is still starting gets it once its loop handles signals): Ctrl-C in a terminal
   and a ``kill -INT`` of this process alone do the same. It stops handing out trials; the running ones
   checkpoint and stop, and ``map`` ends once they have. A second signal is sent to the workers at once: their
-  trials stop without a new checkpoint. ``map(..., tick=f)`` calls ``f()`` every ``tick_s`` seconds while it
+  trials stop without a new checkpoint. A worker whose grid process is gone (killed outright) stops its trial
+  with a checkpoint, as on SIGTERM. ``map(..., tick=f)`` calls ``f()`` every ``tick_s`` seconds while it
   waits (progress lines).
 - ``RayBackend``: the same, as Ray tasks with one CPU each, on a Ray started for the grid or on the cluster at
   ``address``. Ray is imported only here, and only when this backend is made.
@@ -17,6 +18,7 @@
 from __future__ import annotations
 
 import contextlib
+import itertools
 import multiprocessing as mp
 import multiprocessing.connection
 import os
@@ -44,25 +46,39 @@ class Outcome:
         return self.error is None
 
 
-def _pass_on_stop(stop) -> None:
-    """In a worker: once the parent asks to stop (``stop.value``, a signal number), send that signal to this
-    process, as soon as the trial has put its own handler in place (a signal that came while the trial started,
-    before the loop handles signals, would otherwise end it without a checkpoint, or be lost)."""
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def _pass_on_stop(stop, grid_pid: int) -> None:
+    """In a worker: once the grid's process asks to stop (``stop.value``, a signal number), or is gone (killed,
+    or its terminal closed: then as SIGTERM), send that signal to this process, as soon as the trial has put its
+    own handler in place (a signal that came while the trial started, before the loop handles signals, would
+    otherwise end it without a checkpoint, or be lost)."""
     initial = signal.getsignal(signal.SIGINT)
 
     def watch() -> None:
-        while not stop.value:
+        for checks in itertools.count():
+            if stop.value or (checks % 20 == 0 and not _running(grid_pid)):  # the grid's process: once a second
+                break
             time.sleep(0.05)
         while signal.getsignal(signal.SIGINT) == initial:  # the loop has not installed its handler (yet)
             time.sleep(0.01)
-        os.kill(os.getpid(), stop.value)
+        os.kill(os.getpid(), stop.value or signal.SIGTERM)
 
     threading.Thread(target=watch, daemon=True, name="dqnlab-stop").start()
 
 
-def _child(fn: Callable[[Any], Any], item: Any, conn, stop) -> None:
-    os.setpgid(0, 0)  # out of the terminal's group: a Ctrl-C reaches the parent only, which passes it on once
-    _pass_on_stop(stop)
+def _child(fn: Callable[[Any], Any], item: Any, conn, stop, grid_pid: int) -> None:
+    with contextlib.suppress(OSError):  # out of the terminal's group: a Ctrl-C reaches the parent only,
+        os.setpgid(0, 0)  # which passes it on once
+    _pass_on_stop(stop, grid_pid)
     try:
         result = ("ok", fn(item))
     except KeyboardInterrupt:  # a second signal: stopped at once
@@ -72,6 +88,8 @@ def _child(fn: Callable[[Any], Any], item: Any, conn, stop) -> None:
         result = ("error", f"{tail}\n{''.join(traceback.format_exception(err))}")
     try:
         conn.send(result)
+    except BrokenPipeError:  # the grid's process is gone: the trial's files are its record
+        pass
     finally:
         conn.close()
 
@@ -113,7 +131,7 @@ class LocalBackend:
                 while pending and len(running) < self.workers and not self.stop_requested:
                     index, item = pending.pop()
                     recv, send = ctx.Pipe(duplex=False)
-                    proc = ctx.Process(target=_child, args=(fn, item, send, stop), daemon=False)
+                    proc = ctx.Process(target=_child, args=(fn, item, send, stop, os.getpid()), daemon=False)
                     proc.start()
                     send.close()
                     running[proc.sentinel] = (index, proc, recv)
