@@ -24,6 +24,7 @@ from dqnlab.experiments import load_grid
 from dqnlab.experiments.runner import prepare, write_state
 from dqnlab.experiments.table import table_axes, write_tables
 from dqnlab.experiments.trial import marker_path
+from dqnlab.report.html import write_report
 from dqnlab.train.log import read_csv
 
 TINY = {"train.total_steps": 1200, "train.eval_every": 600, "train.eval_episodes": 2,
@@ -179,6 +180,8 @@ def test_seed_only_grid_gives_one_pooled_row_with_marked_interval(tmp_path):
     (row,) = read_csv(out / "table.csv")
     assert row["trials"] == "all" and row["all n"] == "3" and row["all few_seeds"] == "True"
     assert float(row["all std"]) == pytest.approx(26.457513, abs=1e-6)
+    html = write_report(out).read_text()  # the report shows table.md, mark and footnote included
+    assert "30.00 [10.00, 60.00]† (n = 3)" in html and "† fewer than 5 seeds" in html
 
 
 def test_rows_are_the_non_seed_axes_and_five_seeds_are_not_marked(tmp_path):
