@@ -2,7 +2,7 @@
 
 import torch
 
-from dqnlab.agent.dqn import elementwise_loss, td_target
+from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighted_loss
 
 
 def test_td_target_dqn_and_double():
@@ -31,3 +31,16 @@ def test_losses():
     assert torch.allclose(elementwise_loss(pred, target, "mse"), torch.tensor([0.25, 9.0, 0.0]))
     # Huber with delta 1: 0.5 * 0.5^2 = 0.125; |3| > 1: 1 * (3 - 0.5) = 2.5
     assert torch.allclose(elementwise_loss(pred, target, "huber"), torch.tensor([0.125, 2.5, 0.0]))
+
+
+def test_loss_grad_is_the_derivative_of_the_loss():
+    pred = torch.tensor([0.0, 0.0, 3.0, -2.0], requires_grad=True)
+    target = torch.tensor([0.5, 3.0, 3.0, 0.2])
+    for kind in ("mse", "huber"):
+        (g,) = torch.autograd.grad(elementwise_loss(pred, target, kind, 1.5).sum(), pred)
+        assert torch.allclose(loss_grad(pred.detach(), target, kind, 1.5), g)
+
+
+def test_weighted_loss_uses_the_weights():
+    per = torch.tensor([1.0, 4.0])
+    assert float(weighted_loss(per, torch.tensor([1.0, 0.5]))) == 1.5

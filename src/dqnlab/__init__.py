@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__version__ = "0.1.0"
+from dqnlab._version import __version__
 
 __all__ = ["__version__", "train", "evaluate", "load", "load_config", "make_env"]
 

@@ -1,7 +1,7 @@
 """The DQN learner: acting epsilon-greedily, the Bellman target, the loss and the target network.
 
-The maths are plain functions (``td_target``, ``elementwise_loss``) tested against hand-computed numbers; the
-``DQNAgent`` class only holds the networks and the optimizer and wires the functions together.
+The maths are plain functions (``agent/targets.py``: the target, the loss) tested against hand-computed numbers;
+the ``DQNAgent`` class only holds the networks and the optimizer and wires the functions together.
 """
 
 from __future__ import annotations
@@ -13,38 +13,10 @@ import torch
 from torch import nn
 
 from dqnlab.agent import mlp_grad
+from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
 from dqnlab.replay import Batch
-
-
-def td_target(
-    reward: torch.Tensor,
-    discount: torch.Tensor,
-    terminated: torch.Tensor,
-    next_q_target: torch.Tensor,
-    next_q_online: torch.Tensor | None = None,
-) -> torch.Tensor:
-    """The Bellman target y = r + discount * (1 - terminated) * Q_target(s', a*).
-
-    a* = argmax_a Q_target(s', a) for DQN, or argmax_a Q_online(s', a) when ``next_q_online`` is given (Double
-    DQN: the online net picks, the target net rates, which curbs the max operator's overestimation). Only
-    termination stops bootstrapping; a truncated episode keeps its ``terminated`` False.
-    Shapes: reward, discount, terminated (B,); next_q_* (B, A). Returns (B,).
-    """
-    picker = next_q_target if next_q_online is None else next_q_online
-    best = picker.argmax(dim=1, keepdim=True)
-    next_value = next_q_target.gather(1, best).squeeze(1)
-    return reward + torch.where(terminated, 0.0, discount * next_value)
-
-
-def elementwise_loss(pred: torch.Tensor, target: torch.Tensor, kind: str, huber_delta: float = 1.0) -> torch.Tensor:
-    """Per-sample loss, (B,): 'mse' is (pred - target)^2, 'huber' the smooth L1 loss with ``huber_delta``."""
-    if kind == "mse":
-        return (pred - target) ** 2
-    if kind == "huber":
-        return nn.functional.huber_loss(pred, target, reduction="none", delta=huber_delta)
-    raise ValueError(f"agent.loss = {kind!r}: allowed are 'mse', 'huber'")
 
 
 def clip_divisor(grads: list[torch.Tensor], max_norm: float) -> torch.Tensor:
@@ -228,7 +200,7 @@ class DQNAgent:
         with torch.no_grad():
             y = td_target(reward, discount, terminated, next_q_target, next_q_online)
         q = q_obs.gather(1, action.unsqueeze(1)).squeeze(1)
-        loss = (weights * elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta)).mean()
+        loss = weighted_loss(elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta), weights)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         return loss, y - q.detach()

@@ -12,6 +12,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighted_loss
 from dqnlab.nets.mlp import MLPQNet
 
 SUPPORTED_ACTIVATIONS = {torch.relu: "relu", torch.tanh: "tanh"}
@@ -70,8 +71,6 @@ def mlp_dqn_step(
     huber_delta: float,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The weighted mean DQN loss and TD errors (y - Q(s, a)); the gradients are left in online's ``.grad``."""
-    from dqnlab.agent.dqn import elementwise_loss, td_target
-
     n = obs.shape[0]
     obs = obs.float().flatten(1)
     next_obs_f = next_obs.float().flatten(1)
@@ -84,9 +83,8 @@ def mlp_dqn_step(
     y = td_target(reward, discount, terminated, target(next_obs), next_q_online)
     idx = action.unsqueeze(1)
     q_taken = q.gather(1, idx).squeeze(1)
-    err = q_taken - y
     per = elementwise_loss(q_taken, y, loss, huber_delta)
-    dlast = 2.0 * err if loss == "mse" else err.clamp(-huber_delta, huber_delta)  # d per / d q_taken
+    dlast = loss_grad(q_taken, y, loss, huber_delta)  # d per / d q_taken
     dq = torch.zeros_like(q).scatter_(1, idx, (dlast * weights).unsqueeze(1).div_(n))
     set_mlp_grads(online, inputs, n, dq)
-    return (per * weights).mean(), -err
+    return weighted_loss(per, weights), y - q_taken

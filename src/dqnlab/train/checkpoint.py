@@ -25,7 +25,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import nn
 
-from dqnlab import __version__
+from dqnlab._version import __version__
 from dqnlab.io import atomic_write_json
 
 FORMAT_VERSION = 1

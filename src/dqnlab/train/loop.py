@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from dqnlab import __version__
+from dqnlab._version import __version__
 from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.agent.explore import epsilon as epsilon_at
 from dqnlab.config import ConfigError, RunConfig, dump_yaml, load_config
