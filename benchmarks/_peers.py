@@ -16,8 +16,8 @@ from pathlib import Path
 
 def run_dqnlab(preset: str, seed: int, overrides: list[str]) -> dict:
     from dqnlab.config import load_config
-    from dqnlab.train.log import read_csv
-    from dqnlab.train.loop import run
+    from dqnlab.training.log import read_csv
+    from dqnlab.training.loop import run
 
     cfg = load_config(preset, overrides, seed)
     with tempfile.TemporaryDirectory() as tmp:
@@ -39,7 +39,7 @@ def run_sb3(env_id: str, seed: int, hyper: dict, total_steps: int, eval_every: i
     from stable_baselines3.common.callbacks import BaseCallback
 
     from dqnlab.config import EnvConfig
-    from dqnlab.train.evaluate import Evaluator, eval_seed
+    from dqnlab.training.evaluate import Evaluator, eval_seed
 
     evaluator = Evaluator(EnvConfig(id=env_id), eval_episodes)
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from dqnlab.train.log import read_csv  # noqa: E402
+from dqnlab.training.log import read_csv  # noqa: E402
 
 
 def _f(value: str | None) -> float | None:
@@ -55,7 +55,7 @@ def summarize(run_dir: Path) -> dict:
 
 
 def robustness(run_dir: Path, noises: list[float], episodes: int, best: bool) -> None:
-    from dqnlab.train.evaluate import Evaluator, load_policy
+    from dqnlab.training.evaluate import Evaluator, load_policy
 
     policy = load_policy(run_dir, best=best)
     print(f"{run_dir} ({'best' if best else 'final'} weights), {episodes} greedy episodes per row")

@@ -38,8 +38,8 @@ from typer.testing import CliRunner  # noqa: E402
 
 import conftest  # noqa: E402  (the tests' faulty environments, registered with Gymnasium)
 from dqnlab.cli import app  # noqa: E402
-from dqnlab.train import checkpoint as ckpt  # noqa: E402
-from dqnlab.train.log import read_csv  # noqa: E402
+from dqnlab.training import checkpoint as ckpt  # noqa: E402
+from dqnlab.training.log import read_csv  # noqa: E402
 
 SECTION = "## Reliability: faults injected into real runs"
 runner = CliRunner()

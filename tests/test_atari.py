@@ -14,7 +14,7 @@ pytest.importorskip("cv2")
 from dqnlab.config import ConfigError, load_config  # noqa: E402
 from dqnlab.envs import make_env, make_vec_env  # noqa: E402
 from dqnlab.replay import UniformReplay  # noqa: E402
-from dqnlab.train.loop import Trainer, make_replay  # noqa: E402
+from dqnlab.training.loop import Trainer, make_replay  # noqa: E402
 
 SHORT = ["train.device=cpu", "replay.capacity=3000", "train.learning_starts=300", "train.eval_episodes=1",
          "train.checkpoint_every_episodes=0"]
@@ -95,7 +95,7 @@ def test_a_short_pong_run_trains_checkpoints_resumes_evaluates_and_records(tmp_p
 
     import dqnlab
     from dqnlab.record import record_run
-    from dqnlab.train.loop import resume, run
+    from dqnlab.training.loop import resume, run
 
     cfg = load_config("atari-pong", [*SHORT, "train.total_steps=1200", "train.eval_every=1200"])
     paused = run(cfg, tmp_path / "pong", progress=False, pause_at=600)

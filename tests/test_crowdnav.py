@@ -307,8 +307,8 @@ def test_render_draws_the_scene():
 def test_eval_reports_crowd_metrics(tmp_path):
     from dqnlab import evaluate
     from dqnlab.config import load_config
-    from dqnlab.train.log import read_csv
-    from dqnlab.train.loop import run
+    from dqnlab.training.log import read_csv
+    from dqnlab.training.loop import run
 
     cfg = load_config("cartpole", ["env.id=dqnlab/CrowdNav-v0", "env.num_envs=4", "train.total_steps=400",
                                    "train.eval_every=0", "train.stop_threshold=null", "train.stop_after_evals=null",

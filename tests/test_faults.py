@@ -9,7 +9,7 @@ from safetensors.torch import load_file
 from typer.testing import CliRunner
 
 from dqnlab.cli import app
-from dqnlab.train import checkpoint as ckpt
+from dqnlab.training import checkpoint as ckpt
 
 runner = CliRunner()
 FAULTY = ["--set", "env.id=dqnlab-test/FaultyCartPole-v0", "--set", "train.total_steps=3000",

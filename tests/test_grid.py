@@ -19,7 +19,7 @@ from dqnlab.experiments import grid_names, load_grid
 from dqnlab.experiments.backends import LocalBackend
 from dqnlab.experiments.runner import run_grid
 from dqnlab.experiments.table import write_tables
-from dqnlab.train.log import read_csv
+from dqnlab.training.log import read_csv
 
 TINY = {"train.total_steps": 1200, "train.eval_every": 600, "train.eval_episodes": 2,
         "train.stop_after_evals": None, "train.stop_threshold": None}

@@ -3,8 +3,8 @@
 import pytest
 
 from dqnlab.config import load_config
-from dqnlab.train.evaluate import evaluate_run
-from dqnlab.train.loop import run
+from dqnlab.training.evaluate import evaluate_run
+from dqnlab.training.loop import run
 
 
 @pytest.mark.slow

@@ -1,6 +1,6 @@
 import io
 
-from dqnlab.train.log import CsvLog, Progress, read_csv, truncate_csv
+from dqnlab.training.log import CsvLog, Progress, read_csv, truncate_csv
 
 
 def test_progress_line_names_its_fields():

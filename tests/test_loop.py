@@ -9,9 +9,9 @@ from typer.testing import CliRunner
 
 from dqnlab.cli import app
 from dqnlab.config import load_config
-from dqnlab.train.evaluate import load_policy
-from dqnlab.train.log import read_csv
-from dqnlab.train.loop import Trainer, resume, run
+from dqnlab.training.evaluate import load_policy
+from dqnlab.training.log import read_csv
+from dqnlab.training.loop import Trainer, resume, run
 
 runner = CliRunner()
 

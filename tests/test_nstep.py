@@ -61,7 +61,7 @@ def test_td_target_of_a_folded_batch_is_the_n_step_return():
 def test_folded_runs_train_and_resume_exactly(tmp_path, target):
     from safetensors.torch import load_file
 
-    from dqnlab.train.loop import resume, run
+    from dqnlab.training.loop import resume, run
 
     cfg = load_config("cartpole", [*target, "train.total_steps=4000", "train.stop_threshold=null",
                                    "train.stop_after_evals=null"])
@@ -80,7 +80,7 @@ def test_folded_runs_train_and_resume_exactly(tmp_path, target):
 
 def test_n_step_folding_works_with_prioritized_replay(tmp_path):
     from dqnlab.replay import PrioritizedReplay
-    from dqnlab.train.loop import Trainer
+    from dqnlab.training.loop import Trainer
 
     cfg = load_config("cartpole", ["agent.target=nstep", "agent.n_step=3", "replay.kind=prioritized",
                                    "train.total_steps=2000", "train.stop_threshold=null",

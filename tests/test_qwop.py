@@ -197,8 +197,8 @@ def test_training_records_001s_per_episode_columns(tmp_path):
     """A QWOP run's metrics.csv: actions executed (length), variability, the most common action, and the env's
     distance / fell / finished at each episode's end; variability is checked against the counts by hand."""
     from dqnlab.config import load_config
-    from dqnlab.train.log import read_csv
-    from dqnlab.train.loop import run
+    from dqnlab.training.log import read_csv
+    from dqnlab.training.loop import run
 
     cfg = load_config("cartpole", ["env.id=dqnlab/QWOP-v0", "env.num_envs=2", "train.total_steps=600",
                                    "train.eval_every=0", "train.stop_threshold=null", "train.stop_after_evals=null",
@@ -220,8 +220,8 @@ def test_seed1_preset_trains_from_cropped_pixels(tmp_path):
     """Study 001's preset end to end for a few hundred actions: crop pixels through the small CNN, a checkpoint
     every 10 episodes, the survive reward (the return is the number of actions survived)."""
     from dqnlab.config import load_config
-    from dqnlab.train.log import read_csv
-    from dqnlab.train.loop import run
+    from dqnlab.training.log import read_csv
+    from dqnlab.training.loop import run
 
     cfg = load_config("seed1-qwop", ["train.total_steps=400", "train.learning_starts=100"])
     assert (cfg.env.kwargs["pixel_view"], cfg.net.family, cfg.agent.gamma, cfg.explore.decay) == \
@@ -236,7 +236,7 @@ def test_evaluations_report_distance_race_time_fell_finished():
     """Greedy evaluations keep the env's end-of-episode info: distance, race time, fell, finished per episode,
     and their summary (what evals.csv records)."""
     from dqnlab.config import EnvConfig
-    from dqnlab.train.evaluate import EvalResult, Evaluator
+    from dqnlab.training.evaluate import EvalResult, Evaluator
 
     evaluator = Evaluator(EnvConfig(id=ENV_ID, kwargs={"time_limit": 30}), episodes=3)
     try:
@@ -263,8 +263,8 @@ def test_qwop_preset_trains_and_evaluates_distance(tmp_path):
     """The tuned preset end to end for a few hundred actions: state observations, the distance reward, Double
     DQN with a dueling head and n-step returns; its evaluation writes the greedy distance to evals.csv."""
     from dqnlab.config import load_config
-    from dqnlab.train.log import read_csv
-    from dqnlab.train.loop import run
+    from dqnlab.training.log import read_csv
+    from dqnlab.training.loop import run
 
     cfg = load_config("qwop", ["train.total_steps=400", "train.learning_starts=100", "train.eval_every=400",
                                "train.eval_episodes=1", "replay.capacity=2000", "env.kwargs.time_limit=50"])

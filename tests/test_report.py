@@ -18,7 +18,7 @@ from dqnlab.config import ConfigError, load_config
 from dqnlab.report import plots
 from dqnlab.report.html import write_report
 from dqnlab.report.stats import bootstrap_ci, iqm, summarize
-from dqnlab.train.loop import run
+from dqnlab.training.loop import run
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 TINY = ["train.total_steps=3000", "train.eval_every=1000", "train.record_values=true"]
@@ -325,7 +325,7 @@ def test_tensorboard_log_reads_back(tmp_path):
     pytest.importorskip("tensorboard")
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    from dqnlab.train.tensorboard import TensorBoardLog
+    from dqnlab.training.tensorboard import TensorBoardLog
 
     tb = TensorBoardLog(tmp_path)
     tb.episode({"episode": 1, "step": 10, "return": 10.0, "length": 10, "epsilon": 1.0, "loss": None})
@@ -353,7 +353,7 @@ def test_tensorboard_log_reads_back(tmp_path):
 
 
 def test_tensorboard_missing_is_a_config_error(tmp_path, monkeypatch):
-    from dqnlab.train.tensorboard import TensorBoardLog
+    from dqnlab.training.tensorboard import TensorBoardLog
 
     monkeypatch.setitem(sys.modules, "tensorboard", None)  # import tensorboard -> ImportError
     for name in [m for m in sys.modules if m.startswith("torch.utils.tensorboard")]:
@@ -367,7 +367,7 @@ def test_training_with_tensorboard_writes_every_episode(tmp_path):
     pytest.importorskip("tensorboard")
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    from dqnlab.train.log import read_csv
+    from dqnlab.training.log import read_csv
 
     out = tmp_path / "run"
     run(load_config("cartpole", ["train.total_steps=2000", "train.eval_every=1000", "train.tensorboard=true"]),

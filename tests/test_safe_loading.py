@@ -9,8 +9,8 @@ from typer.testing import CliRunner
 
 from dqnlab.cli import app
 from dqnlab.config import load_config
-from dqnlab.train import checkpoint as ckpt
-from dqnlab.train.loop import run
+from dqnlab.training import checkpoint as ckpt
+from dqnlab.training.loop import run
 
 runner = CliRunner()
 

@@ -5,7 +5,7 @@ Importing dqnlab registers its environments with Gymnasium (``dqnlab/QWOP-v0`` a
 their entry points as strings, so neither torch nor Box2D is imported until an environment is made or a run starts.
 
 Public API (imports stay light; torch loads on first use):
-    train(config, out_dir)  -> RunResult     run a config to its end (dqnlab.train.loop.run)
+    train(config, out_dir)  -> RunResult     run a config to its end (dqnlab.training.loop.run)
     evaluate(run_dir, ...)  -> EvalResult    greedy episodes of a trained run
     load(run_dir)           -> Policy        the trained policy, callable on observations
     load_config(preset_or_yaml, overrides)   a validated RunConfig
@@ -22,19 +22,19 @@ __all__ = ["__version__", "train", "evaluate", "load", "load_config", "make_env"
 
 
 def train(config: Any, out_dir: Any = None, **kwargs: Any) -> Any:
-    from dqnlab.train.loop import run
+    from dqnlab.training.loop import run
 
     return run(config, out_dir, **kwargs)
 
 
 def evaluate(run_dir: Any, **kwargs: Any) -> Any:
-    from dqnlab.train.evaluate import evaluate_run
+    from dqnlab.training.evaluate import evaluate_run
 
     return evaluate_run(run_dir, **kwargs)
 
 
 def load(run_dir: Any, **kwargs: Any) -> Any:
-    from dqnlab.train.evaluate import load_policy
+    from dqnlab.training.evaluate import load_policy
 
     return load_policy(run_dir, **kwargs)
 

@@ -37,7 +37,7 @@ def _fail(message: str, code: int = 2) -> None:
 
 def _user_errors():
     from dqnlab.errors import RunFolderError
-    from dqnlab.train.checkpoint import CheckpointError
+    from dqnlab.training.checkpoint import CheckpointError
 
     return (ConfigError, CheckpointError, RunFolderError)
 
@@ -67,7 +67,7 @@ def train(
 ) -> None:
     """Train an agent from a preset or a YAML config, into a run folder."""
     from dqnlab.config import load_config
-    from dqnlab.train.loop import run
+    from dqnlab.training.loop import run
 
     overrides = [*(set_ or []), *(["train.tensorboard=true"] if tensorboard else [])]
     result = _training(lambda: run(load_config(config, overrides, seed), out_dir, progress=not quiet,
@@ -81,7 +81,7 @@ def resume(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress line")] = False,
 ) -> None:
     """Continue an interrupted run from its newest checkpoint to its configured end."""
-    from dqnlab.train.loop import resume as _resume
+    from dqnlab.training.loop import resume as _resume
 
     result = _training(lambda: _resume(run_dir, progress=not quiet))
     if result.note:
@@ -101,7 +101,7 @@ def eval_(
     """Evaluate a trained run greedily: mean, std, min and max of the returns (and study 002's score, on
     MountainCar-v0; distance, the share finished and the fastest race time, on QWOP; on dqnlab/CrowdNav-v0
     success, collision and timeout rates, mean time to goal, path length and discomfort frequency)."""
-    from dqnlab.train.evaluate import evaluate_run
+    from dqnlab.training.evaluate import evaluate_run
 
     try:
         result = evaluate_run(run_dir, episodes=episodes, seed=seed, best=best)

@@ -51,7 +51,7 @@ def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int
     training's) into ``out`` (default ``run_dir/recording.gif``), and write ``<out>.json`` beside it. The policy
     acts as in its evaluations: greedy, or with ``explore.eval_epsilon`` (``epsilon`` overrides it)."""
     from dqnlab.envs import make_env
-    from dqnlab.train.evaluate import eval_seed, load_policy
+    from dqnlab.training.evaluate import eval_seed, load_policy
 
     # rgb_array needs no display; keeps SDL (pygame, which classic-control envs draw with) from looking for one
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")

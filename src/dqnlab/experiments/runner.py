@@ -57,7 +57,7 @@ class GridResult:
 
 
 def _stored_sha(run_dir: Path) -> str | None:
-    from dqnlab.train.evaluate import read_run_config
+    from dqnlab.training.evaluate import read_run_config
 
     if not (run_dir / "config.yaml").is_file():
         return None

@@ -15,8 +15,8 @@ from typing import Any
 
 from dqnlab.config import validate
 from dqnlab.io import atomic_write_json
-from dqnlab.train import checkpoint as ckpt
-from dqnlab.train.loop import resume, run
+from dqnlab.training import checkpoint as ckpt
+from dqnlab.training.loop import resume, run
 
 DONE = "done.json"
 FAILED = "failed.json"

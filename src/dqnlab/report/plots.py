@@ -34,7 +34,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from dqnlab.train.log import read_csv
+from dqnlab.training.log import read_csv
 
 FLAG_POSITION = 0.5  # MountainCar-v0's goal
 TIME_LIMIT = 200  # MountainCar-v0's episode limit

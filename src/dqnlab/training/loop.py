@@ -43,9 +43,9 @@ from dqnlab.io import atomic_write, atomic_write_json, atomic_write_text
 from dqnlab.nets import build_qnet
 from dqnlab.replay import PrioritizedReplay, UniformReplay
 from dqnlab.replay.nstep import NStepFolder, discounted_sums
-from dqnlab.train import checkpoint as ckpt
-from dqnlab.train.evaluate import Evaluator, eval_seed, read_run_config
-from dqnlab.train.log import EVALS_COLUMNS, METRICS_COLUMNS, VALUES_COLUMNS, CsvLog, Progress, truncate_csv
+from dqnlab.training import checkpoint as ckpt
+from dqnlab.training.evaluate import Evaluator, eval_seed, read_run_config
+from dqnlab.training.log import EVALS_COLUMNS, METRICS_COLUMNS, VALUES_COLUMNS, CsvLog, Progress, truncate_csv
 
 AUTO_REPLAY_LIMIT_BYTES = 1 << 30
 
@@ -443,7 +443,7 @@ class Trainer:
         self.metrics_log = CsvLog(self.run_dir / "metrics.csv", METRICS_COLUMNS)
         self.evals_log = CsvLog(self.run_dir / "evals.csv", EVALS_COLUMNS)
         if tc.tensorboard:
-            from dqnlab.train.tensorboard import TensorBoardLog
+            from dqnlab.training.tensorboard import TensorBoardLog
 
             self.tb = TensorBoardLog(self.run_dir)
         stats = self._stats
@@ -630,7 +630,7 @@ def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, pr
     if cfg.train.device == "cuda":
         resolve_device("cuda")
     if cfg.train.tensorboard:
-        from dqnlab.train.tensorboard import require_tensorboard
+        from dqnlab.training.tensorboard import require_tensorboard
 
         require_tensorboard()
     run_dir = Path(out_dir) if out_dir is not None else Path("runs") / cfg.name

@@ -16,7 +16,7 @@ import torch
 
 from dqnlab.config import EnvConfig, RunConfig, from_yaml_text
 from dqnlab.envs import EpisodeStats, make_vec_env, require_next_step_autoreset
-from dqnlab.train.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors
+from dqnlab.training.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors
 
 MAX_PARALLEL = 16  # copies stepped together while evaluating
 CROWD_FLAGS = ("success", "collision", "timeout")
