@@ -17,7 +17,7 @@ from pathlib import Path
 def run_dqnlab(preset: str, seed: int, overrides: list[str]) -> dict:
     from dqnlab.config import load_config
     from dqnlab.training.log import read_csv
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     cfg = load_config(preset, overrides, seed)
     with tempfile.TemporaryDirectory() as tmp:

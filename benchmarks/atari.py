@@ -184,7 +184,7 @@ def train(steps: int, device: str, out: Path) -> None:
     from dqnlab.config import load_config
     from dqnlab.report.html import write_report
     from dqnlab.training.log import read_csv
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     cfg = load_config("atari-pong", [f"train.total_steps={steps}", f"train.device={device}",
                                      f"train.eval_every={max(1, steps // 20)}"])

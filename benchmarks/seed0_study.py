@@ -22,7 +22,7 @@ from _results import publish  # noqa: E402
 
 from dqnlab.config import load_config  # noqa: E402
 from dqnlab.training.log import read_csv  # noqa: E402
-from dqnlab.training.loop import run  # noqa: E402
+from dqnlab.training.run import run  # noqa: E402
 
 SECTION = "## Study 000: actions in the input, in the output, or a head per action (CartPole-v1)"
 PRESETS = ["seed0-in-input", "seed0-in-output", "seed0-heads"]

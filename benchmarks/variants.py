@@ -24,7 +24,7 @@ from _results import publish  # noqa: E402
 from dqnlab.agent.dqn import DQNAgent  # noqa: E402
 from dqnlab.config import load_config  # noqa: E402
 from dqnlab.replay import UniformReplay  # noqa: E402
-from dqnlab.training.loop import run  # noqa: E402
+from dqnlab.training.run import run  # noqa: E402
 from test_learning import VARIANTS as LEARNING_VARIANTS  # noqa: E402
 
 SECTION = "## Variants: heads, targets and replay on CartPole-v1"

@@ -14,7 +14,8 @@ pytest.importorskip("cv2")
 from dqnlab.config import ConfigError, load_config  # noqa: E402
 from dqnlab.envs import make_env, make_vec_env  # noqa: E402
 from dqnlab.replay import UniformReplay  # noqa: E402
-from dqnlab.training.loop import Trainer, make_replay  # noqa: E402
+from dqnlab.training.parts import make_replay  # noqa: E402
+from dqnlab.training.rewards import make_transform  # noqa: E402
 
 SHORT = ["train.device=cpu", "replay.capacity=3000", "train.learning_starts=300", "train.eval_episodes=1",
          "train.checkpoint_every_episodes=0"]
@@ -72,15 +73,20 @@ def test_replay_rebuilds_real_pong_stacks_over_autoresets():
 def test_reward_clipping_and_the_life_loss_terminal_are_learned_only():
     cfg = load_config("atari-breakout")
     assert cfg.env.atari.terminal_on_life_loss
-    fake = SimpleNamespace(cfg=cfg, _lives=None)
+    learned = make_transform(cfg.env)
     term = np.zeros(2, dtype=bool)
     valid = np.ones(2, dtype=bool)
-    r, t = Trainer._atari_learning(fake, np.array([4.0, 0.0]), term, valid, {"lives": np.array([5, 5])})
+
+    def step(reward, lives, valid=valid):
+        return SimpleNamespace(reward=np.asarray(reward), terminated=term, valid=valid, infos={"lives": lives},
+                               next_obs=None)
+
+    r, t = learned(step([4.0, 0.0], np.array([5, 5])))
     assert r.tolist() == [1.0, 0.0] and not t.any()
-    r, t = Trainer._atari_learning(fake, np.array([-2.0, 7.0]), term, valid, {"lives": np.array([4, 5])})
+    r, t = learned(step([-2.0, 7.0], np.array([4, 5])))
     assert r.tolist() == [-1.0, 1.0] and t.tolist() == [True, False]
     # the step after a game over is a reset (not valid): lives jump back up, nothing is terminal
-    r, t = Trainer._atari_learning(fake, np.zeros(2), term, np.array([False, True]), {"lives": np.array([5, 5])})
+    r, t = learned(step(np.zeros(2), np.array([5, 5]), np.array([False, True])))
     assert not t.any()
 
 
@@ -95,7 +101,7 @@ def test_a_short_pong_run_trains_checkpoints_resumes_evaluates_and_records(tmp_p
 
     import dqnlab
     from dqnlab.record import record_run
-    from dqnlab.training.loop import resume, run
+    from dqnlab.training.run import resume, run
 
     cfg = load_config("atari-pong", [*SHORT, "train.total_steps=1200", "train.eval_every=1200"])
     paused = run(cfg, tmp_path / "pong", progress=False, pause_at=600)

@@ -308,7 +308,7 @@ def test_eval_reports_crowd_metrics(tmp_path):
     from dqnlab import evaluate
     from dqnlab.config import load_config
     from dqnlab.training.log import read_csv
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     cfg = load_config("cartpole", ["env.id=dqnlab/CrowdNav-v0", "env.num_envs=4", "train.total_steps=400",
                                    "train.eval_every=0", "train.stop_threshold=null", "train.stop_after_evals=null",

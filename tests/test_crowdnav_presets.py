@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from dqnlab.cli import app
 from dqnlab.config import load_config, preset_names
-from dqnlab.training.loop import run
+from dqnlab.training.run import run
 
 runner = CliRunner()
 TINY = ["train.total_steps=300", "train.learning_starts=100", "train.max_episodes=null", "train.eval_every=0",

@@ -4,7 +4,7 @@ import pytest
 
 from dqnlab.config import load_config
 from dqnlab.training.evaluate import evaluate_run
-from dqnlab.training.loop import run
+from dqnlab.training.run import run
 
 
 @pytest.mark.slow

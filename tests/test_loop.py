@@ -11,7 +11,9 @@ from dqnlab.cli import app
 from dqnlab.config import load_config
 from dqnlab.training.evaluate import load_policy
 from dqnlab.training.log import read_csv
-from dqnlab.training.loop import Trainer, resume, run
+from dqnlab.training.loop import loop
+from dqnlab.training.parts import assemble
+from dqnlab.training.run import resume, run
 
 runner = CliRunner()
 
@@ -23,8 +25,8 @@ def test_autoreset_transition_is_never_stored(tmp_path):
         "replay.capacity=500", "replay.batch_size=8",
     ])
     (tmp_path / "r").mkdir()
-    trainer = Trainer(cfg, tmp_path / "r", progress=False)
-    summary = trainer.loop()
+    trainer = assemble(cfg, tmp_path / "r", progress=False)
+    summary = loop(trainer)
     rb = trainer.replay
     n = len(rb)
     assert n == summary["env_steps"] >= 90
@@ -97,8 +99,8 @@ def test_same_seed_same_learning(tmp_path, tiny_overrides):
 def test_checkpoint_round_trip_gives_same_greedy_actions(tmp_path, tiny_overrides):
     cfg = load_config("cartpole", tiny_overrides)
     (tmp_path / "r").mkdir()
-    trainer = Trainer(cfg, tmp_path / "r", progress=False)
-    trainer.loop()
+    trainer = assemble(cfg, tmp_path / "r", progress=False)
+    loop(trainer)
     obs = np.random.default_rng(1).normal(scale=0.5, size=(256, 4)).astype(np.float32)
     policy = load_policy(tmp_path / "r")
     np.testing.assert_array_equal(policy(obs), trainer.agent.greedy(obs))

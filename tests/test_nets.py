@@ -104,7 +104,7 @@ def test_l2_weight_decay_reaches_the_optimizer():
 
 @pytest.mark.parametrize("name", ["seed0-heads", "seed0-in-input", "seed2-c", "mlp"])
 def test_every_network_trains_a_few_steps(name, tmp_path):
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     cfg = load_config("cartpole", [f"net.name={name}", "train.total_steps=1500", "train.learning_starts=200",
                                    "train.stop_threshold=null", "train.stop_after_evals=null"])
@@ -113,7 +113,7 @@ def test_every_network_trains_a_few_steps(name, tmp_path):
 
 
 def test_cnn_on_vector_observations_is_a_config_error(tmp_path):
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     with pytest.raises(ConfigError, match="image observations"):
         run(load_config("cartpole", ["net.name=nature-cnn"]), tmp_path / "r", progress=False)

@@ -61,7 +61,7 @@ def test_td_target_of_a_folded_batch_is_the_n_step_return():
 def test_folded_runs_train_and_resume_exactly(tmp_path, target):
     from safetensors.torch import load_file
 
-    from dqnlab.training.loop import resume, run
+    from dqnlab.training.run import resume, run
 
     cfg = load_config("cartpole", [*target, "train.total_steps=4000", "train.stop_threshold=null",
                                    "train.stop_after_evals=null"])
@@ -80,14 +80,15 @@ def test_folded_runs_train_and_resume_exactly(tmp_path, target):
 
 def test_n_step_folding_works_with_prioritized_replay(tmp_path):
     from dqnlab.replay import PrioritizedReplay
-    from dqnlab.training.loop import Trainer
+    from dqnlab.training.loop import loop
+    from dqnlab.training.parts import assemble
 
     cfg = load_config("cartpole", ["agent.target=nstep", "agent.n_step=3", "replay.kind=prioritized",
                                    "train.total_steps=2000", "train.stop_threshold=null",
                                    "train.stop_after_evals=null"])
     (tmp_path / "r").mkdir()
-    trainer = Trainer(cfg, tmp_path / "r", progress=False)
-    trainer.loop()
+    trainer = assemble(cfg, tmp_path / "r", progress=False)
+    loop(trainer)
     rb = trainer.replay
     assert isinstance(rb, PrioritizedReplay) and trainer.agent.updates > 0
     d = rb.discount[: len(rb)]

@@ -99,7 +99,7 @@ def test_a_prioritized_run_trains_and_resumes_exactly(tmp_path):
 
     from safetensors.torch import load_file
 
-    from dqnlab.training.loop import resume, run
+    from dqnlab.training.run import resume, run
 
     cfg = load_config("cartpole", ["replay.kind=prioritized", "train.total_steps=4000",
                                    "train.stop_threshold=null", "train.stop_after_evals=null"])

@@ -198,7 +198,7 @@ def test_training_records_001s_per_episode_columns(tmp_path):
     distance / fell / finished at each episode's end; variability is checked against the counts by hand."""
     from dqnlab.config import load_config
     from dqnlab.training.log import read_csv
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     cfg = load_config("cartpole", ["env.id=dqnlab/QWOP-v0", "env.num_envs=2", "train.total_steps=600",
                                    "train.eval_every=0", "train.stop_threshold=null", "train.stop_after_evals=null",
@@ -221,7 +221,7 @@ def test_seed1_preset_trains_from_cropped_pixels(tmp_path):
     every 10 episodes, the survive reward (the return is the number of actions survived)."""
     from dqnlab.config import load_config
     from dqnlab.training.log import read_csv
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     cfg = load_config("seed1-qwop", ["train.total_steps=400", "train.learning_starts=100"])
     assert (cfg.env.kwargs["pixel_view"], cfg.net.family, cfg.agent.gamma, cfg.explore.decay) == \
@@ -264,7 +264,7 @@ def test_qwop_preset_trains_and_evaluates_distance(tmp_path):
     DQN with a dueling head and n-step returns; its evaluation writes the greedy distance to evals.csv."""
     from dqnlab.config import load_config
     from dqnlab.training.log import read_csv
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     cfg = load_config("qwop", ["train.total_steps=400", "train.learning_starts=100", "train.eval_every=400",
                                "train.eval_episodes=1", "replay.capacity=2000", "env.kwargs.time_limit=50"])

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from dqnlab.cli import app
 from dqnlab.config import ConfigError, load_config
 from dqnlab.record import record_run
-from dqnlab.training.loop import run
+from dqnlab.training.run import run
 
 NO_STOP = ["train.eval_every=0", "train.stop_threshold=null", "train.stop_after_evals=null"]
 

@@ -18,7 +18,7 @@ from dqnlab.config import ConfigError, load_config
 from dqnlab.report import plots
 from dqnlab.report.html import write_report
 from dqnlab.report.stats import bootstrap_ci, iqm, summarize
-from dqnlab.training.loop import run
+from dqnlab.training.run import run
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 TINY = ["train.total_steps=3000", "train.eval_every=1000", "train.record_values=true"]

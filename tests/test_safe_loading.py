@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from dqnlab.cli import app
 from dqnlab.config import load_config
 from dqnlab.training import checkpoint as ckpt
-from dqnlab.training.loop import run
+from dqnlab.training.run import run
 
 runner = CliRunner()
 

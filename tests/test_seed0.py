@@ -6,7 +6,7 @@ import pytest
 from dqnlab.config import load_config
 from dqnlab.replay.nstep import discounted_sums
 from dqnlab.training.log import read_csv
-from dqnlab.training.loop import run
+from dqnlab.training.run import run
 
 
 @pytest.mark.parametrize("preset", ["seed0-heads", "seed0-in-input", "seed0-in-output"])

@@ -10,7 +10,7 @@ from dqnlab.config import ConfigError, EnvConfig, load_config
 from dqnlab.envs.stats import FLAG_BONUS, SPEED_SCALE, EpisodeStats, seed2_speed_reward
 from dqnlab.training.evaluate import Evaluator
 from dqnlab.training.log import read_csv
-from dqnlab.training.loop import run
+from dqnlab.training.run import run
 
 
 def pump(obs: np.ndarray) -> np.ndarray:

@@ -57,7 +57,7 @@ def test_continuous_env_without_discretize_says_how():
 
 def test_bipedal_preset_trains_end_to_end(tmp_path):
     pytest.importorskip("Box2D")
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     cfg = load_config("bipedal", ["train.total_steps=600", "train.learning_starts=200", "train.eval_every=0",
                                   "train.eval_episodes=1", "train.stop_threshold=null", "train.stop_after_evals=null",

@@ -5,7 +5,7 @@ Importing dqnlab registers its environments with Gymnasium (``dqnlab/QWOP-v0`` a
 their entry points as strings, so neither torch nor Box2D is imported until an environment is made or a run starts.
 
 Public API (imports stay light; torch loads on first use):
-    train(config, out_dir)  -> RunResult     run a config to its end (dqnlab.training.loop.run)
+    train(config, out_dir)  -> RunResult     run a config to its end (dqnlab.training.run.run)
     evaluate(run_dir, ...)  -> EvalResult    greedy episodes of a trained run
     load(run_dir)           -> Policy        the trained policy, callable on observations
     load_config(preset_or_yaml, overrides)   a validated RunConfig
@@ -22,7 +22,7 @@ __all__ = ["__version__", "train", "evaluate", "load", "load_config", "make_env"
 
 
 def train(config: Any, out_dir: Any = None, **kwargs: Any) -> Any:
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     return run(config, out_dir, **kwargs)
 

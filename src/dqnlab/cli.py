@@ -67,7 +67,7 @@ def train(
 ) -> None:
     """Train an agent from a preset or a YAML config, into a run folder."""
     from dqnlab.config import load_config
-    from dqnlab.training.loop import run
+    from dqnlab.training.run import run
 
     overrides = [*(set_ or []), *(["train.tensorboard=true"] if tensorboard else [])]
     result = _training(lambda: run(load_config(config, overrides, seed), out_dir, progress=not quiet,
@@ -81,7 +81,7 @@ def resume(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress line")] = False,
 ) -> None:
     """Continue an interrupted run from its newest checkpoint to its configured end."""
-    from dqnlab.training.loop import resume as _resume
+    from dqnlab.training.run import resume as _resume
 
     result = _training(lambda: _resume(run_dir, progress=not quiet))
     if result.note:

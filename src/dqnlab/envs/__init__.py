@@ -67,7 +67,7 @@ def _atari(cfg: EnvConfig, kwargs: dict[str, Any]) -> gym.Env:
     """``env.atari``: the emulator without its own frame skip, then Gymnasium's AtariPreprocessing (no-op starts,
     frame skip with the last two frames max-pooled, grey, resized) and FrameStackObservation (reset padding: the
     first frame repeated). Reward clipping and the life-loss terminal are the run loop's
-    (``Trainer._atari_learning``): what is learned changes, the episode and its logged return stay the game's."""
+    (``dqnlab.training.rewards``): what is learned changes, the episode and its logged return stay the game's."""
     a = cfg.atari
     kwargs = {"frameskip": 1, "repeat_action_probability": a.sticky_actions,
               "full_action_space": a.full_action_space, **kwargs}

@@ -16,7 +16,7 @@ from typing import Any
 from dqnlab.config import validate
 from dqnlab.io import atomic_write_json
 from dqnlab.training import checkpoint as ckpt
-from dqnlab.training.loop import resume, run
+from dqnlab.training.run import resume, run
 
 DONE = "done.json"
 FAILED = "failed.json"

@@ -1,0 +1,99 @@
+"""The entry points: ``run`` trains a config into a run folder, ``resume`` continues one from its checkpoint.
+
+``run(config, out_dir)`` is a plain top-level function: everything it does comes from the config, and
+everything it learns lands in the run folder:
+
+    config.yaml    the resolved config
+    metrics.csv    a row per training episode (columns: training/log.py METRICS_COLUMNS)
+    evals.csv      a row per evaluation (EVALS_COLUMNS)
+    values.csv     with train.record_values: study 000's predicted and actual returns (VALUES_COLUMNS)
+    summary.json   the run's outcome (see records.py)
+    checkpoints/   step_<N>/ (see checkpoint.py), latest.json, best.safetensors + best.json
+    tb/            with train.tensorboard: TensorBoard event files
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from dqnlab.agent.dqn import resolve_device
+from dqnlab.config import ConfigError, RunConfig, load_config
+from dqnlab.envs import check_env
+from dqnlab.errors import RunFolderError, RunStopped
+from dqnlab.nets import build_qnet
+from dqnlab.training import checkpoint as ckpt
+from dqnlab.training import state
+from dqnlab.training.evaluate import read_run_config
+from dqnlab.training.loop import loop
+from dqnlab.training.parts import assemble
+from dqnlab.training.records import truncate_to_checkpoint
+
+
+@dataclass
+class RunResult:
+    run_dir: Path
+    summary: dict[str, Any]
+    note: str | None = None  # e.g. why nothing was done
+
+
+def prepare_folder(run_dir: Path, overwrite: bool) -> None:
+    if run_dir.exists() and any(run_dir.iterdir()):
+        if not overwrite:
+            raise RunFolderError(
+                f"{run_dir} already holds files; pick another --out, continue it with "
+                f"`dqnlab resume {run_dir}`, or pass --overwrite to replace it"
+            )
+        if not (run_dir / "config.yaml").exists():
+            raise RunFolderError(f"{run_dir} is not a run folder (no config.yaml); refusing to delete it")
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+
+def check_config(cfg: RunConfig) -> None:
+    """The errors a config can only show against its environment and network, before any file is written."""
+    obs_space, n_actions = check_env(cfg.env)
+    try:
+        build_qnet(cfg.net, obs_space.shape, n_actions)
+    except ValueError as err:
+        raise ConfigError(f"net: {err}") from None
+    if cfg.train.device == "cuda":
+        resolve_device("cuda")
+    if cfg.train.tensorboard:
+        from dqnlab.training.tensorboard import require_tensorboard
+
+        require_tensorboard()
+
+
+def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, progress: bool = True,
+        overwrite: bool = False, pause_at: int | None = None) -> RunResult:
+    """Train a config (a RunConfig, preset name or YAML path) into ``out_dir`` (default ``runs/<name>``).
+    ``pause_at``: stop after that many env steps, checkpointed, for ``resume`` to continue (train in chunks)."""
+    cfg = config if isinstance(config, RunConfig) else load_config(config)
+    check_config(cfg)
+    run_dir = Path(out_dir) if out_dir is not None else Path("runs") / cfg.name
+    prepare_folder(run_dir, overwrite)
+    return RunResult(run_dir, loop(assemble(cfg, run_dir, progress=progress), pause_at))
+
+
+def resume(run_dir: str | Path, *, progress: bool = True, pause_at: int | None = None) -> RunResult:
+    """Continue an interrupted run from its newest readable checkpoint to its configured end."""
+    run_dir = Path(run_dir)
+    cfg = read_run_config(run_dir)
+    checkpoint = ckpt.load_latest(run_dir / "checkpoints")
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        summary = {}
+    if summary.get("status") == "finished" and summary.get("env_steps") == checkpoint.step:
+        return RunResult(run_dir, summary, note="the run has already finished; nothing to resume")
+    parts = assemble(cfg, run_dir, progress=progress)
+    parts.restored = state.restore(parts, checkpoint)
+    truncate_to_checkpoint(run_dir, parts.c.episodes, checkpoint.step)
+    return RunResult(run_dir, loop(parts, pause_at))
+
+
+__all__ = ["run", "resume", "RunResult", "RunFolderError", "RunStopped", "ConfigError"]
