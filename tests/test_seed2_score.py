@@ -100,6 +100,16 @@ def test_shaped_run_keeps_reward_and_score_apart(tmp_path):
     evals = read_csv(tmp_path / "run" / "evals.csv")
     assert float(evals[-1]["score_mean"]) == pytest.approx(s["final_eval_score"], rel=1e-5)
     assert float(evals[-1]["mean"]) == pytest.approx(s["final_eval_mean"]) and s["final_eval_mean"] < 0
+    # judged by score, the best evaluation still keeps its return and its score under their own names
+    cfg2 = load_config("cartpole", ["env.id=MountainCar-v0", "train.total_steps=600", "train.learning_starts=100",
+                                    "train.eval_every=200", "train.eval_episodes=2", "train.stop_metric=score",
+                                    "train.stop_threshold=null", "train.stop_after_evals=null"])
+    s2 = run(cfg2, tmp_path / "by-score", progress=False).summary
+    evals2 = read_csv(tmp_path / "by-score" / "evals.csv")
+    best = max(evals2, key=lambda r: float(r["score_mean"]))
+    assert s2["best_eval_step"] == int(best["step"]) and s2["stop_metric"] == "score"
+    assert s2["best_eval_score"] == pytest.approx(float(best["score_mean"]), rel=1e-5) and s2["best_eval_score"] > 0
+    assert s2["best_eval_mean"] == pytest.approx(float(best["mean"])) and s2["best_eval_mean"] < 0
 
 
 def test_seed2_speed_is_only_for_mountaincar():

@@ -78,12 +78,14 @@ def train(
 @app.command()
 def resume(
     run_dir: Annotated[Path, typer.Argument(help="a run folder with a checkpoint")],
+    set_: SetOpt = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress line")] = False,
 ) -> None:
-    """Continue an interrupted run from its newest checkpoint to its configured end."""
+    """Continue an interrupted run from its newest checkpoint to its configured end; --set changes its config
+    first (e.g. train.total_steps=200000 trains a finished run longer; env, net and the replay's shape stay)."""
     from dqnlab.training.run import resume as _resume
 
-    result = _training(lambda: _resume(run_dir, progress=not quiet))
+    result = _training(lambda: _resume(run_dir, overrides=set_, progress=not quiet))
     if result.note:
         out.print(f"{escape(str(run_dir))}: {result.note}", highlight=False)
     _print_summary(result.run_dir, result.summary)
@@ -325,15 +327,18 @@ def _print_summary(run_dir: Path, s: dict) -> None:
     def num(v, fmt=".1f"):
         return "-" if v is None else format(v, fmt)
 
+    def scored(which: str) -> str:
+        """The evaluation's score, where it is not its return (study 002's MountainCar score)."""
+        score = s.get(f"{which}_eval_score")
+        return "" if score in (None, s.get(f"{which}_eval_mean")) else f", score {num(score, '.2f')}"
+
     out.print(
         f"[bold]{s['status']}[/]: {escape(str(run_dir))}  ({escape(str(s['stop_reason']))})\n"
         f"  env steps {s['env_steps']}  episodes {s['episodes']}  wall {num(s['wall_s'])} s  "
         f"({num(s['steps_per_s'], '.0f')} steps/s)\n"
-        f"  final eval {num(s['final_eval_mean'])}"
-        + (f" (score {num(s['final_eval_score'], '.2f')})"
-           if s.get("final_eval_score") not in (None, s["final_eval_mean"]) else "")
-        + f"  best eval {num(s['best_eval_mean'])}  "
-        f"solved at step {s['solved_at_step'] if s['solved_at_step'] is not None else '-'}",
+        f"  final eval: return {num(s['final_eval_mean'])}{scored('final')}"
+        f"  best eval (by {s.get('stop_metric') or 'return'}): return {num(s['best_eval_mean'])}{scored('best')}"
+        f"  solved at step {s['solved_at_step'] if s['solved_at_step'] is not None else '-'}",
         highlight=False,
     )
     if s["status"] == "interrupted":

@@ -186,20 +186,31 @@ class Evaluator:
 
 
 class Policy:
-    """A trained Q-network, ready to act: ``policy(obs[B, ...]) -> actions[B]``; ``q_values`` gives Q(s, .)."""
+    """A trained Q-network, ready to act: ``policy(obs)`` -> the greedy action(s); ``q_values`` gives Q(s, .).
+    ``obs`` is one observation (of the env's observation shape: an int action, (A,) Q-values) or a batch
+    obs[B, ...] (actions[B], Q[B, A])."""
 
-    def __init__(self, config: RunConfig, qnet: torch.nn.Module, n_actions: int, source: str):
+    def __init__(self, config: RunConfig, qnet: torch.nn.Module, n_actions: int, source: str,
+                 obs_shape: tuple[int, ...] | None = None):
         self.config = config
         self.qnet = qnet.eval()
         self.n_actions = n_actions
         self.source = source
+        self.obs_shape = None if obs_shape is None else tuple(obs_shape)
+
+    def _single(self, obs: np.ndarray) -> bool:
+        return self.obs_shape is not None and obs.shape == self.obs_shape
 
     @torch.inference_mode()
     def q_values(self, obs: np.ndarray) -> np.ndarray:
-        return self.qnet(torch.as_tensor(np.asarray(obs))).numpy()
+        obs = np.asarray(obs)
+        if self._single(obs):
+            return self.qnet(torch.as_tensor(obs[None])).numpy()[0]
+        return self.qnet(torch.as_tensor(obs)).numpy()
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return self.q_values(obs).argmax(axis=1)
+    def __call__(self, obs: np.ndarray) -> np.ndarray | int:
+        q = self.q_values(obs)
+        return int(q.argmax()) if q.ndim == 1 else q.argmax(axis=1)
 
 
 def read_run_config(run_dir: Path) -> RunConfig:
@@ -227,7 +238,7 @@ def load_policy(run_dir: str | Path, best: bool = False) -> Policy:
         ckpt = load_latest(run_dir / "checkpoints")
         tensors, source = ckpt.weights, str(ckpt.path / "weights.safetensors")
     load_module_tensors(qnet, tensors, "online", source)
-    return Policy(cfg, qnet, n_actions, source)
+    return Policy(cfg, qnet, n_actions, source, obs_space.shape)
 
 
 def evaluate_run(

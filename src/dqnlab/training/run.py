@@ -21,8 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from dqnlab.agent.dqn import resolve_device
-from dqnlab.config import ConfigError, RunConfig, load_config
+from dqnlab.config import ConfigError, RunConfig, apply_overrides, dump_yaml, load_config, validate
 from dqnlab.envs import check_env
+from dqnlab.io import atomic_write_text
 from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.nets import build_qnet
 from dqnlab.training import checkpoint as ckpt
@@ -79,17 +80,55 @@ def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, pr
     return RunResult(run_dir, loop(assemble(cfg, run_dir, progress=progress), pause_at))
 
 
-def resume(run_dir: str | Path, *, progress: bool = True, pause_at: int | None = None) -> RunResult:
-    """Continue an interrupted run from its newest readable checkpoint to its configured end."""
+# What a checkpoint's arrays are shaped by: a resume may not change them (the weights, the optimizer's state, the
+# replay and the loop's saved observations would no longer fit).
+FROZEN_ON_RESUME = ("seed", "env", "net", "replay.kind", "replay.capacity", "replay.frames", "agent.target",
+                    "agent.n_step", "agent.optimizer")
+
+
+def _at(data: dict[str, Any], dotted: str) -> Any:
+    for key in dotted.split("."):
+        data = data.get(key) if isinstance(data, dict) else None
+    return data
+
+
+def resume_config(cfg: RunConfig, overrides: list[str]) -> RunConfig:
+    """The run's config with ``--set`` overrides, validated as train's are; a change to a field the checkpoint
+    is shaped by (FROZEN_ON_RESUME) is a ConfigError naming it."""
+    old = cfg.model_dump(mode="json")
+    new_cfg = validate(apply_overrides(cfg.model_dump(mode="json"), overrides))
+    new = new_cfg.model_dump(mode="json")
+    for field in FROZEN_ON_RESUME:
+        if _at(old, field) != _at(new, field):
+            raise ConfigError(
+                f"resume --set: {field} cannot change on resume (the checkpoint was made with {field} = "
+                f"{_at(old, field)!r}, the override asks for {_at(new, field)!r}); fields that may change: "
+                "train.*, explore.*, agent fields other than target, n_step and optimizer, replay fields other "
+                "than kind, capacity and frames. Train a new run for the rest.")
+    check_config(new_cfg)
+    return new_cfg
+
+
+def resume(run_dir: str | Path, *, overrides: list[str] | None = None, progress: bool = True,
+           pause_at: int | None = None) -> RunResult:
+    """Continue a run from its newest readable checkpoint to its configured end. ``overrides``: ``--set``
+    changes to its config (e.g. ``train.total_steps=200000`` trains a finished run longer), written to the run
+    folder's config.yaml before it goes on."""
     run_dir = Path(run_dir)
     cfg = read_run_config(run_dir)
+    if overrides:
+        cfg = resume_config(cfg, overrides)
     checkpoint = ckpt.load_latest(run_dir / "checkpoints")
     try:
         summary = json.loads((run_dir / "summary.json").read_text())
     except (OSError, ValueError):
         summary = {}
-    if summary.get("status") == "finished" and summary.get("env_steps") == checkpoint.step:
-        return RunResult(run_dir, summary, note="the run has already finished; nothing to resume")
+    finished = summary.get("status") == "finished" and summary.get("env_steps") == checkpoint.step
+    if finished and not overrides:
+        return RunResult(run_dir, summary, note="the run has already finished; nothing to resume (--set "
+                                                "train.total_steps=N trains it longer)")
+    if overrides:
+        atomic_write_text(run_dir / "config.yaml", dump_yaml(cfg))
     parts = assemble(cfg, run_dir, progress=progress)
     parts.restored = state.restore(parts, checkpoint)
     truncate_to_checkpoint(run_dir, parts.c.episodes, checkpoint.step)
