@@ -59,13 +59,14 @@ def test_new_transitions_enter_at_the_largest_priority():
 def test_importance_weights_and_beta_annealing():
     rb = _filled(4, alpha=1.0, beta=0.5, eps=1e-9, beta_steps=10)
     rb.update_priorities(np.arange(4), np.array([1.0, 2.0, 3.0, 4.0]))
-    b = rb.sample(8, np.random.default_rng(2))
-    p = np.array([0.1, 0.2, 0.3, 0.4])[b.indices]
-    expected = (4 * p) ** -0.5
-    np.testing.assert_allclose(b.weights, expected / expected.max(), rtol=1e-6)
-    for _ in range(20):
-        rb.sample(8, np.random.default_rng(3))
-    assert rb.beta == 1.0
+    p_all = np.array([0.1, 0.2, 0.3, 0.4])
+    for updates, beta in ((0, 0.5), (4, 0.7), (10, 1.0), (25, 1.0)):
+        assert rb.beta(updates) == pytest.approx(beta)
+        b = rb.sample(8, np.random.default_rng(2), updates)
+        expected = (4 * p_all[b.indices]) ** -beta
+        np.testing.assert_allclose(b.weights, expected / expected.max(), rtol=1e-6)
+    # drawing batches moves nothing: beta is the update counter's, not the buffer's
+    assert rb.beta(4) == pytest.approx(0.7)
 
 
 def test_the_loss_uses_the_weights():
@@ -88,8 +89,8 @@ def test_state_round_trip():
     other = PrioritizedReplay(16, (2,), np.float32, gamma=0.9, alpha=1.0)
     other.load_state_arrays(rb.state_arrays())
     np.testing.assert_allclose(other.tree.priorities(np.arange(4)), rb.tree.priorities(np.arange(4)))
-    assert other.max_priority == rb.max_priority and other.samples == rb.samples
-    a, b = rb.sample(8, np.random.default_rng(5)), other.sample(8, np.random.default_rng(5))
+    assert other.max_priority == rb.max_priority
+    a, b = rb.sample(8, np.random.default_rng(5), 3), other.sample(8, np.random.default_rng(5), 3)
     np.testing.assert_array_equal(a.indices, b.indices)
     np.testing.assert_array_equal(a.weights, b.weights)
 
@@ -113,3 +114,33 @@ def test_a_prioritized_run_trains_and_resumes_exactly(tmp_path):
 
     wa, wb = weights(whole), weights(parts)
     assert all(torch.equal(wa[k], wb[k]) for k in wa)
+
+
+def test_a_resume_without_the_stored_replay_goes_on_at_the_beta_of_its_update_count(tmp_path, monkeypatch):
+    import json
+
+    from dqnlab.replay.prioritized import beta_at
+    from dqnlab.training.run import resume, run
+
+    cfg = load_config("cartpole", ["replay.kind=prioritized", "train.save_replay=false", "train.total_steps=3000",
+                                   "train.learning_starts=200", "train.stop_threshold=null",
+                                   "train.stop_after_evals=null", "train.eval_every=0"])
+    first = run(cfg, tmp_path / "r", progress=False, pause_at=1500).summary
+    assert first["gradient_steps"] > 0
+    name = json.loads((tmp_path / "r" / "checkpoints" / "latest.json").read_text())["checkpoint"]
+    meta = json.loads((tmp_path / "r" / "checkpoints" / name / "state.json").read_text())
+    assert "replay" not in meta["npz"]
+    seen = []
+    real = PrioritizedReplay.sample
+
+    def spy(self, batch_size, rng, updates=0):
+        seen.append((updates, self.beta(updates)))
+        return real(self, batch_size, rng, updates)
+
+    monkeypatch.setattr(PrioritizedReplay, "sample", spy)
+    resume(tmp_path / "r", progress=False)
+    u, beta = seen[0]
+    assert u == meta["updates"] > 0  # the refilled buffer's first batch: the counter goes on where it was
+    assert beta == pytest.approx(beta_at(cfg.replay.beta, meta["updates"], (3000 - 200) // cfg.train.train_freq
+                                         * cfg.train.gradient_steps)) and beta > cfg.replay.beta
+    assert [s[0] for s in seen] == list(range(u, u + len(seen)))

@@ -3,7 +3,8 @@
 A transition i is drawn with probability p_i^alpha / sum_k p_k^alpha, where p_i is its last absolute TD error
 (plus a small epsilon); new transitions enter at the largest priority seen, so each is replayed at least once
 soon. The bias this brings is corrected by importance weights (N * P(i))^-beta, normalised by the batch's
-largest, with beta annealed from ``beta`` to 1 over the run's gradient steps. Updates and sampling walk the
+largest, with beta annealed from ``beta`` to 1 over the run's gradient steps: ``beta_at`` of the learner's update
+counter, which the caller passes to ``sample`` (so a resume without the stored buffer goes on at the right beta). Updates and sampling walk the
 tree level by level for the whole batch at once: no per-sample Python loop.
 """
 
@@ -52,6 +53,12 @@ class SumTree:
         return self.tree[np.asarray(indices, dtype=np.int64) + self.leaves]
 
 
+def beta_at(beta0: float, updates: int, beta_steps: int) -> float:
+    """The importance-weight exponent after ``updates`` gradient steps: linear from ``beta0`` to 1 over
+    ``beta_steps``, then 1."""
+    return min(1.0, beta0 + (1.0 - beta0) * updates / max(1, beta_steps))
+
+
 class PrioritizedReplay(UniformReplay):
     """UniformReplay's storage with proportional sampling; ``update_priorities`` takes the learner's |TD|."""
 
@@ -63,11 +70,9 @@ class PrioritizedReplay(UniformReplay):
         self.beta_steps = max(1, int(beta_steps))
         self.tree = SumTree(self.capacity)
         self.max_priority = 1.0  # of |TD| + eps, before the alpha power
-        self.samples = 0  # batches drawn, for the beta schedule
 
-    @property
-    def beta(self) -> float:
-        return min(1.0, self.beta0 + (1.0 - self.beta0) * self.samples / self.beta_steps)
+    def beta(self, updates: int) -> float:
+        return beta_at(self.beta0, updates, self.beta_steps)
 
     def add(self, obs, action, reward, next_obs, terminated, truncated, discount=None) -> None:
         kept = min(len(action), self.capacity)  # the slots UniformReplay.add writes, from the current position
@@ -76,7 +81,8 @@ class PrioritizedReplay(UniformReplay):
         if kept:
             self.tree.update(slots, np.full(kept, self.max_priority**self.alpha))
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
+    def sample(self, batch_size: int, rng: np.random.Generator, updates: int = 0) -> Batch:
+        """A stratified batch, weighted with beta after ``updates`` gradient steps (the learner's counter)."""
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         total = self.tree.total
@@ -87,11 +93,10 @@ class PrioritizedReplay(UniformReplay):
             stale = idx[~self.frames.valid(idx)]
             if len(stale):  # their frames were overwritten: never drawn again (until their slot is rewritten)
                 self.tree.update(stale, np.zeros(len(stale)))
-                return self.sample(batch_size, rng)
+                return self.sample(batch_size, rng, updates)
         probs = self.tree.priorities(idx) / total
-        weights = (self.size * probs) ** (-self.beta)
+        weights = (self.size * probs) ** (-self.beta(updates))
         weights = (weights / weights.max()).astype(np.float32)
-        self.samples += 1
         obs, next_obs = self._obs_at(idx)
         return Batch(obs=obs, action=self.action[idx], reward=self.reward[idx],
                      discount=self._discount_at(idx), terminated=self.terminated[idx],
@@ -105,7 +110,7 @@ class PrioritizedReplay(UniformReplay):
     def state_arrays(self) -> dict[str, np.ndarray]:
         arrays = super().state_arrays()
         arrays["priorities"] = self.tree.priorities(np.arange(self.size))
-        arrays["per_state"] = np.array([self.max_priority, self.samples], dtype=np.float64)
+        arrays["per_state"] = np.array([self.max_priority], dtype=np.float64)
         return arrays
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -113,5 +118,4 @@ class PrioritizedReplay(UniformReplay):
         self.tree = SumTree(self.capacity)
         if self.size:
             self.tree.update(np.arange(self.size), arrays["priorities"])
-        self.max_priority, samples = (float(v) for v in arrays["per_state"])
-        self.samples = int(samples)
+        self.max_priority = float(arrays["per_state"][0])

@@ -56,7 +56,10 @@ class Learner:
             return None
         info = None
         while self.agent.updates < due:
-            batch = self.replay.sample(self.batch_size, self.rng)
+            if self.prioritized:  # beta follows the update counter, not a count kept in the buffer
+                batch = self.replay.sample(self.batch_size, self.rng, self.agent.updates)
+            else:
+                batch = self.replay.sample(self.batch_size, self.rng)
             info = self.agent.learn(batch)
             if self.prioritized:
                 self.replay.update_priorities(batch.indices, info.td_abs)
