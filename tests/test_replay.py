@@ -58,3 +58,20 @@ def test_state_round_trip():
 def test_empty_buffer_refuses_to_sample():
     with pytest.raises(ValueError, match="empty"):
         UniformReplay(4, (3,), np.float32, 0.9).sample(2, np.random.default_rng(0))
+
+
+def test_shared_uniform_columns_are_read_only():
+    """A uniform batch's discount and weights are one cached array per batch size: a write must raise, not
+    change every later batch."""
+    buf = UniformReplay(8, (3,), np.float32, 0.9)
+    for _ in range(4):
+        buf.add(np.zeros((1, 3), np.float32), np.zeros(1, np.int64), np.ones(1, np.float32),
+                np.zeros((1, 3), np.float32), np.zeros(1, bool), np.zeros(1, bool))
+    a = buf.sample(4, np.random.default_rng(0))
+    for column in (a.discount, a.weights):
+        with pytest.raises(ValueError, match="read-only"):
+            column[0] = 0.0
+        with pytest.raises(ValueError, match="read-only"):
+            column *= 2
+    b = buf.sample(4, np.random.default_rng(1))
+    assert b.weights.tolist() == [1.0] * 4 and np.allclose(b.discount, 0.9)

@@ -6,6 +6,7 @@ the ``DQNAgent`` class only holds the networks and the optimizer and wires the f
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,11 +119,28 @@ class DQNAgent:
         self._closed_form = mlp_grad.supports(self.online) and not self._has_modes
         self._adam_fast: tuple | None = None
         self.updates = 0  # gradient steps taken
+        self._readonly: dict[int, tuple[np.ndarray, torch.Tensor]] = {}
 
     # ------------------------------------------------------------------ acting
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
+        if not array.flags.writeable:
+            return self._readonly_tensor(array)
         return torch.as_tensor(array, device=self.device)
+
+    def _readonly_tensor(self, array: np.ndarray) -> torch.Tensor:
+        """A read-only array (uniform replay's shared discount and weight columns) as a tensor, converted once
+        and kept while the same array comes back (a few at most); the learner only reads it."""
+        hit = self._readonly.get(id(array))
+        if hit is not None and hit[0] is array:
+            return hit[1]
+        with warnings.catch_warnings():  # torch warns that it cannot mark the tensor read-only
+            warnings.simplefilter("ignore", UserWarning)
+            tensor = torch.as_tensor(array, device=self.device)
+        if len(self._readonly) >= 8:
+            self._readonly.clear()
+        self._readonly[id(array)] = (array, tensor)
+        return tensor
 
     @torch.inference_mode()
     def q_values(self, obs: np.ndarray) -> np.ndarray:

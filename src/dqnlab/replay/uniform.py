@@ -147,11 +147,12 @@ class UniformReplay:
 
     def _constants(self, batch_size: int) -> tuple[np.ndarray, np.ndarray]:
         """The discount (gamma) and weight (1) columns, the same for every uniform batch: made once and shared,
-        so a consumer must not write into them (the learner only reads)."""
+        and read-only, so that a write into one batch's column raises instead of changing every later batch."""
         cached = self._const.get(batch_size)
         if cached is None:
             discount = np.full(batch_size, self.gamma, dtype=np.float32)
             weights = np.ones(batch_size, dtype=np.float32)
+            discount.flags.writeable = weights.flags.writeable = False
             cached = self._const[batch_size] = (discount, weights)
         return cached
 
