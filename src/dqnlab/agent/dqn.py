@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from dqnlab.agent import mlp_grad
+from dqnlab.agent import mlp_grad, ops
 from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
@@ -22,7 +22,7 @@ from dqnlab.replay import Batch
 
 def clip_divisor(grads: list[torch.Tensor], max_norm: float) -> torch.Tensor:
     """max(1, (global L2 norm + 1e-6) / max_norm): dividing the gradients by it clips their norm to max_norm."""
-    total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+    total = torch.linalg.vector_norm(torch.stack(ops.norms(grads)))
     return total.add_(1e-6).div_(max_norm).clamp_min_(1.0)
 
 
@@ -32,7 +32,7 @@ def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> None:
     per-call bookkeeping, which costs more than the maths for small networks)."""
     grads = [p.grad for p in params if p.grad is not None]
     if grads:
-        torch._foreach_div_(grads, clip_divisor(grads, max_norm))
+        ops.div_(grads, clip_divisor(grads, max_norm))
 
 
 def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: float = 0.0) -> torch.optim.Optimizer:
@@ -40,6 +40,8 @@ def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: f
     it for the parameters' device."""
     if cfg.optimizer == "rmsprop":
         return torch.optim.RMSprop(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
+    if not ops.has_fused_adam():
+        return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
     try:
         return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay, fused=True)
     except (RuntimeError, TypeError):
@@ -49,7 +51,7 @@ def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: f
 def _fused_adam_lists(opt: torch.optim.Optimizer) -> tuple | None:
     """(state, params, exp_avgs, exp_avg_sqs, steps, group) of a single-group fused Adam, or None where the plain
     ``step()`` must run (another optimizer, amsgrad, several groups, no torch._fused_adam_)."""
-    if not isinstance(opt, torch.optim.Adam) or len(opt.param_groups) != 1 or not hasattr(torch, "_fused_adam_"):
+    if not isinstance(opt, torch.optim.Adam) or len(opt.param_groups) != 1 or not ops.has_fused_adam():
         return None
     group = opt.param_groups[0]
     if not group.get("fused") or group.get("amsgrad") or group.get("maximize") or group.get("capturable"):
@@ -107,14 +109,12 @@ class DQNAgent:
         self.target.requires_grad_(False)
         self.target.eval()
         self._params = list(self.online.parameters())
-        # parameters and float buffers (batch-norm statistics), in matching order, for the target updates
-        self._online_tensors = [*self._params, *(b for b in self.online.buffers() if b.is_floating_point())]
-        self._target_tensors = [*self.target.parameters(),
-                                *(b for b in self.target.buffers() if b.is_floating_point())]
+        # the parameters in matching order, for the target updates (no network holds learned buffers)
+        self._online_tensors = self._params
+        self._target_tensors = list(self.target.parameters())
         self.optimizer = make_optimizer(agent_cfg, self._params, net_cfg.weight_decay)
-        # Dropout and batch norm must be off while acting and computing targets; plain MLPs skip the switching.
-        self._has_modes = any(isinstance(m, (nn.Dropout, nn.modules.batchnorm._BatchNorm))
-                              for m in self.online.modules())
+        # Dropout must be off while acting and computing targets; networks without it skip the switching.
+        self._has_modes = any(isinstance(m, nn.Dropout) for m in self.online.modules())
         # Plain MLPs get their gradients in closed form (agent/mlp_grad.py): the same numbers, a third of the time.
         self._closed_form = mlp_grad.supports(self.online) and not self._has_modes
         self._adam_fast: tuple | None = None
@@ -210,7 +210,7 @@ class DQNAgent:
             q_obs, next_q_online = q_all[: len(obs)], q_all[len(obs):].detach()
         else:
             q_obs, next_q_online = self.online(obs), None
-            if self.cfg.double:  # dropout / batch norm: targets come from the network in eval mode
+            if self.cfg.double:  # dropout: targets come from the network in eval mode
                 with torch.no_grad():
                     self.online.eval()
                     next_q_online = self.online(next_obs)
@@ -241,15 +241,11 @@ class DQNAgent:
         _, params, exp_avgs, exp_avg_sqs, steps, group = fast
         grads = [p.grad for p in params]
         scale = None if max_norm is None else clip_divisor(grads, max_norm)
-        torch._foreach_add_(steps, 1)
-        torch._fused_adam_(
-            params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
-            lr=group["lr"], beta1=group["betas"][0], beta2=group["betas"][1], weight_decay=group["weight_decay"],
-            eps=group["eps"], maximize=False, grad_scale=scale, found_inf=None)
+        ops.fused_adam_(params, grads, exp_avgs, exp_avg_sqs, steps, group, scale)
 
     def _update_target(self) -> None:
         """(Under no_grad.) Hard copy when due, or a Polyak step."""
         if self.cfg.target_update == "polyak":
-            torch._foreach_lerp_(self._target_tensors, self._online_tensors, self.cfg.tau)
+            ops.lerp_(self._target_tensors, self._online_tensors, self.cfg.tau)
         elif self.updates % self.cfg.target_update_interval == 0:
-            torch._foreach_copy_(self._target_tensors, self._online_tensors)
+            ops.copy_(self._target_tensors, self._online_tensors)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from dqnlab.agent import ops
 from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighted_loss
 from dqnlab.nets.mlp import MLPQNet
 
@@ -52,7 +53,7 @@ def set_mlp_grads(
             break
         g = g.mm(layer.weight)
         # the derivative of the activation, from its output (relu: pass where the output is > 0, in one op)
-        g = torch.ops.aten.threshold_backward(g, a, 0) if relu else g * (1 - a * a)
+        g = ops.relu_backward(g, a) if relu else g * (1 - a * a)
 
 
 @torch.no_grad()

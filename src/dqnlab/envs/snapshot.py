@@ -4,7 +4,9 @@ Nothing here pickles: a snapshot is NumPy arrays (saved in npz without pickle) p
 the environments whose whole state is known: CartPole's NumPy vector env, and synchronous vector envs of
 Gymnasium's classic-control environments (CartPole, Acrobot, MountainCar, Pendulum: a ``state`` array and an RNG,
 behind the TimeLimit / OrderEnforcing / PassiveEnvChecker wrappers). For any other environment ``capture``
-returns None, and a resumed run starts fresh episodes instead.
+returns None, and a resumed run starts fresh episodes instead. Gymnasium keeps part of that state in private
+attributes (``_autoreset_envs``, ``_elapsed_steps``, ``_has_reset``; pyproject.toml pins the tested range): where a
+Gymnasium release lacks one, ``capture`` returns None too, the same fallback.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ def capture(envs: gym.vector.VectorEnv) -> Snapshot | None:
                   "prev_done": base.prev_done.copy()}
         return arrays, {"kind": "cartpole_vector", "rng": base.np_random.bit_generator.state,
                         "low": float(base.low), "high": float(base.high)}
-    if isinstance(base, gym.vector.SyncVectorEnv):
+    if isinstance(base, gym.vector.SyncVectorEnv) and hasattr(base, "_autoreset_envs"):
         subs = [_capture_single(env) for env in base.envs]
         if any(s is None for s in subs):
             return None
@@ -70,9 +72,9 @@ def _capture_single(env: gym.Env) -> Snapshot | None:
         return None
     meta: dict[str, Any] = {"rng": inner.np_random.bit_generator.state, "wrappers": []}
     for w in _wrappers(env)[:-1]:
-        if isinstance(w, gym.wrappers.TimeLimit):
+        if isinstance(w, gym.wrappers.TimeLimit) and hasattr(w, "_elapsed_steps"):
             meta["wrappers"].append({"elapsed_steps": w._elapsed_steps})
-        elif isinstance(w, gym.wrappers.OrderEnforcing):
+        elif isinstance(w, gym.wrappers.OrderEnforcing) and hasattr(w, "_has_reset"):
             meta["wrappers"].append({"has_reset": w._has_reset})
         elif isinstance(w, gym.wrappers.PassiveEnvChecker):
             meta["wrappers"].append({})

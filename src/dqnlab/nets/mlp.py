@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import torch
 import torch.nn.functional as F
 from torch import nn
-
-from dqnlab.config import NetConfig
 
 ACTIVATIONS: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {
     "relu": torch.relu,
@@ -42,6 +39,3 @@ class MLPQNet(nn.Module):
             x = act(F.linear(x, layer.weight, layer.bias))
         return F.linear(x, self.out.weight, self.out.bias)
 
-
-def build_mlp(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn.Module:
-    return MLPQNet(math.prod(obs_shape), list(cfg.hidden), n_actions, cfg.activation)
