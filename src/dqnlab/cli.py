@@ -4,6 +4,8 @@ clear messages and exit codes (2: a config, folder or checkpoint the command can
 from __future__ import annotations
 
 import json
+import os
+import signal
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -346,8 +348,23 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         raise typer.Exit(130)
 
 
+def _exit_at_once(signum, frame) -> None:  # noqa: ARG001
+    """A Ctrl-C while the process shuts down: leave now, with the interrupted exit code. Python's own handler
+    would raise KeyboardInterrupt inside the interpreter's shutdown ('Exception ignored in: <module
+    'threading'>') or die of the signal; the run's files are all written by then."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(128 + signum)
+
+
 def main() -> None:
-    app()
+    try:
+        app()
+    finally:
+        signal.signal(signal.SIGINT, _exit_at_once)
 
 
 if __name__ == "__main__":
