@@ -1,4 +1,4 @@
-"""Atari numbers (issue 8): the replay's bytes per stored transition and the resident memory of a full
+"""Atari numbers: the replay's bytes per stored transition and the resident memory of a full
 1,000,000-transition buffer; learner updates per second of the Nature CNN at batch 32; env steps per second through
 the preprocessing. Prints a table and writes it to benchmarks/RESULTS.md.
 

@@ -1,4 +1,4 @@
-"""dqnlab/CrowdNav-v0 (SPEC section 4): the LIDAR against analytic distances, the social force's walkers, the
+"""dqnlab/CrowdNav-v0: the LIDAR against analytic distances, the social force's walkers, the
 continuous collision check, the three episode ends, Gymnasium's checker, seeding, the vector env against single
 envs, the render, and the evaluation's crowd-navigation metrics on a tiny run."""
 

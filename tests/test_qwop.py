@@ -1,4 +1,4 @@
-"""dqnlab/QWOP-v0 (SPEC section 3): spaces, Gymnasium's checker per observation mode, determinism, the feel
+"""dqnlab/QWOP-v0: spaces, Gymnasium's checker per observation mode, determinism, the feel
 (random keys fall within a few seconds; holding Q+P lands 001's lunge and stays up), options, info."""
 
 from __future__ import annotations

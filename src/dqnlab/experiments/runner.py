@@ -10,7 +10,7 @@ The grid folder::
     table.md       the results laid out as the grid's table (002's Table 1), with published numbers beside
     table.csv      the same numbers, one row per table row
 
-Reports read these files (DESIGN convention 11): ``dqnlab report DIR`` works on a grid folder at any time.
+Reports read these files, never live objects: ``dqnlab report DIR`` works on a grid folder at any time.
 """
 
 from __future__ import annotations

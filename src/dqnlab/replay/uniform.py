@@ -2,7 +2,7 @@
 
 ``terminated`` and ``truncated`` are stored apart: only termination stops bootstrapping, so an episode cut by a
 time limit still learns from the value of where it stopped. The run loop never hands this buffer the transition
-across a vector environment's autoreset (DESIGN convention 10).
+across a vector environment's autoreset (the NEXT_STEP autoreset step is never stored).
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ from dqnlab.replay.frames import FrameStore
 
 @dataclass
 class Batch:
-    """What every replay returns (DESIGN convention 9). ``discount`` is gamma^k for a k-step transition;
-    ``weights`` are importance weights (1 for uniform replay); ``indices`` are the slots sampled."""
+    """What every replay returns, whatever its kind: the learner's one contract with replay. ``discount`` is
+    gamma^k for a k-step transition; ``weights`` are importance weights (1 for uniform replay); ``indices`` are
+    the slots sampled."""
 
     obs: np.ndarray
     action: np.ndarray
