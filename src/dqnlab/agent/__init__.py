@@ -1,1 +1,2 @@
-"""The learner: the DQN agent, its closed-form MLP gradients and the exploration schedules."""
+"""The learner: the DQN agent, the target and loss (targets.py), its closed-form MLP gradients, torch's fast ops
+with their fallbacks, and the exploration schedules."""

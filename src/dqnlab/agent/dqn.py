@@ -1,4 +1,4 @@
-"""The DQN learner: acting epsilon-greedily, the Bellman target, the loss and the target network.
+"""The DQN learner: acting epsilon-greedily, a gradient step on a batch, and the target network.
 
 The maths are plain functions (``agent/targets.py``: the target, the loss) tested against hand-computed numbers;
 the ``DQNAgent`` class only holds the networks and the optimizer and wires the functions together.
