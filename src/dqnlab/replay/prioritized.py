@@ -4,8 +4,8 @@ A transition i is drawn with probability p_i^alpha / sum_k p_k^alpha, where p_i 
 (plus a small epsilon); new transitions enter at the largest priority seen, so each is replayed at least once
 soon. The bias this brings is corrected by importance weights (N * P(i))^-beta, normalised by the batch's
 largest, with beta annealed from ``beta`` to 1 over the run's gradient steps: ``beta_at`` of the learner's update
-counter, which the caller passes to ``sample`` (so a resume without the stored buffer goes on at the right beta). Updates and sampling walk the
-tree level by level for the whole batch at once: no per-sample Python loop.
+counter, which the caller passes to ``sample`` (so a resume without the stored buffer goes on at the right
+beta). Updates and sampling walk the tree level by level for the whole batch at once: no per-sample Python loop.
 """
 
 from __future__ import annotations

@@ -23,8 +23,8 @@ from typing import Any
 from dqnlab.agent.dqn import resolve_device
 from dqnlab.config import ConfigError, RunConfig, apply_overrides, dump_yaml, load_config, validate
 from dqnlab.envs import check_env
-from dqnlab.io import atomic_write_text
 from dqnlab.errors import RunFolderError, RunStopped
+from dqnlab.io import atomic_write_text
 from dqnlab.nets import build_qnet
 from dqnlab.training import checkpoint as ckpt
 from dqnlab.training import state
