@@ -47,36 +47,36 @@ def loop(run: Parts, pause_at: int | None = None) -> dict[str, Any]:
                                          else f"paused at env step {c.env_steps}")
                     status = "interrupted"
                     break
-                eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, run.agent.updates)
+                eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, run.agent.updates)  # 1. act
                 actions, q_taken = collector.act(eps)
-                try:
+                try:  # 2. step
                     step = collector.step(actions, q_taken)
                 except Exception as err:  # noqa: BLE001 - any error of the user's environment
                     raise run.environment_fault("step()", err) from err
-                reward, terminated = run.transform(step)
-                c.env_steps += collector.store(step, reward, terminated)
+                reward, terminated = run.transform(step)  # 3. what is learned
+                c.env_steps += collector.store(step, reward, terminated)  # 4. store
                 if records.values is not None:
                     records.values.push(q_taken, reward, step.done, step.valid, c.episodes)
-                ended = stats.update(step.reward, step.done, step.valid, train_reward=reward,
-                                     next_obs=step.next_obs, terminated=step.terminated, actions=actions,
-                                     infos=step.infos)
+                ended = stats.update(  # 5. the episodes that ended
+                    step.reward, step.done, step.valid, train_reward=reward, next_obs=step.next_obs,
+                    terminated=step.terminated, actions=actions, infos=step.infos)
                 for row in ended.rows():
                     checkpoint_due |= judge.episode(row)
                     records.episode({**row, "episode": c.episodes, "step": c.env_steps, "epsilon": round(eps, 5),
                                      "loss": c.last_loss, "wall_s": round(c.wall_s + time.perf_counter() - t_start, 3)})
                 collector.advance(step)
-                try:
+                try:  # 6. learn
                     run.learner.learn_due()
                 except Diverged as d:
                     run.try_summary("diverged")
                     raise diverged(run.run_dir, d.loss, c.env_steps, d.updates, d.advice) from None
                 now = time.perf_counter()
                 c.train_wall_s += now - t_mark
-                if judge.eval_due():
+                if judge.eval_due():  # 7. judge
                     mean = evaluate(run, records)
                     scored = f", score {c.last_eval_score:.2f}" if stats.mountaincar else ""
                     run.progress.message(f"eval at step {c.env_steps}: mean return {mean:.1f}{scored}")
-                if checkpoint_due:
+                if checkpoint_due:  # 8. record
                     checkpoint_due = False
                     run.save("running")
                 t_mark = time.perf_counter()
