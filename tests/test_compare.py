@@ -25,7 +25,7 @@ from dqnlab.experiments.runner import prepare, write_state
 from dqnlab.experiments.table import table_axes, write_tables
 from dqnlab.experiments.trial import marker_path
 from dqnlab.report.html import write_report
-from dqnlab.train.log import read_csv
+from dqnlab.training.log import read_csv
 
 TINY = {"train.total_steps": 1200, "train.eval_every": 600, "train.eval_episodes": 2,
         "train.stop_after_evals": None, "train.stop_threshold": None}

@@ -22,7 +22,7 @@ from dqnlab.experiments import load_grid
 from dqnlab.experiments.backends import LocalBackend
 from dqnlab.experiments.runner import run_grid
 from dqnlab.lock import LOCK_NAME, holder, locked
-from dqnlab.train.loop import resume, run
+from dqnlab.training.run import resume, run
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 runner = CliRunner()

@@ -11,8 +11,8 @@ from dqnlab.config import EnvConfig, load_config
 from dqnlab.envs import EpisodeStats, evals_columns, families_for, metrics_columns
 from dqnlab.envs.metrics import EvalField, MetricsFamily, eval_lines, registry, report_panels, summarize
 from dqnlab.report import plots
-from dqnlab.train.log import read_csv
-from dqnlab.train.loop import resume, run
+from dqnlab.training.log import read_csv
+from dqnlab.training.run import resume, run
 
 BASE_METRICS = ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score", "train_return"]
 BASE_EVALS = ["step", "mean", "std", "min", "max", "episodes", "train_wall_s", "score_mean", "score_std"]

@@ -11,7 +11,7 @@ from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
 from dqnlab.config import EnvConfig, load_config
 from dqnlab.envs import make_vec_env, snapshot
-from dqnlab.train.loop import resume, run
+from dqnlab.training.run import resume, run
 
 
 class GustyCartPole(CartPoleEnv):

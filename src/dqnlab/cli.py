@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -55,7 +57,7 @@ CheckpointOpt = Annotated[
 
 def _user_errors():
     from dqnlab.errors import RunFolderError
-    from dqnlab.train.checkpoint import CheckpointError
+    from dqnlab.training.checkpoint import CheckpointError
 
     return (ConfigError, CheckpointError, RunFolderError)
 
@@ -96,7 +98,7 @@ def train(
     except ConfigError as e:
         _fail(str(e))
     folder = out_dir if out_dir is not None else default_run_dir(config, cfg)
-    from dqnlab.train.loop import run
+    from dqnlab.training.run import run
 
     result = _training(lambda: run(cfg, folder, progress=not quiet, overwrite=overwrite))
     _print_summary(result.run_dir, result.summary)
@@ -111,12 +113,14 @@ def _check_env_id(env_id: str) -> None:
 @app.command()
 def resume(
     run_dir: Annotated[Path, typer.Argument(help="a run folder with a checkpoint")],
+    set_: SetOpt = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress line")] = False,
 ) -> None:
-    """Continue an interrupted run from its newest checkpoint to its configured end."""
-    from dqnlab.train.loop import resume as _resume
+    """Continue an interrupted run from its newest checkpoint to its configured end; --set changes its config
+    first (e.g. train.total_steps=200000 trains a finished run longer; env, net and the replay's shape stay)."""
+    from dqnlab.training.run import resume as _resume
 
-    result = _training(lambda: _resume(run_dir, progress=not quiet))
+    result = _training(lambda: _resume(run_dir, overrides=set_, progress=not quiet))
     if result.note:
         out.print(f"{escape(str(run_dir))}: {result.note}", highlight=False)
     if result.resumed_from is not None:
@@ -145,7 +149,7 @@ def eval_(
     "checkpoint", "step", "epsilon")."""
     _note_if_live(run_dir)
     from dqnlab.envs.metrics import eval_lines
-    from dqnlab.train.evaluate import evaluate_run
+    from dqnlab.training.evaluate import evaluate_run
 
     try:
         result = evaluate_run(run_dir, episodes=episodes, seed=seed, best=best, epsilon=epsilon,
@@ -416,15 +420,18 @@ def _print_summary(run_dir: Path, s: dict) -> None:
     def num(v, fmt=".1f"):
         return "-" if v is None else format(v, fmt)
 
+    def scored(which: str) -> str:
+        """The evaluation's score, where it is not its return (study 002's MountainCar score)."""
+        score = s.get(f"{which}_eval_score")
+        return "" if score in (None, s.get(f"{which}_eval_mean")) else f", score {num(score, '.2f')}"
+
     out.print(
         f"[bold]{s['status']}[/]: {escape(str(run_dir))}  ({escape(str(s['stop_reason']))})\n"
         f"  env steps {s['env_steps']}  episodes {s['episodes']}  wall {num(s['wall_s'])} s  "
         f"({num(s['steps_per_s'], '.0f')} steps/s)\n"
-        f"  final eval {num(s['final_eval_mean'])}"
-        + (f" (score {num(s['final_eval_score'], '.2f')})"
-           if s.get("final_eval_score") not in (None, s["final_eval_mean"]) else "")
-        + f"  best eval {num(s['best_eval_mean'])}  "
-        f"solved at step {s['solved_at_step'] if s['solved_at_step'] is not None else '-'}",
+        f"  final eval: return {num(s['final_eval_mean'])}{scored('final')}"
+        f"  best eval (by {s.get('stop_metric') or 'return'}): return {num(s['best_eval_mean'])}{scored('best')}"
+        f"  solved at step {s['solved_at_step'] if s['solved_at_step'] is not None else '-'}",
         highlight=False,
     )
     if s["status"] == "interrupted":
@@ -432,8 +439,23 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         raise typer.Exit(130)
 
 
+def _exit_at_once(signum, frame) -> None:  # noqa: ARG001
+    """A Ctrl-C while the process shuts down: leave now, with the interrupted exit code. Python's own handler
+    would raise KeyboardInterrupt inside the interpreter's shutdown ('Exception ignored in: <module
+    'threading'>') or die of the signal; the run's files are all written by then."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(128 + signum)
+
+
 def main() -> None:
-    app()
+    try:
+        app()
+    finally:
+        signal.signal(signal.SIGINT, _exit_at_once)
 
 
 if __name__ == "__main__":

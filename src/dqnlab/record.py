@@ -54,7 +54,7 @@ def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int
     acts as in its evaluations: greedy, or with ``explore.eval_epsilon`` (``epsilon`` overrides it).
     ``checkpoint``: "last" (default), "best" (also ``best``) or the env step of a checkpoint kept."""
     from dqnlab.envs import make_env
-    from dqnlab.train.evaluate import eval_seed, load_policy
+    from dqnlab.training.evaluate import eval_seed, load_policy
 
     # rgb_array needs no display; keeps SDL (pygame, which classic-control envs draw with) from looking for one
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")

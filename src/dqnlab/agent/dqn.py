@@ -1,55 +1,28 @@
-"""The DQN learner: acting epsilon-greedily, the Bellman target, the loss and the target network.
+"""The DQN learner: acting epsilon-greedily, a gradient step on a batch, and the target network.
 
-The maths are plain functions (``td_target``, ``elementwise_loss``) tested against hand-computed numbers; the
-``DQNAgent`` class only holds the networks and the optimizer and wires the functions together.
+The maths are plain functions (``agent/targets.py``: the target, the loss) tested against hand-computed numbers;
+the ``DQNAgent`` class only holds the networks and the optimizer and wires the functions together.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 from torch import nn
 
-from dqnlab.agent import mlp_grad
+from dqnlab.agent import mlp_grad, ops
+from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
 from dqnlab.replay import Batch
 
 
-def td_target(
-    reward: torch.Tensor,
-    discount: torch.Tensor,
-    terminated: torch.Tensor,
-    next_q_target: torch.Tensor,
-    next_q_online: torch.Tensor | None = None,
-) -> torch.Tensor:
-    """The Bellman target y = r + discount * (1 - terminated) * Q_target(s', a*).
-
-    a* = argmax_a Q_target(s', a) for DQN, or argmax_a Q_online(s', a) when ``next_q_online`` is given (Double
-    DQN: the online net picks, the target net rates, which curbs the max operator's overestimation). Only
-    termination stops bootstrapping; a truncated episode keeps its ``terminated`` False.
-    Shapes: reward, discount, terminated (B,); next_q_* (B, A). Returns (B,).
-    """
-    picker = next_q_target if next_q_online is None else next_q_online
-    best = picker.argmax(dim=1, keepdim=True)
-    next_value = next_q_target.gather(1, best).squeeze(1)
-    return reward + torch.where(terminated, 0.0, discount * next_value)
-
-
-def elementwise_loss(pred: torch.Tensor, target: torch.Tensor, kind: str, huber_delta: float = 1.0) -> torch.Tensor:
-    """Per-sample loss, (B,): 'mse' is (pred - target)^2, 'huber' the smooth L1 loss with ``huber_delta``."""
-    if kind == "mse":
-        return (pred - target) ** 2
-    if kind == "huber":
-        return nn.functional.huber_loss(pred, target, reduction="none", delta=huber_delta)
-    raise ValueError(f"agent.loss = {kind!r}: allowed are 'mse', 'huber'")
-
-
 def clip_divisor(grads: list[torch.Tensor], max_norm: float) -> torch.Tensor:
     """max(1, (global L2 norm + 1e-6) / max_norm): dividing the gradients by it clips their norm to max_norm."""
-    total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+    total = torch.linalg.vector_norm(torch.stack(ops.norms(grads)))
     return total.add_(1e-6).div_(max_norm).clamp_min_(1.0)
 
 
@@ -59,7 +32,7 @@ def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> None:
     per-call bookkeeping, which costs more than the maths for small networks)."""
     grads = [p.grad for p in params if p.grad is not None]
     if grads:
-        torch._foreach_div_(grads, clip_divisor(grads, max_norm))
+        ops.div_(grads, clip_divisor(grads, max_norm))
 
 
 def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: float = 0.0) -> torch.optim.Optimizer:
@@ -67,6 +40,8 @@ def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: f
     it for the parameters' device."""
     if cfg.optimizer == "rmsprop":
         return torch.optim.RMSprop(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
+    if not ops.has_fused_adam():
+        return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
     try:
         return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay, fused=True)
     except (RuntimeError, TypeError):
@@ -76,7 +51,7 @@ def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: f
 def _fused_adam_lists(opt: torch.optim.Optimizer) -> tuple | None:
     """(state, params, exp_avgs, exp_avg_sqs, steps, group) of a single-group fused Adam, or None where the plain
     ``step()`` must run (another optimizer, amsgrad, several groups, no torch._fused_adam_)."""
-    if not isinstance(opt, torch.optim.Adam) or len(opt.param_groups) != 1 or not hasattr(torch, "_fused_adam_"):
+    if not isinstance(opt, torch.optim.Adam) or len(opt.param_groups) != 1 or not ops.has_fused_adam():
         return None
     group = opt.param_groups[0]
     if not group.get("fused") or group.get("amsgrad") or group.get("maximize") or group.get("capturable"):
@@ -134,23 +109,38 @@ class DQNAgent:
         self.target.requires_grad_(False)
         self.target.eval()
         self._params = list(self.online.parameters())
-        # parameters and float buffers (batch-norm statistics), in matching order, for the target updates
-        self._online_tensors = [*self._params, *(b for b in self.online.buffers() if b.is_floating_point())]
-        self._target_tensors = [*self.target.parameters(),
-                                *(b for b in self.target.buffers() if b.is_floating_point())]
+        # the parameters in matching order, for the target updates (no network holds learned buffers)
+        self._online_tensors = self._params
+        self._target_tensors = list(self.target.parameters())
         self.optimizer = make_optimizer(agent_cfg, self._params, net_cfg.weight_decay)
-        # Dropout and batch norm must be off while acting and computing targets; plain MLPs skip the switching.
-        self._has_modes = any(isinstance(m, (nn.Dropout, nn.modules.batchnorm._BatchNorm))
-                              for m in self.online.modules())
+        # Dropout must be off while acting and computing targets; networks without it skip the switching.
+        self._has_modes = any(isinstance(m, nn.Dropout) for m in self.online.modules())
         # Plain MLPs get their gradients in closed form (agent/mlp_grad.py): the same numbers, a third of the time.
         self._closed_form = mlp_grad.supports(self.online) and not self._has_modes
         self._adam_fast: tuple | None = None
         self.updates = 0  # gradient steps taken
+        self._readonly: dict[int, tuple[np.ndarray, torch.Tensor]] = {}
 
     # ------------------------------------------------------------------ acting
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
+        if not array.flags.writeable:
+            return self._readonly_tensor(array)
         return torch.as_tensor(array, device=self.device)
+
+    def _readonly_tensor(self, array: np.ndarray) -> torch.Tensor:
+        """A read-only array (uniform replay's shared discount and weight columns) as a tensor, converted once
+        and kept while the same array comes back (a few at most); the learner only reads it."""
+        hit = self._readonly.get(id(array))
+        if hit is not None and hit[0] is array:
+            return hit[1]
+        with warnings.catch_warnings():  # torch warns that it cannot mark the tensor read-only
+            warnings.simplefilter("ignore", UserWarning)
+            tensor = torch.as_tensor(array, device=self.device)
+        if len(self._readonly) >= 8:
+            self._readonly.clear()
+        self._readonly[id(array)] = (array, tensor)
+        return tensor
 
     @torch.inference_mode()
     def q_values(self, obs: np.ndarray) -> np.ndarray:
@@ -220,7 +210,7 @@ class DQNAgent:
             q_obs, next_q_online = q_all[: len(obs)], q_all[len(obs):].detach()
         else:
             q_obs, next_q_online = self.online(obs), None
-            if self.cfg.double:  # dropout / batch norm: targets come from the network in eval mode
+            if self.cfg.double:  # dropout: targets come from the network in eval mode
                 with torch.no_grad():
                     self.online.eval()
                     next_q_online = self.online(next_obs)
@@ -228,7 +218,7 @@ class DQNAgent:
         with torch.no_grad():
             y = td_target(reward, discount, terminated, next_q_target, next_q_online)
         q = q_obs.gather(1, action.unsqueeze(1)).squeeze(1)
-        loss = (weights * elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta)).mean()
+        loss = weighted_loss(elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta), weights)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         return loss, y - q.detach()
@@ -251,15 +241,11 @@ class DQNAgent:
         _, params, exp_avgs, exp_avg_sqs, steps, group = fast
         grads = [p.grad for p in params]
         scale = None if max_norm is None else clip_divisor(grads, max_norm)
-        torch._foreach_add_(steps, 1)
-        torch._fused_adam_(
-            params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
-            lr=group["lr"], beta1=group["betas"][0], beta2=group["betas"][1], weight_decay=group["weight_decay"],
-            eps=group["eps"], maximize=False, grad_scale=scale, found_inf=None)
+        ops.fused_adam_(params, grads, exp_avgs, exp_avg_sqs, steps, group, scale)
 
     def _update_target(self) -> None:
         """(Under no_grad.) Hard copy when due, or a Polyak step."""
         if self.cfg.target_update == "polyak":
-            torch._foreach_lerp_(self._target_tensors, self._online_tensors, self.cfg.tau)
+            ops.lerp_(self._target_tensors, self._online_tensors, self.cfg.tau)
         elif self.updates % self.cfg.target_update_interval == 0:
-            torch._foreach_copy_(self._target_tensors, self._online_tensors)
+            ops.copy_(self._target_tensors, self._online_tensors)

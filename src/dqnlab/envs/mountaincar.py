@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from dqnlab.config import EnvConfig
-from dqnlab.envs.metrics import MetricsFamily, Panel, StepData
+from dqnlab.envs.family import MetricsFamily, Panel, StepData
 
 ENV_ID = "MountainCar-v0"
 SPEED_SCALE = 200.0

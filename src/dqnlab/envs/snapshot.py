@@ -7,7 +7,9 @@ NumPy vector env, and synchronous vector envs of Gymnasium's classic-control Car
 its state as a tuple once stepped, so it is not captured). Having a ``state`` array is not enough: a subclass or
 a third-party environment may keep more (a step counter, a target, a second RNG) that a snapshot would silently
 drop. For any other environment ``capture`` returns None, and a resumed run starts fresh episodes instead
-(``NOT_CAPTURED`` says so).
+(``NOT_CAPTURED`` says so). Gymnasium keeps part of that state in private
+attributes (``_autoreset_envs``, ``_elapsed_steps``, ``_has_reset``; pyproject.toml pins the tested range): where a
+Gymnasium release lacks one, ``capture`` returns None too, the same fallback.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ def capture(envs: gym.vector.VectorEnv) -> Snapshot | None:
                   "prev_done": base.prev_done.copy()}
         return arrays, {"kind": "cartpole_vector", "rng": base.np_random.bit_generator.state,
                         "low": float(base.low), "high": float(base.high)}
-    if isinstance(base, gym.vector.SyncVectorEnv):
+    if isinstance(base, gym.vector.SyncVectorEnv) and hasattr(base, "_autoreset_envs"):
         subs = [_capture_single(env) for env in base.envs]
         if any(s is None for s in subs):
             return None
@@ -85,9 +87,9 @@ def _capture_single(env: gym.Env) -> Snapshot | None:
         return None
     meta: dict[str, Any] = {"rng": inner.np_random.bit_generator.state, "wrappers": []}
     for w in _wrappers(env)[:-1]:
-        if isinstance(w, gym.wrappers.TimeLimit):
+        if isinstance(w, gym.wrappers.TimeLimit) and hasattr(w, "_elapsed_steps"):
             meta["wrappers"].append({"elapsed_steps": w._elapsed_steps})
-        elif isinstance(w, gym.wrappers.OrderEnforcing):
+        elif isinstance(w, gym.wrappers.OrderEnforcing) and hasattr(w, "_has_reset"):
             meta["wrappers"].append({"has_reset": w._has_reset})
         elif isinstance(w, gym.wrappers.PassiveEnvChecker):
             meta["wrappers"].append({})

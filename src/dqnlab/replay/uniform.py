@@ -2,7 +2,7 @@
 
 ``terminated`` and ``truncated`` are stored apart: only termination stops bootstrapping, so an episode cut by a
 time limit still learns from the value of where it stopped. The run loop never hands this buffer the transition
-across a vector environment's autoreset (Gymnasium 1.x's NEXT_STEP mode: that step is no transition).
+across a vector environment's autoreset (the NEXT_STEP autoreset step is never stored).
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ from dqnlab.replay.frames import FrameStore
 
 @dataclass
 class Batch:
-    """What every replay returns, uniform, prioritized or n-step alike. ``discount`` is gamma^k for a k-step transition;
-    ``weights`` are importance weights (1 for uniform replay); ``indices`` are the slots sampled."""
+    """What every replay returns, whatever its kind: the learner's one contract with replay. ``discount`` is
+    gamma^k for a k-step transition; ``weights`` are importance weights (1 for uniform replay); ``indices`` are
+    the slots sampled."""
 
     obs: np.ndarray
     action: np.ndarray
@@ -147,11 +148,12 @@ class UniformReplay:
 
     def _constants(self, batch_size: int) -> tuple[np.ndarray, np.ndarray]:
         """The discount (gamma) and weight (1) columns, the same for every uniform batch: made once and shared,
-        so a consumer must not write into them (the learner only reads)."""
+        and read-only, so that a write into one batch's column raises instead of changing every later batch."""
         cached = self._const.get(batch_size)
         if cached is None:
             discount = np.full(batch_size, self.gamma, dtype=np.float32)
             weights = np.ones(batch_size, dtype=np.float32)
+            discount.flags.writeable = weights.flags.writeable = False
             cached = self._const[batch_size] = (discount, weights)
         return cached
 

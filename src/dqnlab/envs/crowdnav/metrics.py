@@ -10,7 +10,7 @@ import numpy as np
 
 from dqnlab.config import EnvConfig
 from dqnlab.envs.crowdnav import ENV_ID
-from dqnlab.envs.metrics import EvalField, MetricsFamily, Panel, Summary
+from dqnlab.envs.family import EvalField, MetricsFamily, Panel, Summary
 
 ENDS = ("success", "collision", "timeout")
 INFO_KEYS = ("time", *ENDS)

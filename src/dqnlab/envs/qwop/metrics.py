@@ -9,7 +9,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from dqnlab.config import EnvConfig
-from dqnlab.envs.metrics import EvalField, MetricsFamily, Panel, Summary
+from dqnlab.envs.family import EvalField, MetricsFamily, Panel, Summary
 from dqnlab.envs.qwop import ENV_ID
 
 INFO_KEYS = ("distance", "time", "fell", "finished")
