@@ -5,7 +5,18 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from gymnasium import spaces
+
+# One torch thread in the test process, as every training run sets by its train.torch_threads: torch's default
+# (one per core) stalls when the machine's other core is busy, and tests that build nets outside a run paid for it.
+torch.set_num_threads(1)
+
+
+def pytest_collection_modifyitems(config, items):
+    """The learning tests (marked slow) first, in their order, then the rest in theirs: with two workers, no long
+    test starts last while the other worker sits idle."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
 
 
 class CountEnv(gym.Env):

@@ -216,6 +216,9 @@ def load_policy(run_dir: str | Path, best: bool = False) -> Policy:
 
     run_dir = Path(run_dir)
     cfg = read_run_config(run_dir)
+    # the run's torch_threads (1 by default), as in training: torch's default (one thread per core) stalls on a
+    # machine whose other cores are busy
+    torch.set_num_threads(cfg.train.torch_threads)
     obs_space, n_actions = check_env(cfg.env)
     qnet = build_qnet(cfg.net, obs_space.shape, n_actions)
     if best:
