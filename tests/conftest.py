@@ -15,8 +15,14 @@ torch.set_num_threads(1)
 
 def pytest_collection_modifyitems(config, items):
     """The learning tests (marked slow) first, in their order, then the rest in theirs: with two workers, no long
-    test starts last while the other worker sits idle."""
+    test starts last while the other worker sits idle. The tests of a module with a module-scoped fixture (a
+    trained run they share) stay in one worker (pytest-xdist's loadgroup), which builds it once."""
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    for item in items:
+        defs = getattr(item, "_fixtureinfo", None)
+        defs = defs.name2fixturedefs.values() if defs is not None else ()
+        if any(d.scope == "module" for chain in defs for d in chain):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
 
 
 class CountEnv(gym.Env):

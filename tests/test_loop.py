@@ -214,7 +214,8 @@ def test_kill_9_leaves_a_run_that_resumes(tmp_path, delay_s):
 
 @pytest.mark.parametrize("env", [
     ["env.id=CartPole-v1"],  # CartPole's NumPy vector env
-    ["env.id=Acrobot-v1", "env.num_envs=3", "train.checkpoint_every_episodes=2"],  # a sync vector env
+    # a sync vector env; 2 episodes an evaluation (an untrained Acrobot episode lasts 500 steps)
+    ["env.id=Acrobot-v1", "env.num_envs=3", "train.checkpoint_every_episodes=2", "train.eval_episodes=2"],
 ])
 def test_paused_and_resumed_run_is_bit_for_bit_the_uninterrupted_one(tmp_path, env):
     from safetensors.torch import load_file

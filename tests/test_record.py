@@ -98,7 +98,8 @@ def test_qwop_is_recorded(tmp_path):
 
 TINY = ["train.total_steps=48", "train.learning_starts=16", "train.eval_every=0", "train.stop_threshold=null",
         "train.stop_after_evals=null", "train.stop_after_episodes=null", "train.max_episodes=null",
-        "replay.capacity=500", "train.device=cpu", "env.num_envs=1", "train.checkpoint_every_episodes=0"]
+        "replay.capacity=500", "train.device=cpu", "env.num_envs=1", "train.checkpoint_every_episodes=0",
+        "train.eval_episodes=1"]  # the run's closing evaluation: one episode, not the preset's ten Pong games
 
 
 @pytest.mark.parametrize("preset", ["mountaincar", "acrobot", "lunarlander", "bipedal", "seed1-qwop", "atari-pong"])

@@ -388,8 +388,8 @@ def test_compare_and_report_commands(tmp_path):
     grid = tmp_path / "g.yaml"
     grid.write_text(yaml.safe_dump({
         "name": "g", "base": "cartpole", "axes": {"net.name": ["seed2-a", "seed2-b"], "seed": [0]},
-        "set": {"train.total_steps": 1500, "train.eval_every": 500, "train.stop_threshold": None,
-                "train.stop_after_evals": None}, "table": {"rows": "net.name"}}))
+        "set": {"train.total_steps": 1500, "train.eval_every": 500, "train.eval_episodes": 2,
+                "train.stop_threshold": None, "train.stop_after_evals": None}, "table": {"rows": "net.name"}}))
     out = tmp_path / "out"
     done = subprocess.run([sys.executable, "-m", "dqnlab", "compare", str(grid), "--out", str(out),
                            "--workers", "2"], capture_output=True, text=True, timeout=300)
