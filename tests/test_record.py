@@ -77,6 +77,21 @@ def test_bad_requests_name_the_option(cartpole_run, tmp_path):
     assert result.exit_code != 0 and "not a run folder" in result.output
 
 
+def test_a_loaded_policy_runs_on_the_runs_torch_threads(cartpole_run):
+    """eval and record load the policy this way: with the run's train.torch_threads (1), not torch's default of
+    one thread per core, which stalls on a machine whose other cores are busy."""
+    import torch
+
+    import dqnlab
+
+    torch.set_num_threads(2)
+    try:
+        dqnlab.load(cartpole_run)
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(1)
+
+
 def test_crowdnav_is_recorded(tmp_path):
     cfg = load_config("cartpole", ["env.id=dqnlab/CrowdNav-v0", "env.num_envs=4", "train.total_steps=400",
                                    "train.learning_starts=100", *NO_STOP])
