@@ -5,9 +5,26 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from gymnasium import spaces
 
 import dqnlab_test_envs  # noqa: F401  (registers dqnlab-test/Flaky-v0 here; grid workers import it by FLAKY)
+
+# One torch thread in the test process, as every training run sets by its train.torch_threads: torch's default
+# (one per core) stalls when the machine's other core is busy, and tests that build nets outside a run paid for it.
+torch.set_num_threads(1)
+
+
+def pytest_collection_modifyitems(config, items):
+    """The learning tests (marked slow) first, in their order, then the rest in theirs: with two workers, no long
+    test starts last while the other worker sits idle. The tests of a module with a module-scoped fixture (a
+    trained run they share) stay in one worker (pytest-xdist's loadgroup), which builds it once."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    for item in items:
+        defs = getattr(item, "_fixtureinfo", None)
+        defs = defs.name2fixturedefs.values() if defs is not None else ()
+        if any(d.scope == "module" for chain in defs for d in chain):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
 
 
 class CountEnv(gym.Env):
