@@ -1,8 +1,8 @@
-"""The shipped grids, run and tabled: `seed2` (study 002's protocol) and `classic` (dqnlab's tuned presets), each
+"""The shipped grids, run and tabled: `study2` (study 002's protocol) and `classic` (dqnlab's tuned presets), each
 beside 002's Table 1, with the grid's wall time; with --speedup, the grid is run three times from scratch (the
 local pool with 1 worker, with 2, and Ray with 2) to measure what parallel trials buy on this machine.
 
-    .venv/bin/python benchmarks/grids.py seed2 [--workers 2] [--out DIR]
+    .venv/bin/python benchmarks/grids.py study2 [--workers 2] [--out DIR]
     .venv/bin/python benchmarks/grids.py classic --speedup
 
 An --out folder that already holds the grid's finished trials is tabled as it is (its recorded invocations give
@@ -39,7 +39,7 @@ def run(name: str, out: Path, backend: str, workers: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("grid", choices=["seed2", "classic", "seed0"])
+    ap.add_argument("grid", choices=["study2", "classic", "study0"])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, help="grid folder (default: a temporary one)")
     ap.add_argument("--speedup", action="store_true", help="also 1 worker and Ray, each from scratch")

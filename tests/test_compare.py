@@ -185,28 +185,28 @@ def test_seed_only_grid_gives_one_pooled_row_with_marked_interval(tmp_path):
 
 
 def test_rows_are_the_non_seed_axes_and_five_seeds_are_not_marked(tmp_path):
-    scores = {f"seed2-a/s{k}": float(k + 1) for k in range(5)}  # 1..5
-    scores |= {"seed2-b/s0": 7.0, "seed2-b/s1": 9.0}  # 3 of 5 not run
-    out = fake_results(tmp_path, {"net.name": ["seed2-a", "seed2-b"], "seed": [0, 1, 2, 3, 4]}, scores)
+    scores = {f"study2-a/s{k}": float(k + 1) for k in range(5)}  # 1..5
+    scores |= {"study2-b/s0": 7.0, "study2-b/s1": 9.0}  # 3 of 5 not run
+    out = fake_results(tmp_path, {"net.name": ["study2-a", "study2-b"], "seed": [0, 1, 2, 3, 4]}, scores)
     cells = write_tables(out)["cells"]
-    a, b = cells[("seed2-a", "all")], cells[("seed2-b", "all")]
+    a, b = cells[("study2-a", "all")], cells[("study2-b", "all")]
     assert a["mean"] == 3.0 and a["std"] == pytest.approx(math.sqrt(10 / 4)) and a["iqm"] == 3.0  # (2+3+4)/3
     assert not a["few_seeds"] and b["few_seeds"] and b["std"] == pytest.approx(math.sqrt(2))
     md = (out / "table.md").read_text()
-    assert "| seed2-a | 3.00 ± 1.58 |" in md and "| seed2-b | 8.00 ± 1.41 (3 of 5 not run yet) |" in md
-    assert re.search(r"\| seed2-a \| 3\.00 \[[\d.]+, [\d.]+\] \(n = 5\);", md)  # no mark
-    assert re.search(r"\| seed2-b \| 8\.00 \[7\.00, 9\.00\]† \(n = 2\);", md)
+    assert "| study2-a | 3.00 ± 1.58 |" in md and "| study2-b | 8.00 ± 1.41 (3 of 5 not run yet) |" in md
+    assert re.search(r"\| study2-a \| 3\.00 \[[\d.]+, [\d.]+\] \(n = 5\);", md)  # no mark
+    assert re.search(r"\| study2-b \| 8\.00 \[7\.00, 9\.00\]† \(n = 2\);", md)
     grid = json.loads((out / "grid.json").read_text())
     assert (grid["rows"], grid["cols"]) == ("net.name", None)  # the report's figures group as the table does
     rows = {r["net.name"]: r for r in read_csv(out / "table.csv")}
-    assert (rows["seed2-a"]["all n"], rows["seed2-a"]["all few_seeds"]) == ("5", "False")
-    assert (rows["seed2-b"]["all n"], rows["seed2-b"]["all finished"]) == ("2", "2")
+    assert (rows["study2-a"]["all n"], rows["study2-a"]["all few_seeds"]) == ("5", "False")
+    assert (rows["study2-b"]["all n"], rows["study2-b"]["all finished"]) == ("2", "2")
 
 
 def test_one_seed_shows_no_spread(tmp_path):
-    out = fake_results(tmp_path, {"net.name": ["seed2-a"], "seed": [0]}, {"seed2-a/s0": 5.0})
-    assert write_tables(out)["cells"][("seed2-a", "all")]["std"] is None
-    assert "| seed2-a | 5.00 (one seed) |" in (out / "table.md").read_text()
+    out = fake_results(tmp_path, {"net.name": ["study2-a"], "seed": [0]}, {"study2-a/s0": 5.0})
+    assert write_tables(out)["cells"][("study2-a", "all")]["std"] is None
+    assert "| study2-a | 5.00 (one seed) |" in (out / "table.md").read_text()
 
 
 @pytest.mark.parametrize("axes, rows, cols, expected", [

@@ -186,8 +186,8 @@ def test_discomfort_is_counted_and_penalised():
     assert reward[0] == pytest.approx((gap - 0.2) * 0.5 * 0.25 + 0.1 * progress, abs=1e-6)
 
 
-def test_seed_reward_pays_for_turning_one_way():
-    env = gym.make(ENV_ID, reward_type="seed", num_pedestrians=0)
+def test_study3_reward_pays_for_turning_one_way():
+    env = gym.make(ENV_ID, reward_type="study3", num_pedestrians=0)
     env.reset(seed=0)
     assert env.step(0)[1] == pytest.approx((0.3 + 1.0) * 15)
     assert env.step(20)[1] == pytest.approx((0.3 - 1.0) * 15)

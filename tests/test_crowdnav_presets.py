@@ -1,4 +1,4 @@
-"""The CrowdNav presets (``crowdnav``, ``seed3-crowdnav``): each validates with the settings it is documented to
+"""The CrowdNav presets (``crowdnav``, ``study3-crowdnav``): each validates with the settings it is documented to
 have, trains a few hundred env steps end to end, and ``dqnlab eval`` on the result prints the crowd metrics."""
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ TINY = ["train.total_steps=300", "train.learning_starts=100", "train.max_episode
         "replay.capacity=1000"]
 
 
-def test_seed3_preset_is_study_003():
-    cfg = load_config("seed3-crowdnav")
+def test_study3_preset_is_study_003():
+    cfg = load_config("study3-crowdnav")
     kw = cfg.env.kwargs
     assert cfg.env.id == "dqnlab/CrowdNav-v0"
-    assert kw["scenario"] == "room" and kw["reward_type"] == "seed" and kw["num_beams"] == 100
+    assert kw["scenario"] == "room" and kw["reward_type"] == "study3" and kw["num_beams"] == 100
     assert kw["num_angular"] == 21 and kw["angular_velocity_max_rad_s"] == 0.3 and kw["robot_speed_m_s"] == 0.2
     assert cfg.net.hidden == [300, 300] and cfg.net.weight_decay == 1e-4
     assert cfg.agent.gamma == 0.99 and cfg.agent.lr == 2.5e-4 and not cfg.agent.double
@@ -38,7 +38,7 @@ def test_crowdnav_preset_is_the_literature_benchmark():
     assert cfg.env.num_envs > 1 and cfg.env.vectorization == "auto"  # the NumPy vector env
 
 
-@pytest.mark.parametrize("preset", ["crowdnav", "seed3-crowdnav"])
+@pytest.mark.parametrize("preset", ["crowdnav", "study3-crowdnav"])
 def test_preset_trains_and_eval_prints_crowd_metrics(preset, tmp_path):
     out = tmp_path / preset
     overrides = TINY + (["env.num_envs=4"] if preset == "crowdnav" else [])

@@ -44,15 +44,15 @@ def summaries(out: Path) -> dict[str, dict]:
 def test_expansion_ids_labels_and_overrides(tmp_path):
     g = load_grid(grid_file(tmp_path, axes={
         "game": {"CartPole-v1": {}, "Acrobot": {"env.id": "Acrobot-v1", "agent.gamma": 0.99}},
-        "net.name": ["seed2-a", "seed2-c"],
+        "net.name": ["study2-a", "study2-c"],
         "agent.lr": [0.001],
         "seed": [0, 3],
     }))
     assert [t.id for t in g.trials] == [
         f"{game}/{net}/lr=0.001/s{seed}" for game in ("CartPole-v1", "Acrobot")
-        for net in ("seed2-a", "seed2-c") for seed in (0, 3)]
+        for net in ("study2-a", "study2-c") for seed in (0, 3)]
     t = g.trials[-1]
-    assert t.labels == {"game": "Acrobot", "net.name": "seed2-c", "agent.lr": "lr=0.001", "seed": "s3"}
+    assert t.labels == {"game": "Acrobot", "net.name": "study2-c", "agent.lr": "lr=0.001", "seed": "s3"}
     c = t.config
     assert (c.env.id, c.agent.gamma, c.agent.lr, c.seed) == ("Acrobot-v1", 0.99, 0.001, 3)
     assert c.net.hidden == [12, 24, 48, 24, 12] and c.net.dropout == 0.2  # the named network replaced cartpole's
@@ -63,11 +63,11 @@ def test_expansion_ids_labels_and_overrides(tmp_path):
 
 
 def test_preset_per_axis_value_and_shipped_grids():
-    g = load_grid("seed2")
-    assert len(g.trials) == 27 and g.trials[0].id == "CartPole-v1/seed2-a/s0"
-    mc = next(t for t in g.trials if t.id == "MountainCar-v0/seed2-c/s2").config
+    g = load_grid("study2")
+    assert len(g.trials) == 27 and g.trials[0].id == "CartPole-v1/study2-a/s0"
+    mc = next(t for t in g.trials if t.id == "MountainCar-v0/study2-c/s2").config
     assert (mc.env.reward, mc.train.stop_metric, mc.train.stop_threshold, mc.net.dropout) == \
-        ("seed2-speed", "score", 10, 0.2)
+        ("study2-speed", "score", 10, 0.2)
     assert (mc.replay.capacity, mc.replay.batch_size, mc.agent.gamma, mc.train.learning_starts,
             mc.train.max_episodes, mc.train.stop_after_episodes) == (2000, 10, 0.93, 1000, 1000, 20)
     assert mc.explore.decay == pytest.approx(1 / 1.0005)
@@ -91,7 +91,7 @@ def test_bad_grids_name_the_trial_and_field(tmp_path, spec, message):
 
 def test_unknown_grid_names_the_shipped_ones():
     with pytest.raises(ConfigError, match=r"unknown grid 'nope': give a YAML file, or one of the shipped grids: "
-                                          r"classic, seed0, seed2"):
+                                          r"classic, study0, study2"):
         load_grid("nope")
 
 
@@ -99,8 +99,8 @@ def test_unknown_grid_names_the_shipped_ones():
 
 
 def test_rerun_skips_finished_trials_and_table_equals_summaries(tmp_path):
-    g = load_grid(grid_file(tmp_path, axes={"net.name": ["seed2-a", "seed2-b"], "seed": [0, 1]},
-                            table={"rows": "net.name", "reference": {"seed2-a": {"all": 1.5}}}))
+    g = load_grid(grid_file(tmp_path, axes={"net.name": ["study2-a", "study2-b"], "seed": [0, 1]},
+                            table={"rows": "net.name", "reference": {"study2-a": {"all": 1.5}}}))
     out = tmp_path / "out"
     result = run_grid(g, out, LocalBackend(2))
     assert result.counts == {"finished": 4}
@@ -116,17 +116,17 @@ def test_rerun_skips_finished_trials_and_table_equals_summaries(tmp_path):
         assert float(trials[tid]["final_score"]) == pytest.approx(summary["final_eval_score"])
         assert int(trials[tid]["episodes"]) == summary["episodes"] and trials[tid]["status"] == "finished"
     table = {r["net.name"]: r for r in read_csv(out / "table.csv")}
-    for net in ("seed2-a", "seed2-b"):
+    for net in ("study2-a", "study2-b"):
         scores = [s[f"{net}/s{k}"]["final_eval_score"] for k in (0, 1)]
         row = table[net]
         assert float(row["all mean"]) == pytest.approx(sum(scores) / 2)
         assert float(row["all std"]) == pytest.approx(abs(scores[0] - scores[1]) / 2 ** 0.5)  # sample std
         assert float(row["all episodes"]) == pytest.approx(sum(s[f"{net}/s{k}"]["episodes"] for k in (0, 1)) / 2)
         assert row["all finished"] == "2" and row["all failed"] == "0"
-    assert table["seed2-a"]["all reference"] == "1.5"
+    assert table["study2-a"]["all reference"] == "1.5"
     md = (out / "table.md").read_text()
-    mean_a = sum(s[f"seed2-a/s{k}"]["final_eval_score"] for k in (0, 1)) / 2
-    assert f"| seed2-a | {mean_a:.2f} ± " in md and "(reference: 1.50)" in md
+    mean_a = sum(s[f"study2-a/s{k}"]["final_eval_score"] for k in (0, 1)) / 2
+    assert f"| study2-a | {mean_a:.2f} ± " in md and "(reference: 1.50)" in md
 
 
 def test_changed_config_is_refused_then_overwritten(tmp_path):
@@ -220,7 +220,7 @@ def test_local_and_ray_backends_give_identical_results(tmp_path):
     ray = pytest.importorskip("ray", reason="the ray extra: pip install 'dqnlab[ray]'")
     from dqnlab.experiments.backends import RayBackend
 
-    g = load_grid(grid_file(tmp_path, axes={"net.name": ["seed2-a", "seed2-b"], "seed": [0]}))
+    g = load_grid(grid_file(tmp_path, axes={"net.name": ["study2-a", "study2-b"], "seed": [0]}))
     local, remote = tmp_path / "local", tmp_path / "ray"
     run_grid(g, local, LocalBackend(2))
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -250,14 +250,14 @@ def test_grid_json_records_each_invocation(tmp_path):
 
 
 def test_where_rules_set_per_cell_overrides(tmp_path):
-    g = load_grid(grid_file(tmp_path, axes={"net.name": ["seed2-a", "seed2-b"], "seed": [0, 1]}, where=[
-        {"match": {"net.name": "seed2-a"}, "set": {"agent.lr": 0.01}},
-        {"match": {"net.name": "seed2-b", "seed": 1}, "set": {"agent.lr": 0.02, "train.total_steps": 999}}]))
+    g = load_grid(grid_file(tmp_path, axes={"net.name": ["study2-a", "study2-b"], "seed": [0, 1]}, where=[
+        {"match": {"net.name": "study2-a"}, "set": {"agent.lr": 0.01}},
+        {"match": {"net.name": "study2-b", "seed": 1}, "set": {"agent.lr": 0.02, "train.total_steps": 999}}]))
     lr = {t.id: (t.config.agent.lr, t.config.train.total_steps) for t in g.trials}
-    assert lr == {"seed2-a/s0": (0.01, 1200), "seed2-a/s1": (0.01, 1200), "seed2-b/s0": (0.0023, 1200),
-                  "seed2-b/s1": (0.02, 999)}
-    with pytest.raises(ConfigError, match=r"where\[0\] matches no trial .*labels are: net.name: seed2-a, seed2-b"):
-        load_grid(grid_file(tmp_path, axes={"net.name": ["seed2-a", "seed2-b"]},
-                            where=[{"match": {"net.name": "seed2-z"}, "set": {}}]))
+    assert lr == {"study2-a/s0": (0.01, 1200), "study2-a/s1": (0.01, 1200), "study2-b/s0": (0.0023, 1200),
+                  "study2-b/s1": (0.02, 999)}
+    with pytest.raises(ConfigError, match=r"where\[0\] matches no trial .*labels are: net.name: study2-a, study2-b"):
+        load_grid(grid_file(tmp_path, axes={"net.name": ["study2-a", "study2-b"]},
+                            where=[{"match": {"net.name": "study2-z"}, "set": {}}]))
     with pytest.raises(ConfigError, match=r"where\[0\].match: 'game' is not an axis"):
         load_grid(grid_file(tmp_path, axes={"seed": [0]}, where=[{"match": {"game": "x"}, "set": {}}]))

@@ -40,28 +40,28 @@ def test_named_networks(name):
 
 
 def test_named_network_widths_are_the_studies():
-    assert NetConfig(name="seed2-c").hidden == [12, 24, 48, 24, 12] and NetConfig(name="seed2-c").dropout == 0.2
-    heads = NetConfig(name="seed0-heads")
+    assert NetConfig(name="study2-c").hidden == [12, 24, 48, 24, 12] and NetConfig(name="study2-c").dropout == 0.2
+    heads = NetConfig(name="study0-heads")
     assert heads.hidden == [10, 10] and heads.head == "per-action" and heads.head_hidden == [10]
-    assert NetConfig(name="seed3-lidar").hidden == [300, 300] and NetConfig(name="seed3-lidar").weight_decay > 0
-    assert NetConfig(name="seed2-b", hidden=[32]).hidden == [32], "fields beside the name override it"
+    assert NetConfig(name="study3-lidar").hidden == [300, 300] and NetConfig(name="study3-lidar").weight_decay > 0
+    assert NetConfig(name="study2-b", hidden=[32]).hidden == [32], "fields beside the name override it"
 
 
 def test_set_net_name_replaces_the_presets_network():
-    cfg = load_config("cartpole", ["net.name=seed2-b"])
-    assert cfg.net.hidden == [24, 24] and cfg.net.name == "seed2-b"
-    cfg = load_config("cartpole", ["net.name=seed2-b", "net.hidden=[8]"])
+    cfg = load_config("cartpole", ["net.name=study2-b"])
+    assert cfg.net.hidden == [24, 24] and cfg.net.name == "study2-b"
+    cfg = load_config("cartpole", ["net.name=study2-b", "net.hidden=[8]"])
     assert cfg.net.hidden == [8]
 
 
 def test_unknown_network_name_lists_the_allowed():
-    with pytest.raises(ConfigError, match="seed2-b"):
+    with pytest.raises(ConfigError, match="study2-b"):
         load_config("cartpole", ["net.name=resnet"])
 
 
 def test_per_action_head_moves_only_the_taken_actions_head_and_the_trunk():
     torch.manual_seed(0)
-    net = build_qnet(NetConfig(name="seed0-heads"), (4,), 3)
+    net = build_qnet(NetConfig(name="study0-heads"), (4,), 3)
     q = net(torch.randn(16, 4))
     q[:, 1].pow(2).mean().backward()  # a loss on action 1 only
     head = net.head
@@ -74,7 +74,7 @@ def test_per_action_head_moves_only_the_taken_actions_head_and_the_trunk():
 
 def test_action_in_input_rates_each_action_from_its_one_hot():
     torch.manual_seed(0)
-    net = build_qnet(NetConfig(name="seed0-in-input"), (4,), 2)
+    net = build_qnet(NetConfig(name="study0-in-input"), (4,), 2)
     obs = torch.randn(5, 4)
     q = net(obs)
     for a in range(2):  # the same as feeding [s, one_hot(a)] through the body by hand
@@ -84,7 +84,7 @@ def test_action_in_input_rates_each_action_from_its_one_hot():
 
 def test_dropout_is_off_when_acting_and_on_while_learning():
     torch.manual_seed(0)
-    agent = DQNAgent(AgentConfig(), NetConfig(name="seed2-c"), (4,), 2)
+    agent = DQNAgent(AgentConfig(), NetConfig(name="study2-c"), (4,), 2)
     assert not agent._closed_form and agent._has_modes
     obs = np.random.default_rng(0).normal(size=(64, 4)).astype(np.float32)
     np.testing.assert_array_equal(agent.q_values(obs), agent.q_values(obs))
@@ -98,11 +98,11 @@ def test_dropout_is_off_when_acting_and_on_while_learning():
 
 
 def test_l2_weight_decay_reaches_the_optimizer():
-    agent = DQNAgent(AgentConfig(), NetConfig(name="seed3-lidar"), (100,), 21)
-    assert agent.optimizer.param_groups[0]["weight_decay"] == NetConfig(name="seed3-lidar").weight_decay
+    agent = DQNAgent(AgentConfig(), NetConfig(name="study3-lidar"), (100,), 21)
+    assert agent.optimizer.param_groups[0]["weight_decay"] == NetConfig(name="study3-lidar").weight_decay
 
 
-@pytest.mark.parametrize("name", ["seed0-heads", "seed0-in-input", "seed2-c", "mlp"])
+@pytest.mark.parametrize("name", ["study0-heads", "study0-in-input", "study2-c", "mlp"])
 def test_every_network_trains_a_few_steps(name, tmp_path):
     from dqnlab.training.run import run
 

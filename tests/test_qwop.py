@@ -213,17 +213,17 @@ def test_training_records_001s_per_episode_columns(tmp_path):
     from dqnlab.report.html import write_report
 
     html = write_report(tmp_path / "run").read_text()  # 001's figures: variability, actions, distance
-    assert "Actions and distance (study 001)" in html and (tmp_path / "run" / "plots" / "seed1.png").stat().st_size
+    assert "Actions and distance (study 001)" in html and (tmp_path / "run" / "plots" / "study1.png").stat().st_size
 
 
-def test_seed1_preset_trains_from_cropped_pixels(tmp_path):
+def test_study1_preset_trains_from_cropped_pixels(tmp_path):
     """Study 001's preset end to end for a few hundred actions: crop pixels through the small CNN, a checkpoint
     every 10 episodes, the survive reward (the return is the number of actions survived)."""
     from dqnlab.config import load_config
     from dqnlab.training.log import read_csv
     from dqnlab.training.run import run
 
-    cfg = load_config("seed1-qwop", ["train.total_steps=400", "train.learning_starts=100"])
+    cfg = load_config("study1-qwop", ["train.total_steps=400", "train.learning_starts=100"])
     assert (cfg.env.kwargs["pixel_view"], cfg.net.family, cfg.agent.gamma, cfg.explore.decay) == \
         ("crop", "cnn", 0.95, 0.995)
     s = run(cfg, tmp_path / "run", progress=False).summary

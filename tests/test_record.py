@@ -117,7 +117,7 @@ TINY = ["train.total_steps=48", "train.learning_starts=16", "train.eval_every=0"
         "train.eval_episodes=1"]  # the run's closing evaluation: one episode, not the preset's ten Pong games
 
 
-@pytest.mark.parametrize("preset", ["mountaincar", "acrobot", "lunarlander", "bipedal", "seed1-qwop", "atari-pong"])
+@pytest.mark.parametrize("preset", ["mountaincar", "acrobot", "lunarlander", "bipedal", "study1-qwop", "atari-pong"])
 def test_every_shipped_kind_of_environment_records(preset, tmp_path):
     """Each shipped environment (classic control, Box2D, the discretized walker, QWOP's pixels, Atari), trained
     for a few steps, records 5 steps: 6 frames, the env's own picture size."""

@@ -163,8 +163,8 @@ def test_plots_of_a_real_run(real_run, tmp_path):
     assert_png(plots.training_curve(real_run, tmp_path / "curve.png"))
     assert_png(plots.eval_curve([real_run], tmp_path / "evals.png"))
     assert_png(plots.training_band([real_run, real_run], tmp_path / "band.png", label="cartpole", band="std"))
-    written = plots.seed0(real_run, tmp_path / "seed0")
-    assert [p.name for p in written] == ["seed0_length.png", "seed0_values.png", "seed0_epsilon_loss.png"]
+    written = plots.study0(real_run, tmp_path / "study0")
+    assert [p.name for p in written] == ["study0_length.png", "study0_values.png", "study0_epsilon_loss.png"]
     for p in written:
         assert_png(p)
     assert not plots.has_data(real_run, "metrics.csv", "max_position")
@@ -178,9 +178,9 @@ def test_plots_tolerate_missing_and_empty_files(tmp_path):
     assert_png(plots.eval_curve([empty, tmp_path / "missing"], tmp_path / "b.png"))
     assert_png(plots.mountaincar(empty, tmp_path / "c.png"))
     assert_png(plots.group_band({"none": [empty]}, tmp_path / "d.png"))
-    assert [p.name for p in plots.seed0(empty, tmp_path / "s")] == ["seed0_length.png", "seed0_epsilon_loss.png"]
+    assert [p.name for p in plots.study0(empty, tmp_path / "s")] == ["study0_length.png", "study0_epsilon_loss.png"]
     (empty / "values.csv").write_text("episode,t,q_taken,return\n")  # header only
-    assert len(plots.seed0(empty, tmp_path / "s")) == 3
+    assert len(plots.study0(empty, tmp_path / "s")) == 3
 
 
 def test_mountaincar_and_score_columns(tmp_path):
@@ -389,24 +389,24 @@ def test_compare_and_report_commands(tmp_path):
 
     grid = tmp_path / "g.yaml"
     grid.write_text(yaml.safe_dump({
-        "name": "g", "base": "cartpole", "axes": {"net.name": ["seed2-a", "seed2-b"], "seed": [0]},
+        "name": "g", "base": "cartpole", "axes": {"net.name": ["study2-a", "study2-b"], "seed": [0]},
         "set": {"train.total_steps": 1500, "train.eval_every": 500, "train.eval_episodes": 2,
                 "train.stop_threshold": None, "train.stop_after_evals": None}, "table": {"rows": "net.name"}}))
     out = tmp_path / "out"
     done = subprocess.run([sys.executable, "-m", "dqnlab", "compare", str(grid), "--out", str(out),
                            "--workers", "2"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "2 finished" in done.stdout and "| seed2-a |" in done.stdout and (out / "report.html").is_file()
+    assert "2 finished" in done.stdout and "| study2-a |" in done.stdout and (out / "report.html").is_file()
     html = (out / "report.html").read_text()
-    assert count_img(html) >= 2 and "seed2-a" in html
+    assert count_img(html) >= 2 and "study2-a" in html
     again = subprocess.run([sys.executable, "-m", "dqnlab", "report", str(out), "--trial-reports"],
                            capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
-    assert (out / "trials" / "seed2-a" / "s0" / "report.html").is_file()
+    assert (out / "trials" / "study2-a" / "s0" / "report.html").is_file()
     bad = subprocess.run([sys.executable, "-m", "dqnlab", "report", str(tmp_path)], capture_output=True, text=True)
     assert bad.returncode == 2 and "error:" in bad.stderr
     listed = subprocess.run([sys.executable, "-m", "dqnlab", "compare", str(grid), "--out", str(out), "--list"],
                             capture_output=True, text=True)
-    assert listed.returncode == 0 and "seed2-a/s0" in listed.stdout and "finished" in listed.stdout
+    assert listed.returncode == 0 and "study2-a/s0" in listed.stdout and "finished" in listed.stdout
     unknown = subprocess.run([sys.executable, "-m", "dqnlab", "compare", "nope"], capture_output=True, text=True)
     assert unknown.returncode == 2 and "unknown grid 'nope'" in unknown.stderr

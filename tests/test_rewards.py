@@ -31,7 +31,7 @@ def test_terminal_reward_replaces_the_reward_of_terminating_steps_only():
 
 
 def test_study2_speed_reward_then_the_terminal_reward():
-    env = load_config("seed2-mountaincar", ["env.terminal_reward=3"]).env
+    env = load_config("study2-mountaincar", ["env.terminal_reward=3"]).env
     next_obs = np.array([[-0.5, 0.01], [0.5, -0.02]], dtype=np.float32)
     r, _ = make_transform(env)(step([-1.0, -1.0], [False, True], next_obs=next_obs))
     # 200 |v| per step; the flag's step: its 200 |v| + 10 is then replaced by the terminal reward

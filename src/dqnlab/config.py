@@ -57,8 +57,8 @@ class EnvConfig(_Section):
     discretize: int | list[list[float]] | None = Field(
         None, description="a continuous (Box) action space made discrete: bins per dimension (all combinations) "
         "or a list of actions")
-    reward: Literal["env", "seed2-speed"] = Field(
-        "env", description="env: the environment's reward; seed2-speed: study 002's MountainCar-v0 reward, "
+    reward: Literal["env", "study2-speed"] = Field(
+        "env", description="env: the environment's reward; study2-speed: study 002's MountainCar-v0 reward, "
         "200 |velocity| per step plus 10 on the flag (the logged return stays the environment's)")
 
     atari: AtariConfig | None = Field(
@@ -67,8 +67,8 @@ class EnvConfig(_Section):
 
     @model_validator(mode="after")
     def _reward_fits_env(self) -> EnvConfig:
-        if self.reward == "seed2-speed" and self.id != "MountainCar-v0":
-            raise ValueError(f"env.reward = 'seed2-speed' is study 002's MountainCar-v0 reward; env.id is "
+        if self.reward == "study2-speed" and self.id != "MountainCar-v0":
+            raise ValueError(f"env.reward = 'study2-speed' is study 002's MountainCar-v0 reward; env.id is "
                              f"{self.id!r} (allowed there: 'env')")
         return self
 
@@ -77,17 +77,17 @@ NET_FAMILIES = ("mlp", "cnn")
 # The source studies' networks, by name (net.name); any field given beside the name overrides the preset's.
 NET_PRESETS: dict[str, dict[str, Any]] = {
     # study 000: a trunk of 10-10 relu, then per action a hidden layer of 10 relu -> 1
-    "seed0-heads": {"family": "mlp", "hidden": [10, 10], "head": "per-action", "head_hidden": [10]},
+    "study0-heads": {"family": "mlp", "hidden": [10, 10], "head": "per-action", "head_hidden": [10]},
     # study 000: state and one-hot action in, one value out; same widths
-    "seed0-in-input": {"family": "mlp", "hidden": [10, 10, 10], "head": "action-in-input"},
+    "study0-in-input": {"family": "mlp", "hidden": [10, 10, 10], "head": "action-in-input"},
     # study 000: state in, one output per action; same widths
-    "seed0-in-output": {"family": "mlp", "hidden": [10, 10, 10], "head": "shared"},
+    "study0-in-output": {"family": "mlp", "hidden": [10, 10, 10], "head": "shared"},
     # study 002: networks A, B, C
-    "seed2-a": {"family": "mlp", "hidden": [24], "head": "shared"},
-    "seed2-b": {"family": "mlp", "hidden": [24, 24], "head": "shared"},
-    "seed2-c": {"family": "mlp", "hidden": [12, 24, 48, 24, 12], "head": "shared", "dropout": 0.2},
+    "study2-a": {"family": "mlp", "hidden": [24], "head": "shared"},
+    "study2-b": {"family": "mlp", "hidden": [24, 24], "head": "shared"},
+    "study2-c": {"family": "mlp", "hidden": [12, 24, 48, 24, 12], "head": "shared", "dropout": 0.2},
     # study 003: 100 LIDAR ranges -> 300 -> 300 -> 21, with L2 weight regularisation
-    "seed3-lidar": {"family": "mlp", "hidden": [300, 300], "head": "shared", "weight_decay": 1e-4},
+    "study3-lidar": {"family": "mlp", "hidden": [300, 300], "head": "shared", "weight_decay": 1e-4},
     # Mnih et al. 2015 (Nature): 32 8x8/4, 64 4x4/2, 64 3x3/1, 512
     "nature-cnn": {"family": "cnn", "cnn": "nature", "head": "shared"},
 }
@@ -96,7 +96,7 @@ NET_PRESETS: dict[str, dict[str, Any]] = {
 class NetConfig(_Section):
     """The Q-network. Every network maps obs[B, ...] -> q[B, A]."""
 
-    name: str = Field("mlp", description="a family (mlp, cnn) or a named network (seed2-b, nature-cnn, ...)")
+    name: str = Field("mlp", description="a family (mlp, cnn) or a named network (study2-b, nature-cnn, ...)")
     family: Literal["mlp", "cnn"] = Field("mlp", description="set by net.name")
     hidden: list[int] = Field(default_factory=lambda: [64, 64], description="hidden layer widths (mlp trunk)")
     activation: Literal["relu", "tanh", "elu", "gelu", "silu"] = "relu"
@@ -433,7 +433,7 @@ def _maybe_number(text: str) -> Any:
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
-    """Apply ``--set`` items in order. ``--set net.name=seed2-b`` replaces the whole net section with that
+    """Apply ``--set`` items in order. ``--set net.name=study2-b`` replaces the whole net section with that
     named network (fields set beside it, before or after, still apply)."""
     return apply_pairs(data, [(f"--set {item!r}", *parse_override(item)) for item in overrides])
 

@@ -74,11 +74,11 @@ VALUES = MetricsFamily(
     name="values",
     applies=_always,
     panels=(Panel(
-        "Episode lengths, values and exploration (study 000)", "seed0",
-        {"seed0_length.png": "episode length per training episode",
-         "seed0_values.png": "predicted Q of the action taken against the observed discounted return; points on "
+        "Episode lengths, values and exploration (study 000)", "study0",
+        {"study0_length.png": "episode length per training episode",
+         "study0_values.png": "predicted Q of the action taken against the observed discounted return; points on "
                              "the dashed line are predicted exactly",
-         "seed0_epsilon_loss.png": "epsilon and the loss at each episode's end, over env steps"},
+         "study0_epsilon_loss.png": "epsilon and the loss at each episode's end, over env steps"},
         file="values.csv"),),
 )
 

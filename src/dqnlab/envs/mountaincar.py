@@ -5,7 +5,7 @@ the top of the mountain", with the speed scaled so that "the maximum average spe
 game was around 6". dqnlab scales |velocity| by ``SPEED_SCALE`` = 200 (MountainCar's top speed is 0.07; the
 energy-pumping policy, push the way the car moves, averages 4.5 over its ~120-step episodes, at most 5.6 over 20
 seeds: "around 6"; 002's learned A and B scored 13.8 and 13.3, i.e. 3.3-3.8 of speed plus the flag), and adds
-``FLAG_BONUS`` = 10 on the step that reaches the flag. The shaped reward (``env.reward = seed2-speed``) is the
+``FLAG_BONUS`` = 10 on the step that reaches the flag. The shaped reward (``env.reward = study2-speed``) is the
 same per-step quantity: 200 |v| on every step, plus 10 on the flag.
 """
 
@@ -21,7 +21,7 @@ SPEED_SCALE = 200.0
 FLAG_BONUS = 10.0
 
 
-def seed2_speed_reward(next_obs: np.ndarray, terminated: np.ndarray) -> np.ndarray:
+def study2_speed_reward(next_obs: np.ndarray, terminated: np.ndarray) -> np.ndarray:
     """Study 002's MountainCar reward per step: 200 |velocity| after the step, plus 10 on reaching the flag."""
     return (SPEED_SCALE * np.abs(next_obs[:, 1]) + FLAG_BONUS * terminated).astype(np.float32)
 

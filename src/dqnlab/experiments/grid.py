@@ -2,30 +2,30 @@
 
 A grid file (YAML)::
 
-    name: seed2
+    name: study2
     description: study 002's Table 1
-    base: seed2-cartpole            # optional: the preset or YAML file every trial starts from
+    base: study2-cartpole            # optional: the preset or YAML file every trial starts from
     set:                            # optional: overrides for every trial, field -> value
       train.eval_episodes: 10
     axes:                           # the product, in this order; a trial's id joins one label per axis
       game:                         # named settings: label -> overrides ("preset" picks the trial's base)
-        CartPole-v1: {preset: seed2-cartpole}
-        MountainCar-v0: {preset: seed2-mountaincar}
-      net.name: [seed2-a, seed2-b]  # a field and its values; the label is the value
+        CartPole-v1: {preset: study2-cartpole}
+        MountainCar-v0: {preset: study2-mountaincar}
+      net.name: [study2-a, study2-b]  # a field and its values; the label is the value
       seed: [0, 1, 2]               # seeds are labelled s0, s1, ...
     where:                          # optional: overrides for the trials whose labels match (per-cell settings)
-      - match: {game: MountainCar-v0, net.name: seed2-a}
+      - match: {game: MountainCar-v0, net.name: study2-a}
         set: {agent.lr: 0.002}
     table:                          # optional: how `table.md` / `table.csv` lay the results out
       rows: game
       cols: net.name
       metric: score                 # score (the final evaluation's score) or return
       reference_label: "002"
-      reference: {CartPole-v1: {seed2-a: 38.1, seed2-b: 500}}
+      reference: {CartPole-v1: {study2-a: 38.1, study2-b: 500}}
 
-gives the trials ``CartPole-v1/seed2-a/s0`` ... ``MountainCar-v0/seed2-b/s2`` (a grid is data: a list of configs). Every
-trial's config is built and validated when the grid is loaded, so a mistake in any cell is reported before a
-single trial runs, naming the trial.
+gives the trials ``CartPole-v1/study2-a/s0`` ... ``MountainCar-v0/study2-b/s2`` (a grid is data: a list of
+configs). Every trial's config is built and validated when the grid is loaded, so a mistake in any cell is
+reported before a single trial runs, naming the trial.
 """
 
 from __future__ import annotations
@@ -179,7 +179,7 @@ def _axis_cells(name: str, values: list[Any] | dict[str, dict[str, Any]]) -> lis
 
 
 def load_grid(source: str | Path) -> Grid:
-    """A grid from a shipped name (``seed2``) or a YAML file, every trial's config built and validated."""
+    """A grid from a shipped name (``study2``) or a YAML file, every trial's config built and validated."""
     text, where = _read_grid_text(str(source))
     try:
         raw = yaml.safe_load(text)

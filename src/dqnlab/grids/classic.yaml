@@ -5,16 +5,16 @@ axes:
     CartPole-v1: {preset: cartpole}
     MountainCar-v0: {preset: mountaincar}
     Acrobot-v1: {preset: acrobot}
-  net.name: [seed2-a, seed2-b, seed2-c]
+  net.name: [study2-a, study2-b, study2-c]
   seed: [0, 1, 2]
 # Per-cell settings where study 002's small networks need other ones than the presets' (tuned on 128-128 /
 # 64-64 nets); found on seed 0 (see benchmarks/RESULTS.md, "Grid classic"), the grid itself checks all 3 seeds.
 where:
-  - match: {game: MountainCar-v0, net.name: seed2-a}   # a quicker target (every 100 gradient steps): the one
+  - match: {game: MountainCar-v0, net.name: study2-a}   # a quicker target (every 100 gradient steps): the one
     set: {agent.target_update_interval: 100}          # setting that found the flag with 24 units on seed 0
-  - match: {game: MountainCar-v0, net.name: seed2-b}   # MSE: 002's score 14.4 on seed 0 against Huber's 1.4
+  - match: {game: MountainCar-v0, net.name: study2-b}   # MSE: 002's score 14.4 on seed 0 against Huber's 1.4
     set: {agent.loss: mse}
-  - match: {game: Acrobot-v1, net.name: seed2-b}       # lr 1e-3: 2e-3 collapses the 24-24 net to -500
+  - match: {game: Acrobot-v1, net.name: study2-b}       # lr 1e-3: 2e-3 collapses the 24-24 net to -500
     set: {agent.lr: 0.001}
 table:
   rows: game
@@ -22,6 +22,6 @@ table:
   metric: score
   reference_label: "002"
   reference:
-    CartPole-v1: {seed2-a: 38.1, seed2-b: 500, seed2-c: 500}
-    MountainCar-v0: {seed2-a: 13.79, seed2-b: 13.29, seed2-c: 1.78}
-    Acrobot-v1: {seed2-a: -94, seed2-b: -161, seed2-c: -385}
+    CartPole-v1: {study2-a: 38.1, study2-b: 500, study2-c: 500}
+    MountainCar-v0: {study2-a: 13.79, study2-b: 13.29, study2-c: 1.78}
+    Acrobot-v1: {study2-a: -94, study2-b: -161, study2-c: -385}

@@ -1,6 +1,6 @@
 """PNG figures of run folders, drawn with Matplotlib's Agg canvas (no display, no pyplot, no global state).
 
-Each function takes run folders and an output path, writes one PNG (``seed0``: several) and returns its path.
+Each function takes run folders and an output path, writes one PNG (``study0``: several) and returns its path.
 Missing files, empty files and missing optional columns give a figure that says "no data" rather than an error.
 
 What each figure shows:
@@ -14,11 +14,11 @@ What each figure shows:
   dashed on a right-hand axis of its own, where it differs from the return).
 - ``mountaincar``: study 002's two panels: the car's highest position per episode, with the flag at 0.5, and the
   steps per episode, with the 200-step time limit.
-- ``seed1``: study 001's figures: action variability (with the most common action's letter) and actions executed
+- ``study1``: study 001's figures: action variability (with the most common action's letter) and actions executed
   per episode, and the distance run (QWOP).
 - ``crowdnav``: crowd navigation's ends (dqnlab/CrowdNav-v0): the trailing success, collision and timeout rates per
   training episode, and the most common action of each episode with its share of the episode.
-- ``seed0``: study 000's three figures: episode length per episode; the predicted Q of the action taken against the
+- ``study0``: study 000's three figures: episode length per episode; the predicted Q of the action taken against the
   observed discounted return (from values.csv, with the y = x line); epsilon and the loss over env steps.
 """
 
@@ -247,7 +247,7 @@ def mountaincar(run_dir: Path, out: Path) -> Path:
     return _save(fig, out)
 
 
-def seed1(run_dir: Path, out: Path) -> Path:
+def study1(run_dir: Path, out: Path) -> Path:
     """Study 001's figures, per training episode: action variability (the most common action's share, Figure
     12) with the most common action's letter where it changes, actions executed (Figure 13), and the distance run
     (QWOP's info; left out where the env has none)."""
@@ -352,10 +352,10 @@ def crowdnav(run_dir: Path, out: Path, window: int = 50) -> Path:
     return _save(fig, out)
 
 
-def seed0(run_dir: Path, out_dir: Path) -> list[Path]:
-    """Study 000's figures, written into ``out_dir``: ``seed0_length.png`` (episode length per episode),
-    ``seed0_values.png`` (predicted Q of the action taken against the observed discounted return, with y = x;
-    only where values.csv exists) and ``seed0_epsilon_loss.png`` (epsilon and loss over env steps)."""
+def study0(run_dir: Path, out_dir: Path) -> list[Path]:
+    """Study 000's figures, written into ``out_dir``: ``study0_length.png`` (episode length per episode),
+    ``study0_values.png`` (predicted Q of the action taken against the observed discounted return, with y = x;
+    only where values.csv exists) and ``study0_epsilon_loss.png`` (epsilon and loss over env steps)."""
     run_dir, out_dir = Path(run_dir), Path(out_dir)
     rows = metrics(run_dir)
     name = run_title(run_dir)
@@ -371,11 +371,11 @@ def seed0(run_dir: Path, out_dir: Path) -> list[Path]:
     ax.set_ylabel("episode length (steps)")
     ax.set_title(f"{name}: episode length")
     ax.grid(alpha=0.3)
-    written.append(_save(fig, out_dir / "seed0_length.png"))
+    written.append(_save(fig, out_dir / "study0_length.png"))
 
     values_path = run_dir / "values.csv"
     if values_path.exists():
-        written.append(_values_scatter(read_csv(values_path), name, out_dir / "seed0_values.png"))
+        written.append(_values_scatter(read_csv(values_path), name, out_dir / "study0_values.png"))
 
     fig, (top, bottom) = _figure(rows=2, height=3.0)
     step = _column(rows, "step")
@@ -396,7 +396,7 @@ def seed0(run_dir: Path, out_dir: Path) -> list[Path]:
     bottom.set_xlabel("env step")
     for a in (top, bottom):
         a.grid(alpha=0.3)
-    written.append(_save(fig, out_dir / "seed0_epsilon_loss.png"))
+    written.append(_save(fig, out_dir / "study0_epsilon_loss.png"))
     return written
 
 
@@ -502,5 +502,5 @@ def training_band(run_dirs: Sequence[Path], out: Path, label: str, window: int =
     return group_band({label: run_dirs}, out, window=window, band=band, title=title)
 
 
-__all__ = ["training_curve", "training_band", "group_band", "eval_curve", "mountaincar", "seed0",
+__all__ = ["training_curve", "training_band", "group_band", "eval_curve", "mountaincar", "study0",
            "trailing_mean", "has_data", "FLAG_POSITION", "TIME_LIMIT"]

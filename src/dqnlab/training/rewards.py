@@ -3,7 +3,7 @@
 Each transform maps (reward, terminated, step) -> (reward, terminated) and leaves the environment's own episode
 and its logged return alone: the records still show the game, the learner sees the shaped signal.
 ``make_transform(env_config)`` picks them from the config, in this order:
-  env.reward = seed2-speed          study 002's MountainCar reward: 200 |velocity| per step, plus 10 on the flag
+  env.reward = study2-speed          study 002's MountainCar reward: 200 |velocity| per step, plus 10 on the flag
   env.terminal_reward = R           the reward of a terminating step is R
   env.atari.clip_rewards            the reward's sign (-1, 0, 1)
   env.atari.terminal_on_life_loss   a lost life is learned as a terminal (the game goes on)
@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from dqnlab.config import EnvConfig
-from dqnlab.envs.stats import seed2_speed_reward
+from dqnlab.envs.stats import study2_speed_reward
 
 Arrays = tuple[np.ndarray, np.ndarray]
 Transform = Callable[[np.ndarray, np.ndarray, Any], Arrays]  # (reward, terminated, step) -> (reward, terminated)
@@ -25,7 +25,7 @@ Transform = Callable[[np.ndarray, np.ndarray, Any], Arrays]  # (reward, terminat
 
 def speed_reward(reward: np.ndarray, terminated: np.ndarray, step: Any) -> Arrays:
     """Study 002's MountainCar reward per step (``dqnlab.envs.stats``), in place of the environment's."""
-    return seed2_speed_reward(step.next_obs, step.terminated), terminated
+    return study2_speed_reward(step.next_obs, step.terminated), terminated
 
 
 def terminal_reward(value: float) -> Transform:
@@ -64,7 +64,7 @@ class LifeLossTerminal:
 def transforms_for(env: EnvConfig) -> list[Transform]:
     """The config's transforms, in the order they apply."""
     chosen: list[Transform] = []
-    if env.reward == "seed2-speed":
+    if env.reward == "study2-speed":
         chosen.append(speed_reward)
     if env.terminal_reward is not None:
         chosen.append(terminal_reward(env.terminal_reward))

@@ -62,7 +62,7 @@ the step's mean heading (the chord of the arc, to second order).
 is under 0.2 m; plus on every step ``progress_reward`` (0.1) per metre the goal distance shrank (-0.1 per
 metre it grew), so a straight run from 8 m away collects 0.8 beside the goal's 1. The progress term is a
 potential difference: it changes what is learned early, not which paths are best (for gamma near 1).
-``reward_type="seed"`` (study 003): ``(0.3 - w) * 15`` per step for angular velocity ``w``, -200 on a
+``reward_type="study3"`` (study 003): ``(0.3 - w) * 15`` per step for angular velocity ``w``, -200 on a
 collision, +500 at the goal; kept to show its flaw: turning one way (negative w) pays more every step.
 
 ## Starting State

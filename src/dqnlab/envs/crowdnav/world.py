@@ -22,9 +22,10 @@ CIRCLE_NOISE_M = 0.5  # start positions uniform within +-0.5 m of the circle poi
 GOAL_PATIENCE_S = 20.0  # room: a pedestrian that has not reached its goal in this time gets a new one
 SPEED_LEVELS = (1.0, 0.5, 0.0)  # the slow-down option: full, half, stop
 SCENARIOS = ("circle_crossing", "room")
-REWARD_TYPES = ("crowdnav", "seed")
+REWARD_TYPES = ("crowdnav", "study3")
 GOAL_REWARD, COLLISION_REWARD, DISCOMFORT_SCALE = 1.0, -0.25, 0.5  # reward_type="crowdnav"
-SEED_TURN_REF, SEED_TURN_SCALE, SEED_COLLISION, SEED_GOAL = 0.3, 15.0, -200.0, 500.0  # reward_type="seed" (003)
+# reward_type="study3" (study 003): per step (turn reference - w) * scale, and the collision and goal rewards
+STUDY3_TURN_REF, STUDY3_TURN_SCALE, STUDY3_COLLISION, STUDY3_GOAL = 0.3, 15.0, -200.0, 500.0
 GOAL_SCALE_M = 10.0  # the goal distance is observed in units of 10 m
 GOAL_OBS_MAX = 4.0  # ... clipped to 40 m (farther than any episode can take the robot)
 
@@ -317,8 +318,9 @@ class CrowdWorld:
         goal_distance = np.hypot(gx - mx, gy - my)
         progress = self.goal_distance - goal_distance
         self.goal_distance = goal_distance
-        if s.reward_type == "seed":
-            reward = (SEED_TURN_REF - w) * SEED_TURN_SCALE + SEED_COLLISION * collision + SEED_GOAL * self.success
+        if s.reward_type == "study3":
+            reward = ((STUDY3_TURN_REF - w) * STUDY3_TURN_SCALE + STUDY3_COLLISION * collision
+                      + STUDY3_GOAL * self.success)
         else:
             reward = s.progress_reward * progress
             if near.any():

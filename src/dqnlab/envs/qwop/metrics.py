@@ -46,7 +46,7 @@ QWOP = MetricsFamily(
     summarize=summarize,
     summary_needs=("distance",),
     panels=(
-        Panel("Actions and distance (study 001)", "seed1",
+        Panel("Actions and distance (study 001)", "study1",
               "action variability (the most common action's share of the episode; letters: which action), actions "
               "executed and distance run, per training episode", column="distance"),
         Panel("QWOP: greedy distance and race time", "qwop_evals",

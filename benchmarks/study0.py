@@ -1,11 +1,11 @@
 """Study 000 end to end: its three ways to put actions into the network, each trained with 000's settings
-(presets seed0-in-input, seed0-in-output, seed0-heads: Monte-Carlo targets, gamma 0.9, Adam 1e-3, MSE), over a few
+(presets study0-in-input, study0-in-output, study0-heads: Monte-Carlo targets, gamma 0.9, Adam 1e-3, MSE), over a few
 seeds. Prints and records per network: episodes and env steps run, the best and final greedy evaluation, and how
 well the predicted Q of the action taken matched the observed return (values.csv: mean absolute error and
 correlation over the last 20% of the steps). Writes its section of benchmarks/RESULTS.md and leaves the run
 folders under --out for the report and plots.
 
-    .venv/bin/python benchmarks/seed0_study.py [--seeds 3] [--steps 30000] [--out runs/seed0]
+    .venv/bin/python benchmarks/study0.py [--seeds 3] [--steps 30000] [--out runs/study0]
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from dqnlab.training.log import read_csv  # noqa: E402
 from dqnlab.training.run import run  # noqa: E402
 
 SECTION = "## Study 000: actions in the input, in the output, or a head per action (CartPole-v1)"
-PRESETS = ["seed0-in-input", "seed0-in-output", "seed0-heads"]
+PRESETS = ["study0-in-input", "study0-in-output", "study0-heads"]
 
 
 def value_fit(run_dir: Path) -> tuple[float, float]:
@@ -43,7 +43,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--steps", type=int, default=30_000)
-    ap.add_argument("--out", type=Path, default=Path("runs/seed0"))
+    ap.add_argument("--out", type=Path, default=Path("runs/study0"))
     args = ap.parse_args()
     rows = []
     for preset in PRESETS:
@@ -57,7 +57,7 @@ def main() -> None:
             print(rows[-1], flush=True)
     text = "\n".join([
         SECTION, "",
-        f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/seed0_study.py --seeds {args.seeds} "
+        f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/study0.py --seeds {args.seeds} "
         f"--steps {args.steps}`. With gamma 0.9 the Monte-Carlo value of a step is at most 10, so the predicted Q "
         "can be checked against the observed return directly (values.csv, last 20% of the steps).", "",
         "| network | seed | episodes | env steps | best eval | final eval | mean abs(Q - return) | "

@@ -9,8 +9,8 @@ from dqnlab.training.log import read_csv
 from dqnlab.training.run import run
 
 
-@pytest.mark.parametrize("preset", ["seed0-heads", "seed0-in-input", "seed0-in-output"])
-def test_seed0_presets_are_000s_settings(preset):
+@pytest.mark.parametrize("preset", ["study0-heads", "study0-in-input", "study0-in-output"])
+def test_study0_presets_are_000s_settings(preset):
     cfg = load_config(preset)
     assert cfg.net.name == preset and cfg.agent.gamma == 0.9 and cfg.agent.target == "mc"
     assert cfg.agent.lr == 1e-3 and cfg.agent.loss == "mse" and cfg.agent.optimizer == "adam"
@@ -18,7 +18,7 @@ def test_seed0_presets_are_000s_settings(preset):
 
 
 def test_values_csv_pairs_each_predicted_q_with_the_return_that_followed(tmp_path):
-    d = run(load_config("seed0-heads", ["train.total_steps=3000"]), tmp_path / "r", progress=False).run_dir
+    d = run(load_config("study0-heads", ["train.total_steps=3000"]), tmp_path / "r", progress=False).run_dir
     rows = read_csv(d / "values.csv")
     metrics = {int(r["episode"]): int(r["length"]) for r in read_csv(d / "metrics.csv")}
     by_episode: dict[int, list[dict]] = {}

@@ -7,13 +7,13 @@ description: study 002's protocol on CartPole-v1 (replay 2,000, batch 10, gamma 
 # Where 002 is silent, dqnlab's choices: tau = 100 env steps (002 names tau but gives no value; 100 copies often
 # enough for 10-sample batches to learn a 500-step game within 1,000 episodes), MSE loss (Keras' "mse"), no
 # gradient clipping, plain (not Double) DQN as 002 had, and an epsilon floor of 0.01 (the Keras tutorials'
-# epsilon_min). The network is seed2-b by default; the seed2 grid swaps in seed2-a, seed2-b and seed2-c.
+# epsilon_min). The network is study2-b by default; the study2 grid swaps in study2-a, study2-b and study2-c.
 seed: 0
 env:
   id: CartPole-v1
   num_envs: 1
 net:
-  name: seed2-b
+  name: study2-b
 agent:
   gamma: 0.93
   lr: 0.001

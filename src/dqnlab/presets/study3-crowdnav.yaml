@@ -2,8 +2,8 @@ description: study 003 on dqnlab/CrowdNav-v0 - the room, 100 LIDAR beams, 21 ang
 # Study 003 ("Path Planning Amidst Moving Obstacles"), as it gives it: the room with moving pedestrians (the env's room:
 # 10 m square, 3 boxes, 10 pedestrians by the social force), a LIDAR of 100 beams, a constant linear speed (0.2 m/s,
 # the env's room default) and 21 angular velocities evenly over [-0.3, 0.3] rad/s, the reward (0.3 - w) x 15 per step,
-# -200 on a collision, +500 at the goal (reward_type seed), a [300, 300] relu network with weight regularisers
-# (net seed3-lidar: L2 1e-4), gamma 0.99, lr 0.00025, epsilon 1.0 times 0.995 after every episode, one gradient step
+# -200 on a collision, +500 at the goal (reward_type study3), a [300, 300] relu network with weight regularisers
+# (net study3-lidar: L2 1e-4), gamma 0.99, lr 0.00025, epsilon 1.0 times 0.995 after every episode, one gradient step
 # per env step on a uniformly sampled minibatch (its Algorithm 1), plain DQN (003: "a single DQN model", no Double).
 # 003 reports its curve over the first ~140 episodes and that "the curve looks essentially the same onward"; it
 # gives no total. dqnlab's: 1,000 episodes (epsilon reaches its floor at episode ~600) or 60k env steps, whichever
@@ -21,13 +21,13 @@ env:
   num_envs: 1
   kwargs:
     scenario: room
-    reward_type: seed
+    reward_type: study3
     num_beams: 100
     num_angular: 21
     angular_velocity_max_rad_s: 0.3
     robot_speed_m_s: 0.2
 net:
-  name: seed3-lidar
+  name: study3-lidar
 agent:
   gamma: 0.99
   lr: 0.00025

@@ -8,7 +8,7 @@ import pytest
 
 from dqnlab.config import ConfigError, EnvConfig, load_config
 from dqnlab.envs import families_for
-from dqnlab.envs.stats import FLAG_BONUS, SPEED_SCALE, EpisodeStats, seed2_speed_reward
+from dqnlab.envs.stats import FLAG_BONUS, SPEED_SCALE, EpisodeStats, study2_speed_reward
 from dqnlab.training.evaluate import Evaluator
 from dqnlab.training.log import read_csv
 from dqnlab.training.run import run
@@ -43,7 +43,7 @@ def test_reward_and_score_by_hand(policy, flag):
     shaped = []
     while True:
         obs, reward, terminated, truncated, _ = env.step(int(policy(obs[None])[0]))
-        r = seed2_speed_reward(obs[None], np.array([terminated]))
+        r = study2_speed_reward(obs[None], np.array([terminated]))
         shaped.append(float(r[0]))
         ended = stats.update(np.array([reward]), np.array([terminated or truncated]), np.array([True]),
                              train_reward=r, next_obs=obs[None], terminated=np.array([terminated]))
@@ -85,7 +85,7 @@ def test_score_is_the_return_elsewhere():
 
 
 def test_shaped_run_keeps_reward_and_score_apart(tmp_path):
-    cfg = load_config("cartpole", ["env.id=MountainCar-v0", "env.num_envs=2", "env.reward=seed2-speed",
+    cfg = load_config("cartpole", ["env.id=MountainCar-v0", "env.num_envs=2", "env.reward=study2-speed",
                                    "train.total_steps=1000", "train.learning_starts=200", "train.eval_every=0",
                                    "train.eval_episodes=2", "train.stop_threshold=null", "train.stop_after_evals=null"])
     s = run(cfg, tmp_path / "run", progress=False).summary
@@ -113,10 +113,10 @@ def test_shaped_run_keeps_reward_and_score_apart(tmp_path):
     assert s2["best_eval_mean"] == pytest.approx(float(best["mean"])) and s2["best_eval_mean"] < 0
 
 
-def test_seed2_speed_is_only_for_mountaincar():
-    with pytest.raises(ConfigError, match=r"env.reward = 'seed2-speed'.*'CartPole-v1'"):
-        load_config("cartpole", ["env.reward=seed2-speed"])
-    with pytest.raises(ConfigError, match=r"env.reward = 'speed': Input should be 'env' or 'seed2-speed'"):
+def test_study2_speed_is_only_for_mountaincar():
+    with pytest.raises(ConfigError, match=r"env.reward = 'study2-speed'.*'CartPole-v1'"):
+        load_config("cartpole", ["env.reward=study2-speed"])
+    with pytest.raises(ConfigError, match=r"env.reward = 'speed': Input should be 'env' or 'study2-speed'"):
         load_config("cartpole", ["env.reward=speed"])
 
 
