@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
 from typer.testing import CliRunner
 
 from dqnlab.cli import app
@@ -26,16 +25,7 @@ from dqnlab.experiments.table import table_axes, write_tables
 from dqnlab.experiments.trial import marker_path
 from dqnlab.report.html import write_report
 from dqnlab.training.log import read_csv
-
-TINY = {"train.total_steps": 1200, "train.eval_every": 600, "train.eval_episodes": 2,
-        "train.stop_after_evals": None, "train.stop_threshold": None}
-
-
-def grid_file(tmp_path: Path, **spec) -> Path:
-    data = {"name": "tiny", "base": "cartpole", "set": dict(TINY), **spec}
-    path = tmp_path / f"{data['name']}.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
+from grid_files import TINY, grid_file
 
 
 def grid_statuses(out: Path) -> dict[str, str]:

@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
 
 from dqnlab.config import ConfigError
 from dqnlab.errors import RunFolderError
@@ -21,16 +20,7 @@ from dqnlab.experiments.runner import run_grid
 from dqnlab.experiments.table import write_tables
 from dqnlab.training.log import read_csv
 from dqnlab_test_envs import FLAKY
-
-TINY = {"train.total_steps": 1200, "train.eval_every": 600, "train.eval_episodes": 2,
-        "train.stop_after_evals": None, "train.stop_threshold": None}
-
-
-def grid_file(tmp_path: Path, **spec) -> Path:
-    data = {"name": "tiny", "base": "cartpole", "set": dict(TINY), **spec}
-    path = tmp_path / f"{data['name']}.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
+from grid_files import TINY, grid_file
 
 
 def summaries(out: Path) -> dict[str, dict]:

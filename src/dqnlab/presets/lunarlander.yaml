@@ -1,8 +1,8 @@
 description: LunarLander-v3 to a greedy mean >= 200 (Gymnasium's solved level); stops once two evaluations in a row hold it
 # Why these numbers (a first tuning pass, seeds 0-2; benchmarks/TUNING-classic.md). Needs Box2D and pygame
-# (gymnasium[box2d]). Not yet benchmarked over seeds in benchmarks/RESULTS.md; in the tuning pass the first
-# evaluation >= 200 came after 60k-105k env steps, seeds 0 and 1 stopped at 160k and 195k, and seed 2 never
-# held 200 twice within 300k.
+# (gymnasium[box2d]). Over 5 seeds (benchmarks/presets_over_seeds.py lunarlander --seeds 5, in
+# benchmarks/RESULTS.md) the first evaluation >= 200 came after a median of 75k env steps (60k-105k); 4 of 5
+# stopped on two in a row (80k-285k env steps); seed 2 never held 200 twice within 300k (final 202.6).
 # - 8 copies of the env act in one forward pass; Box2D stepping is a large part of the time, the learner the rest.
 # - a 128-128 network and lr 1e-3: the 8-dimensional state and the shaped reward need more than CartPole's 64-64,
 #   and at 4 gradient steps every 8 env steps a gradient step is still under half a millisecond.
