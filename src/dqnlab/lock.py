@@ -16,6 +16,7 @@ import contextlib
 import fcntl
 import json
 import os
+import shutil
 import socket
 import sys
 import time
@@ -71,6 +72,20 @@ def still_training_note(folder: str | Path) -> str | None:
     return f"note: {folder} is still being written by {_describe(info)}; what is read now is a snapshot"
 
 
+def holds_files(folder: Path) -> bool:
+    """Whether ``folder`` exists and holds anything besides its lock file."""
+    return folder.exists() and any(p.name != LOCK_NAME for p in folder.iterdir())
+
+
+def empty_but_lock(folder: Path) -> None:
+    """Delete everything in ``folder`` except the lock file, which the writer calling this holds."""
+    for p in folder.iterdir():
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p)
+        elif p.name != LOCK_NAME:
+            p.unlink()
+
+
 @contextlib.contextmanager
 def locked(folder: str | Path, what: str = "run folder") -> Iterator[Path]:
     """Hold ``folder``'s lock (creating the folder) for the ``with`` block; RunFolderError if another process
@@ -116,4 +131,4 @@ def locked(folder: str | Path, what: str = "run folder") -> Iterator[Path]:
         os.close(fd)
 
 
-__all__ = ["LOCK_NAME", "holder", "locked", "still_training_note"]
+__all__ = ["LOCK_NAME", "empty_but_lock", "holder", "holds_files", "locked", "still_training_note"]

@@ -18,7 +18,6 @@ Reports read these files, never live objects: ``dqnlab report DIR`` works on a g
 from __future__ import annotations
 
 import json
-import shutil
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,7 +28,7 @@ from dqnlab.config import ConfigError
 from dqnlab.errors import RunFolderError
 from dqnlab.experiments.grid import Grid, config_sha
 from dqnlab.io import atomic_write_json, atomic_write_text
-from dqnlab.lock import LOCK_NAME, locked
+from dqnlab.lock import empty_but_lock, holds_files, locked
 
 MAX_ATTEMPTS = 2  # a trial that fails is retried once, then reported as failed
 
@@ -92,18 +91,11 @@ def prepare(grid: Grid, out_dir: Path, overwrite: bool) -> list[TrialState]:
     configs, unless ``overwrite`` starts the grid afresh."""
     from dqnlab.experiments.trial import read_failure, trial_status
 
-    def held(p: Path) -> bool:
-        return p.name == LOCK_NAME  # the lock this process holds on the grid folder
-
     if overwrite and out_dir.exists():
-        if not (out_dir / "grid.yaml").exists() and any(not held(p) for p in out_dir.iterdir()):
+        if not (out_dir / "grid.yaml").exists() and holds_files(out_dir):
             raise RunFolderError(f"{out_dir} is not a grid folder (no grid.yaml); refusing to delete it")
-        for p in out_dir.iterdir():
-            if p.is_dir() and not p.is_symlink():
-                shutil.rmtree(p)
-            elif not held(p):
-                p.unlink()
-    if out_dir.exists() and any(not held(p) for p in out_dir.iterdir()) and not (out_dir / "grid.yaml").exists():
+        empty_but_lock(out_dir)
+    if holds_files(out_dir) and not (out_dir / "grid.yaml").exists():
         raise RunFolderError(f"{out_dir} holds files but is not a grid folder (no grid.yaml); pick another --out")
     states, changed = [], []
     for trial in grid.trials:

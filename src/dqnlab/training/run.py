@@ -17,7 +17,6 @@ everything it learns lands in the run folder:
 from __future__ import annotations
 
 import json
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,7 +26,7 @@ from dqnlab.config import ConfigError, RunConfig, apply_overrides, default_run_d
 from dqnlab.envs import check_env, snapshot
 from dqnlab.errors import RunFolderError, RunStopped
 from dqnlab.io import atomic_write_text
-from dqnlab.lock import LOCK_NAME, locked
+from dqnlab.lock import empty_but_lock, holds_files, locked
 from dqnlab.nets import build_qnet
 from dqnlab.training import checkpoint as ckpt
 from dqnlab.training import state
@@ -46,7 +45,7 @@ class RunResult:
 
 
 def prepare_folder(run_dir: Path, overwrite: bool) -> None:
-    if run_dir.exists() and any(p.name != LOCK_NAME for p in run_dir.iterdir()):
+    if holds_files(run_dir):
         if not overwrite:
             raise RunFolderError(
                 f"{run_dir} already holds files; pick another --out, continue it with "
@@ -54,11 +53,7 @@ def prepare_folder(run_dir: Path, overwrite: bool) -> None:
             )
         if not (run_dir / "config.yaml").exists():
             raise RunFolderError(f"{run_dir} is not a run folder (no config.yaml); refusing to delete it")
-        for p in run_dir.iterdir():  # all but the lock this process holds
-            if p.is_dir() and not p.is_symlink():
-                shutil.rmtree(p)
-            elif p.name != LOCK_NAME:
-                p.unlink()
+        empty_but_lock(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
 
 
