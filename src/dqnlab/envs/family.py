@@ -67,6 +67,16 @@ class Panel:
 
 
 @dataclass(frozen=True)
+class EnvIdIs:
+    """``applies`` for a family that belongs to one environment id: ``EnvIdIs("MountainCar-v0")(env)``."""
+
+    env_id: str
+
+    def __call__(self, env: EnvConfig) -> bool:
+        return env.id == self.env_id
+
+
+@dataclass(frozen=True)
 class MetricsFamily:
     """What one environment family adds to a run's records.
 

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dqnlab.config import EnvConfig
-from dqnlab.envs.family import MetricsFamily, Panel, StepData
+from dqnlab.envs.family import EnvIdIs, MetricsFamily, Panel, StepData
 
 ENV_ID = "MountainCar-v0"
 SPEED_SCALE = 200.0
@@ -49,13 +48,9 @@ class MountainCarTally:
         return out
 
 
-def _applies(env: EnvConfig) -> bool:
-    return env.id == ENV_ID
-
-
 MOUNTAINCAR = MetricsFamily(
     name="mountaincar",
-    applies=_applies,
+    applies=EnvIdIs(ENV_ID),
     metrics_columns=("max_position",),
     tally=MountainCarTally,
     scores=True,

@@ -8,9 +8,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from dqnlab.config import EnvConfig
 from dqnlab.envs.crowdnav import ENV_ID
-from dqnlab.envs.family import EvalField, MetricsFamily, Panel, Summary
+from dqnlab.envs.family import EnvIdIs, EvalField, MetricsFamily, Panel, Summary
 
 ENDS = ("success", "collision", "timeout")
 INFO_KEYS = ("time", *ENDS)
@@ -50,13 +49,9 @@ def summarize(infos: Mapping[str, list], lengths: Sequence[int]) -> Summary:
     return {k: v for k, v in crowd_metrics(infos, lengths).items() if k != "episodes"}
 
 
-def _applies(env: EnvConfig) -> bool:
-    return env.id == ENV_ID
-
-
 CROWDNAV = MetricsFamily(
     name="crowdnav",
-    applies=_applies,
+    applies=EnvIdIs(ENV_ID),
     metrics_columns=INFO_KEYS,
     info_keys=INFO_KEYS,
     eval_info_keys=EVAL_INFO_KEYS,

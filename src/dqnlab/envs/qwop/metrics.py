@@ -8,8 +8,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from dqnlab.config import EnvConfig
-from dqnlab.envs.family import EvalField, MetricsFamily, Panel, Summary
+from dqnlab.envs.family import EnvIdIs, EvalField, MetricsFamily, Panel, Summary
 from dqnlab.envs.qwop import ENV_ID
 
 INFO_KEYS = ("distance", "time", "fell", "finished")
@@ -31,13 +30,9 @@ def summarize(infos: Mapping[str, list], lengths: Sequence[int]) -> Summary:
     return out
 
 
-def _applies(env: EnvConfig) -> bool:
-    return env.id == ENV_ID
-
-
 QWOP = MetricsFamily(
     name="qwop",
-    applies=_applies,
+    applies=EnvIdIs(ENV_ID),
     metrics_columns=INFO_KEYS,
     info_keys=INFO_KEYS,
     eval_fields=(EvalField("distance_mean", "distance", ".1f", " m"), EvalField("distance_max", "best", ".1f", " m"),
