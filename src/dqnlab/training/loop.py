@@ -18,6 +18,8 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import numpy as np
+
 from dqnlab.agent.explore import epsilon as epsilon_at
 from dqnlab.training import state
 from dqnlab.training.evaluate import eval_seed
@@ -49,22 +51,8 @@ def loop(run: Parts, pause_at: int | None = None) -> dict[str, Any]:
                     break
                 eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, run.agent.updates)  # 1. act
                 actions, q_taken = collector.act(eps)
-                try:  # 2. step
-                    step = collector.step(actions, q_taken)
-                except Exception as err:  # noqa: BLE001 - any error of the user's environment
-                    raise run.environment_fault("step()", err) from err
-                reward, terminated = run.transform(step)  # 3. what is learned
-                c.env_steps += collector.store(step, reward, terminated)  # 4. store
-                if records.values is not None:
-                    records.values.push(q_taken, reward, step.done, step.valid, c.episodes)
-                ended = stats.update(  # 5. the episodes that ended
-                    step.reward, step.done, step.valid, train_reward=reward, next_obs=step.next_obs,
-                    terminated=step.terminated, actions=actions, infos=step.infos)
-                for row in ended.rows():
-                    checkpoint_due |= judge.episode(row)
-                    records.episode({**row, "episode": c.episodes, "step": c.env_steps, "epsilon": round(eps, 5),
-                                     "loss": c.last_loss, "wall_s": round(c.wall_s + time.perf_counter() - t_start, 3)})
-                collector.advance(step)
+                checkpoint_due |= collect(run, records, actions, q_taken, eps,  # 2.-5.
+                                          c.wall_s + time.perf_counter() - t_start)
                 try:  # 6. learn
                     run.learner.learn_due()
                 except Diverged as d:
@@ -84,9 +72,16 @@ def loop(run: Parts, pause_at: int | None = None) -> dict[str, Any]:
         finally:
             c.wall_s += time.perf_counter() - t_start
             t_start = time.perf_counter()
+    return finish(run, records, status, t_start)
+
+
+def finish(run: Parts, records: Records, status: str, t_start: float) -> dict[str, Any]:
+    """The end of a run (``status`` 'running' unless interrupted): the stop reason named, a last evaluation
+    where the weights changed since one, the last checkpoint, the files closed. Returns the summary."""
+    c = run.c
     with run.write_guard():
         if status != "interrupted":
-            judge.finish()
+            run.judge.finish()
             if c.last_eval_step != c.env_steps:
                 evaluate(run, records)
             status = "finished"
@@ -97,6 +92,31 @@ def loop(run: Parts, pause_at: int | None = None) -> dict[str, Any]:
     run.envs.close()
     run.evaluator.close()
     return run.write_summary(status)
+
+
+def collect(run: Parts, records: Records, actions: np.ndarray, q_taken: np.ndarray | None, eps: float,
+            wall_s: float) -> bool:
+    """Steps 2-5 for the actions chosen: step the environments, transform the reward, store, count and record
+    the episodes that ended. Returns whether a checkpoint is due (train.checkpoint_every_episodes)."""
+    c, collector, stats = run.c, run.collector, run.stats
+    try:  # 2. step
+        step = collector.step(actions, q_taken)
+    except Exception as err:  # noqa: BLE001 - any error of the user's environment
+        raise run.environment_fault("step()", err) from err
+    reward, terminated = run.transform(step)  # 3. what is learned
+    c.env_steps += collector.store(step, reward, terminated)  # 4. store
+    if records.values is not None:
+        records.values.push(q_taken, reward, step.done, step.valid, c.episodes)
+    ended = stats.update(  # 5. the episodes that ended
+        step.reward, step.done, step.valid, train_reward=reward, next_obs=step.next_obs,
+        terminated=step.terminated, actions=actions, infos=step.infos)
+    checkpoint_due = False
+    for row in ended.rows():
+        checkpoint_due |= run.judge.episode(row)
+        records.episode({**row, "episode": c.episodes, "step": c.env_steps, "epsilon": round(eps, 5),
+                         "loss": c.last_loss, "wall_s": round(wall_s, 3)})
+    collector.advance(step)
+    return checkpoint_due
 
 
 def start(run: Parts) -> None:
@@ -124,6 +144,12 @@ def evaluate(run: Parts, records: Records) -> float:
                                    run.n_actions)
     except Exception as err:  # noqa: BLE001 - any error of the user's environment
         raise run.environment_fault("an evaluation episode's step or reset", err) from err
+    return record_evaluation(run, records, result)
+
+
+def record_evaluation(run: Parts, records: Records, result: Any) -> float:
+    """An evaluation's result judged, written to evals.csv, the best weights kept. Returns the mean return."""
+    c = run.c
     records.evaluation(eval_row(c.env_steps, result, c.train_wall_s))
     judged = run.judge.evaluation(result.mean, result.score_mean, float(min(result.returns)))
     if judged.best:
