@@ -1,0 +1,72 @@
+"""Which runs can share a population, and the seeds a user asks for.
+
+Members of one population step their environments and take their gradient steps together, so what fixes the
+shapes of the stacked arrays, and the shared clock that says when to learn and when to evaluate, must be the same
+for all of them (``SHARED``). Everything else may differ: the seed, the learning rate, gamma, the loss, Double DQN,
+the target network's updates, the exploration schedule, n-step targets, the stop rules, the budget.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any
+
+from dqnlab.config import ConfigError, RunConfig
+
+# The fields every member of a population shares (dotted paths into the config; a section means all of it).
+SHARED = (
+    "env", "net", "replay.capacity", "replay.batch_size", "replay.frames", "agent.optimizer",
+    "train.learning_starts", "train.train_freq", "train.gradient_steps", "train.eval_every", "train.eval_episodes",
+    "train.device", "train.torch_threads", "train.save_replay", "train.record_values",
+)
+
+
+def _at(data: dict[str, Any], dotted: str) -> Any:
+    for key in dotted.split("."):
+        data = data.get(key) if isinstance(data, dict) else None
+    return data
+
+
+def fuse_key(cfg: RunConfig) -> str:
+    """A string equal for two configs exactly when they can train in one population."""
+    data = cfg.model_dump(mode="json")
+    return json.dumps({f: _at(data, f) for f in SHARED}, sort_keys=True, default=str)
+
+
+def check_members(cfgs: list[RunConfig]) -> None:
+    """ConfigError naming the first shared field in which a member differs from the first one."""
+    if not cfgs:
+        raise ConfigError("a population needs at least one member")
+    first = cfgs[0].model_dump(mode="json")
+    for k, cfg in enumerate(cfgs[1:], start=1):
+        data = cfg.model_dump(mode="json")
+        for f in SHARED:
+            if _at(data, f) != _at(first, f):
+                raise ConfigError(
+                    f"population member {k} ({cfg.name}, seed {cfg.seed}) has {f} = {_at(data, f)!r} but member 0 "
+                    f"has {_at(first, f)!r}: members must share {', '.join(SHARED)}; train it apart")
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``--seeds``: "0-9", "0,3,7", "0-4,10" or one seed; each seed once, in the order given."""
+    seeds: list[int] = []
+    for part in str(text).replace(" ", "").split(","):
+        m = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
+        if not m:
+            raise ConfigError(f"--seeds = {text!r}: allowed are seeds and ranges such as 0-9, 0,3,7 or 0-4,10 "
+                              "(non-negative integers)")
+        low, high = int(m.group(1)), int(m.group(2) if m.group(2) is not None else m.group(1))
+        if high < low:
+            raise ConfigError(f"--seeds = {text!r}: the range {part} runs backwards (write {high}-{low})")
+        for s in range(low, high + 1):
+            if s in seeds:
+                raise ConfigError(f"--seeds = {text!r}: seed {s} is named twice")
+            seeds.append(s)
+    if len(seeds) > 4096:
+        raise ConfigError(f"--seeds = {text!r}: {len(seeds)} seeds; at most 4096 in one population")
+    return seeds
+
+
+def with_seeds(cfg: RunConfig, seeds: list[int]) -> list[RunConfig]:
+    return [cfg.model_copy(update={"seed": s}) for s in seeds]

@@ -1,0 +1,113 @@
+"""Populations: members trained together in one process, each into an ordinary run folder.
+
+These tests run the population loop on the reference agent (``population_reference.LoopedAgents``: the members'
+own DQNAgents called one after another), which isolates the loop's bookkeeping: folders, the shared clock,
+checkpoints and exact resume, members that drop out. ``test_population_stacked.py`` tests the stacked maths."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from dqnlab_test_envs import FLAKY
+from population_reference import LoopedAgents
+
+from dqnlab.config import ConfigError, load_config
+from dqnlab.population import run as prun
+from dqnlab.population.members import check_members, fuse_key, parse_seeds, with_seeds
+from dqnlab.training.evaluate import evaluate_run
+
+SMALL = ["train.total_steps=1600", "train.eval_every=400", "train.eval_episodes=2", "train.learning_starts=200",
+         "env.num_envs=4", "train.checkpoint_every_episodes=5"]
+
+
+@pytest.fixture
+def looped(monkeypatch):
+    monkeypatch.setattr(prun, "AGENT", [LoopedAgents])
+
+
+def rows(path, drop=("wall_s", "train_wall_s")):
+    with open(path) as f:
+        return [{k: v for k, v in r.items() if k not in drop} for r in csv.DictReader(f)]
+
+
+def test_parse_seeds():
+    assert parse_seeds("0-3") == [0, 1, 2, 3]
+    assert parse_seeds("5") == [5]
+    assert parse_seeds("0-2,7, 9") == [0, 1, 2, 7, 9]
+    for bad, says in (("3-1", "backwards"), ("a", "allowed"), ("1,1", "twice"), ("-2", "allowed")):
+        with pytest.raises(ConfigError, match=says):
+            parse_seeds(bad)
+
+
+def test_members_must_share_shapes():
+    a = load_config("cartpole")
+    b = load_config("cartpole", ["net.hidden=[32, 32]"])
+    c = load_config("cartpole", ["agent.lr=0.01", "agent.gamma=0.9", "explore.steps=100", "seed=4"])
+    assert fuse_key(a) == fuse_key(c) != fuse_key(b)
+    check_members([a, c])
+    with pytest.raises(ConfigError, match=r"net = .*train it apart"):
+        check_members([a, b])
+
+
+def test_members_write_run_folders(looped, tmp_path):
+    cfg = load_config("cartpole", SMALL)
+    result = prun.train_population(with_seeds(cfg, [0, 1, 2]), tmp_path / "pop", progress=False)
+    manifest = json.loads((tmp_path / "pop" / "population.json").read_text())
+    assert [m["dir"] for m in manifest["members"]] == ["seed_0", "seed_1", "seed_2"]
+    assert all(m["status"] == "finished" for m in manifest["members"])
+    assert manifest["pooled"]["members"] == 3 and manifest["pooled"]["final_eval_mean"]["n"] == 3
+    for k, member in enumerate(result.members):
+        folder = tmp_path / "pop" / f"seed_{k}"
+        summary = json.loads((folder / "summary.json").read_text())
+        assert summary["status"] == "finished" and summary["env_steps"] >= 1600
+        assert len(rows(folder / "evals.csv")) >= 4
+        assert evaluate_run(folder, episodes=2).mean > 0  # an ordinary run folder: eval works on it
+    # the members learned apart: different seeds, different episodes
+    returns = [[r["return"] for r in rows(tmp_path / "pop" / f"seed_{k}" / "metrics.csv")] for k in range(3)]
+    assert returns[0] != returns[1] != returns[2]
+
+
+def test_a_member_does_not_depend_on_the_others(looped, tmp_path):
+    cfg = load_config("cartpole", SMALL)
+    prun.train_population(with_seeds(cfg, [0, 1]), tmp_path / "a", progress=False)
+    other = cfg.model_copy(update={"agent": cfg.agent.model_copy(update={"lr": 0.01})})
+    prun.train_population([*with_seeds(other, [5]), *with_seeds(cfg, [1])], tmp_path / "b", progress=False,
+                          names=["other", "seed_1"])
+    for name in ("metrics.csv", "evals.csv"):
+        assert rows(tmp_path / "a" / "seed_1" / name) == rows(tmp_path / "b" / "seed_1" / name)
+
+
+def test_paused_population_resumes_exactly(looped, tmp_path):
+    cfg = load_config("cartpole", SMALL)
+    cfgs = [*with_seeds(cfg, [0]), cfg.model_copy(update={"seed": 1, "agent": cfg.agent.model_copy(
+        update={"lr": 0.004, "double": False})})]
+    prun.train_population(cfgs, tmp_path / "whole", progress=False)
+    prun.train_population(cfgs, tmp_path / "parts", progress=False, pause_at=700)
+    manifest = json.loads((tmp_path / "parts" / "population.json").read_text())
+    assert {m["status"] for m in manifest["members"]} == {"interrupted"}
+    prun.resume_population(tmp_path / "parts", progress=False)
+    for folder in ("seed_0", "seed_1"):
+        for name in ("metrics.csv", "evals.csv"):
+            assert rows(tmp_path / "whole" / folder / name) == rows(tmp_path / "parts" / folder / name), name
+        whole = json.loads((tmp_path / "whole" / folder / "summary.json").read_text())
+        parts = json.loads((tmp_path / "parts" / folder / "summary.json").read_text())
+        assert parts["resumes"] == 1
+        for key in ("env_steps", "episodes", "gradient_steps", "final_eval_mean", "best_eval_mean"):
+            assert whole[key] == parts[key], key
+    again = prun.resume_population(tmp_path / "parts", progress=False)
+    assert "nothing to resume" in again.note
+
+
+def test_a_member_whose_environment_fails_drops_out(looped, tmp_path):
+    marker = tmp_path / "failed-once"
+    cfg = load_config("cartpole", [*SMALL, f"env.id={FLAKY}", "env.kwargs={at_step: 150, once_file: "
+                                   f"'{marker}'}}", "env.vectorization=sync"])
+    result = prun.train_population(with_seeds(cfg, [0, 1]), tmp_path / "pop", progress=False)
+    statuses = {m["dir"].rsplit("/", 1)[-1]: m["status"] for m in result.members}
+    assert statuses == {"seed_0": "environment error", "seed_1": "finished"}
+    assert "FlakyCartPole fails" in result.members[0]["error"]
+    assert json.loads((tmp_path / "pop" / "seed_0" / "summary.json").read_text())["status"] == "environment error"
+    assert np.isfinite(result.pooled["final_eval_mean"]["mean"])
