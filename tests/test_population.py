@@ -11,13 +11,13 @@ import json
 
 import numpy as np
 import pytest
-from dqnlab_test_envs import FLAKY
-from population_reference import LoopedAgents
 
 from dqnlab.config import ConfigError, load_config
 from dqnlab.population import run as prun
 from dqnlab.population.members import check_members, fuse_key, parse_seeds, with_seeds
 from dqnlab.training.evaluate import evaluate_run
+from dqnlab_test_envs import FLAKY
+from population_reference import LoopedAgents
 
 SMALL = ["train.total_steps=1600", "train.eval_every=400", "train.eval_episodes=2", "train.learning_starts=200",
          "env.num_envs=4", "train.checkpoint_every_episodes=5"]
@@ -59,7 +59,8 @@ def test_members_write_run_folders(looped, tmp_path):
     assert [m["dir"] for m in manifest["members"]] == ["seed_0", "seed_1", "seed_2"]
     assert all(m["status"] == "finished" for m in manifest["members"])
     assert manifest["pooled"]["members"] == 3 and manifest["pooled"]["final_eval_mean"]["n"] == 3
-    for k, member in enumerate(result.members):
+    assert len(result.members) == 3
+    for k in range(3):
         folder = tmp_path / "pop" / f"seed_{k}"
         summary = json.loads((folder / "summary.json").read_text())
         assert summary["status"] == "finished" and summary["env_steps"] >= 1600
@@ -75,7 +76,7 @@ def test_a_member_does_not_depend_on_the_others(looped, tmp_path):
     prun.train_population(with_seeds(cfg, [0, 1]), tmp_path / "a", progress=False)
     other = cfg.model_copy(update={"agent": cfg.agent.model_copy(update={"lr": 0.01})})
     prun.train_population([*with_seeds(other, [5]), *with_seeds(cfg, [1])], tmp_path / "b", progress=False,
-                          names=["other", "seed_1"])
+                          dirs=["other", "seed_1"])
     for name in ("metrics.csv", "evals.csv"):
         assert rows(tmp_path / "a" / "seed_1" / name) == rows(tmp_path / "b" / "seed_1" / name)
 

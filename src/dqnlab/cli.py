@@ -78,6 +78,9 @@ def _training(start):
 def train(
     config: Annotated[str, typer.Argument(help="a preset name (see `dqnlab presets`) or a YAML file")],
     seed: Annotated[int | None, typer.Option(help="the run's seed (overrides the config)")] = None,
+    seeds: Annotated[str | None, typer.Option(help="train these seeds together in one process, a population "
+                                              "(e.g. 0-9 or 0,3,7): a run folder per seed under --out, and a "
+                                              "pooled summary")] = None,
     out_dir: Annotated[Path | None, typer.Option("--out", help="run folder (default runs/<preset name>, or "
                                                  "runs/<file stem> for FILE.yaml)")] = None,
     set_: SetOpt = None,
@@ -93,11 +96,25 @@ def train(
 
     overrides = [*(set_ or []), *(["train.tensorboard=true"] if tensorboard else [])]
     try:  # before torch is imported: a mistake in the config is told at once
+        if seed is not None and seeds is not None:
+            raise ConfigError("--seed and --seeds both given: give --seed for one run, --seeds for a population")
         cfg = load_config(config, overrides, seed)
         _check_env_id(cfg.env.id)
+        if seeds is not None:
+            from dqnlab.population.members import parse_seeds
+
+            seed_list = parse_seeds(seeds)
     except ConfigError as e:
         _fail(str(e))
     folder = out_dir if out_dir is not None else default_run_dir(config, cfg)
+    if seeds is not None:
+        from dqnlab.population.members import with_seeds
+        from dqnlab.population.run import train_population
+
+        pop = _training(lambda: train_population(with_seeds(cfg, seed_list), folder, progress=not quiet,
+                                                 overwrite=overwrite))
+        _print_population(pop)
+        return
     from dqnlab.training.run import run
 
     result = _training(lambda: run(cfg, folder, progress=not quiet, overwrite=overwrite))
@@ -118,8 +135,18 @@ def resume(
 ) -> None:
     """Continue an interrupted run from its newest checkpoint to its configured end; --set changes its config
     first (e.g. train.total_steps=200000 trains a finished run longer; env, net and the replay's shape stay)."""
+    from dqnlab.population.run import is_population, resume_population
     from dqnlab.training.run import resume as _resume
 
+    if is_population(run_dir):
+        if set_:
+            _fail(f"{run_dir} is a population: --set is taken by its members' folders one at a time "
+                  f"(dqnlab resume {run_dir}/<member> --set ...), not by the population")
+        pop = _training(lambda: resume_population(run_dir, progress=not quiet))
+        if pop.note:
+            out.print(f"{escape(str(run_dir))}: {pop.note}", highlight=False)
+        _print_population(pop)
+        return
     result = _training(lambda: _resume(run_dir, overrides=set_, progress=not quiet))
     if result.note:
         out.print(f"{escape(str(run_dir))}: {result.note}", highlight=False)
@@ -436,6 +463,42 @@ def _print_summary(run_dir: Path, s: dict) -> None:
     )
     if s["status"] == "interrupted":
         out.print(f"  continue with: dqnlab resume {escape(str(run_dir))}", highlight=False)
+        raise typer.Exit(130)
+
+
+def _print_population(pop) -> None:
+    """A line per member, then the pooled summary (IQM of the final evaluations, steps to the threshold)."""
+    from rich.table import Table
+
+    table = Table(title=f"population {pop.run_dir} ({len(pop.members)} members)", title_justify="left")
+    for col in ("member", "status", "env steps", "final eval", "best eval", "solved at", "wall s"):
+        table.add_column(col, justify="left" if col in ("member", "status") else "right")
+    for m in pop.members:
+        s = m["summary"] or {}
+
+        def num(v, fmt=".1f"):
+            return "-" if v is None else format(v, fmt)
+
+        table.add_row(Path(m["dir"]).name, str(m["status"]), str(s.get("env_steps", "-")),
+                      num(s.get("final_eval_mean")), num(s.get("best_eval_mean")),
+                      str(s.get("solved_at_step") if s.get("solved_at_step") is not None else "-"),
+                      num(s.get("wall_s")))
+    out.print(table)
+    p = pop.pooled or {}
+    final = p.get("final_eval_mean")
+    if final:
+        out.print(f"  final eval return: IQM {final['iqm']:.1f}  (95% bootstrap interval {final['ci_low']:.1f} to "
+                  f"{final['ci_high']:.1f}{', few seeds: a range' if final['few'] else ''}), mean {final['mean']:.1f}",
+                  highlight=False)
+    if p.get("threshold") is not None:
+        at = p.get("solved_at_step")
+        reach = (f", median env steps to it {at['median']:.0f} ({at['min']}-{at['max']})" if at else "")
+        out.print(f"  reached {p['threshold']:g}: {p.get('solved', 0)} of {p.get('members')}{reach}", highlight=False)
+    for m in pop.members:
+        if m.get("error"):
+            out.print(f"  {escape(Path(m['dir']).name)}: {escape(m['error'])}", highlight=False)
+    if any(m["status"] == "interrupted" for m in pop.members):
+        out.print(f"  continue with: dqnlab resume {escape(str(pop.run_dir))}", highlight=False)
         raise typer.Exit(130)
 
 

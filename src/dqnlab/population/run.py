@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -74,17 +75,21 @@ def member_dirs(folder: Path, cfgs: list[RunConfig]) -> list[Path]:
     return [folder / n for n in names]
 
 
-def train_population(cfgs: list[RunConfig], out_dir: str | Path, *, names: list[str] | None = None,
+def train_population(cfgs: list[RunConfig], out_dir: str | Path, *, dirs: list[str | Path] | None = None,
                      progress: bool = True, overwrite: bool = False, pause_at: int | None = None
                      ) -> PopulationResult:
-    """Train ``cfgs`` as one population into ``out_dir`` (member folders under it, named by ``names`` or by
-    seed). ``pause_at``: stop once the shared clock reaches it, checkpointed, for ``resume_population``."""
+    """Train ``cfgs`` as one population into ``out_dir``: population.json there, and the member run folders
+    ``dirs`` (relative to ``out_dir``, or absolute; by default ``seed_<s>`` under it).
+    ``pause_at``: stop once the shared clock reaches it, checkpointed, for ``resume_population``."""
     from dqnlab.training.run import check_config, prepare_folder
 
     check_members(cfgs)
     check_config(cfgs[0])
     folder = Path(out_dir)
-    dirs = [folder / n for n in names] if names is not None else member_dirs(folder, cfgs)
+    dirs = [folder / d for d in dirs] if dirs is not None else member_dirs(folder, cfgs)
+    if len(set(map(os.path.abspath, dirs))) != len(dirs) or len(dirs) != len(cfgs):
+        raise ConfigError(f"population: {len(cfgs)} members need {len(cfgs)} different folders, "
+                          f"got {[str(d) for d in dirs]}")
     with contextlib.ExitStack() as locks:
         locks.enter_context(locked(folder, "population folder"))
         if (folder / MANIFEST).exists() and not overwrite:
@@ -109,14 +114,14 @@ def resume_population(folder: str | Path, *, progress: bool = True, pause_at: in
         locks.enter_context(locked(folder, "population folder"))
         manifest = read_manifest(folder)
         entries = manifest["members"]
-        dirs = [folder / e["dir"] for e in entries]
+        dirs = [Path(os.path.normpath(folder / e["dir"])) for e in entries]
         for d in dirs:
             locks.enter_context(locked(d))
         cfgs = [read_run_config(d) for d in dirs]
         statuses = ["running" if e["status"] in ("running", "interrupted") else e["status"] for e in entries]
         if "running" not in statuses:
             return PopulationResult(folder, [{"dir": str(d), "seed": e["seed"], "status": e["status"],
-                                              "summary": _read_summary(d)} for d, e in zip(dirs, entries)],
+                                              "summary": _read_summary(d)} for d, e in zip(dirs, entries, strict=True)],
                                     manifest.get("pooled", {}), note="every member has ended; nothing to resume")
         members, shared = _assemble(cfgs, dirs, statuses)
         for m in members:
@@ -194,7 +199,8 @@ def _read_summary(run_dir: Path) -> dict[str, Any]:
 def _write_manifest(folder: Path, members: list[Any], clock: Any) -> dict[str, Any]:
     entries = []
     for m in members:
-        entries.append({"dir": m.parts.run_dir.name, "seed": m.parts.cfg.seed, "status": m.status,
+        entries.append({"dir": os.path.relpath(m.parts.run_dir, folder), "seed": m.parts.cfg.seed,
+                        "status": m.status,
                         "step": m.saved_step,
                         **({"error": m.error} if m.error else {})})
     data = {"format": FORMAT, "members": entries, "clock": asdict(clock)}
