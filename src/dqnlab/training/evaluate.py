@@ -103,51 +103,130 @@ class Evaluator:
         n_actions: int | None = None,
     ) -> EvalResult:
         """``act(obs[B, ...]) -> actions[B]``; with ``epsilon`` > 0 a random action replaces it that often."""
-        rng = np.random.default_rng(seed)
-        returns: list[float] = []
-        lengths: list[int] = []
-        scores: list[float] = []
-        infos: dict[str, list] = {}
-        round_seed = seed
-        while len(returns) < self.episodes:
-            need = min(self.copies, self.episodes - len(returns))
-            r, n, sc, info = self._round(act, round_seed, epsilon, n_actions, rng)
-            returns += r[:need].tolist()
-            lengths += n[:need].tolist()
-            scores += sc[:need].tolist()
-            for key, values in info.items():
-                infos.setdefault(key, []).extend(values[:need].tolist())
-            round_seed += self.copies
-        infos = {k: v for k, v in infos.items() if len(v) == len(returns)}  # only what every episode reported
-        return EvalResult(returns=returns, lengths=lengths, seed=seed, scores=scores, infos=infos)
+        evaluation = _Evaluation(self, seed, epsilon, n_actions)
+        while (round_ := evaluation.next_round()) is not None:
+            while round_.running.any():
+                round_.step(act(round_.obs))
+            evaluation.add(round_)
+        return evaluation.result()
 
-    def _round(self, act, seed, epsilon, n_actions, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
-        """One episode in each copy: (returns, lengths, scores, the env's end-of-episode info) by copy."""
-        obs, _ = self.envs.reset(seed=seed)
-        k = self.copies
-        stats = EpisodeStats(k, self.families, info_keys=self.info_keys)
-        out = np.zeros((3, k))
-        info_out: dict[str, np.ndarray] = {}
-        seen: dict[str, np.ndarray] = {}
-        running = np.ones(k, dtype=bool)
-        while running.any():
+
+class _Round:
+    """One episode in each of an evaluator's copies, stepped one vector step at a time (by ``Evaluator.run`` and
+    ``evaluate_many`` alike): ``obs`` the copies' observations, ``running`` which copies' episodes go on."""
+
+    def __init__(self, evaluator: Evaluator, seed: int, epsilon: float, n_actions: int | None,
+                 rng: np.random.Generator):
+        self.envs, self.epsilon, self.n_actions, self.rng = evaluator.envs, epsilon, n_actions, rng
+        self.obs, _ = self.envs.reset(seed=seed)
+        k = self.k = evaluator.copies
+        self.stats = EpisodeStats(k, evaluator.families, info_keys=evaluator.info_keys)
+        self.out = np.zeros((3, k))
+        self.info_out: dict[str, np.ndarray] = {}
+        self.seen: dict[str, np.ndarray] = {}
+        self.running = np.ones(k, dtype=bool)
+
+    def step(self, actions) -> None:
+        """One vector step with the policy's ``actions[copies]`` (epsilon-greedy from this round's generator)."""
+        actions = np.asarray(actions)
+        k = self.k
+        if self.epsilon > 0.0:
+            explore = self.rng.random(k) < self.epsilon
+            actions = np.where(explore, self.rng.integers(0, self.n_actions, size=k), actions)
+        self.obs, reward, terminated, truncated, infos = self.envs.step(actions.astype(np.int64))
+        done = terminated | truncated
+        ended = self.stats.update(reward, done, self.running, next_obs=self.obs, terminated=terminated,
+                                  infos=infos)
+        self.out[:, ended.index] = ended.returns, ended.lengths, ended.scores
+        for key, values in (ended.infos or {}).items():
+            if key not in self.info_out:
+                self.info_out[key] = np.zeros(k, dtype=values.dtype)
+                self.seen[key] = np.zeros(k, dtype=bool)
+            self.info_out[key][ended.index] = values
+            self.seen[key][ended.index] = True
+        self.running &= ~done
+
+    def result(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """(returns, lengths, scores, the env's end-of-episode info) by copy."""
+        kept = {key: values for key, values in self.info_out.items() if self.seen[key].all()}  # every episode
+        return self.out[0], self.out[1].astype(np.int64), self.out[2], kept
+
+
+class _Evaluation:
+    """One evaluation's episodes, gathered round by round (``copies`` episodes a round, the last round's
+    surplus dropped) into its EvalResult; the epsilon draws come from ``default_rng(seed)``."""
+
+    def __init__(self, evaluator: Evaluator, seed: int, epsilon: float, n_actions: int | None):
+        self.evaluator, self.seed, self.epsilon, self.n_actions = evaluator, seed, epsilon, n_actions
+        self.rng = np.random.default_rng(seed)
+        self.round_seed = seed
+        self.returns: list[float] = []
+        self.lengths: list[int] = []
+        self.scores: list[float] = []
+        self.infos: dict[str, list] = {}
+
+    def next_round(self) -> _Round | None:
+        """The next round, reset with its seed; None once ``episodes`` episodes ended."""
+        if len(self.returns) >= self.evaluator.episodes:
+            return None
+        return _Round(self.evaluator, self.round_seed, self.epsilon, self.n_actions, self.rng)
+
+    def add(self, round_: _Round) -> None:
+        need = min(self.evaluator.copies, self.evaluator.episodes - len(self.returns))
+        r, n, sc, info = round_.result()
+        self.returns += r[:need].tolist()
+        self.lengths += n[:need].tolist()
+        self.scores += sc[:need].tolist()
+        for key, values in info.items():
+            self.infos.setdefault(key, []).extend(values[:need].tolist())
+        self.round_seed += self.evaluator.copies
+
+    def result(self) -> EvalResult:
+        infos = {k: v for k, v in self.infos.items() if len(v) == len(self.returns)}  # what every episode reported
+        return EvalResult(returns=self.returns, lengths=self.lengths, seed=self.seed, scores=self.scores,
+                          infos=infos)
+
+
+def evaluate_many(evaluators: list[Evaluator], act: Callable[[np.ndarray], np.ndarray], seeds: list[int],
+                  epsilons: list[float], n_actions: int) -> list[EvalResult]:
+    """M members' evaluations at once: ``evaluators[m]`` (its own vector env; all M with the same copies, episodes
+    and observation shape) with member m's policy. ``act(obs[M, copies, *obs_shape]) -> actions[M, copies]`` is
+    called once per step for all members together (a population's stacked network); a member whose copies have
+    all ended passes its last observations, its actions are ignored and its env is not stepped. The rounds run in
+    lockstep. Result m equals ``evaluators[m].run(act_m, seeds[m], epsilons[m], n_actions)`` exactly: the same
+    returns, lengths, scores and infos, from the same draws of member m's generator ``default_rng(seeds[m])``."""
+    m_count = len(evaluators)
+    if len(seeds) != m_count or len(epsilons) != m_count:
+        raise ValueError(f"evaluate_many: {m_count} evaluators but {len(seeds)} seeds and {len(epsilons)} "
+                         "epsilons; give one seed and one epsilon per evaluator")
+    if not evaluators:
+        return []
+    first = evaluators[0]
+    shape = first.envs.single_observation_space.shape
+    for m, e in enumerate(evaluators):
+        got = (e.copies, e.episodes, e.envs.single_observation_space.shape)
+        if got != (first.copies, first.episodes, shape):
+            raise ValueError(f"evaluate_many: evaluators[{m}] has copies={e.copies}, episodes={e.episodes}, "
+                             f"observation shape {got[2]}; allowed is what evaluators[0] has: copies="
+                             f"{first.copies}, episodes={first.episodes}, observation shape {shape}")
+    evaluations = [_Evaluation(e, s, eps, n_actions) for e, s, eps in zip(evaluators, seeds, epsilons)]
+    while (rounds := [ev.next_round() for ev in evaluations])[0] is not None:
+        obs = np.empty((m_count, first.copies, *rounds[0].obs.shape[1:]), dtype=rounds[0].obs.dtype)
+        for m, round_ in enumerate(rounds):
+            obs[m] = round_.obs
+        live = list(range(m_count))
+        while live:
             actions = np.asarray(act(obs))
-            if epsilon > 0.0:
-                explore = rng.random(k) < epsilon
-                actions = np.where(explore, rng.integers(0, n_actions, size=k), actions)
-            obs, reward, terminated, truncated, infos = self.envs.step(actions.astype(np.int64))
-            done = terminated | truncated
-            ended = stats.update(reward, done, running, next_obs=obs, terminated=terminated, infos=infos)
-            out[:, ended.index] = ended.returns, ended.lengths, ended.scores
-            for key, values in (ended.infos or {}).items():
-                if key not in info_out:
-                    info_out[key] = np.zeros(k, dtype=values.dtype)
-                    seen[key] = np.zeros(k, dtype=bool)
-                info_out[key][ended.index] = values
-                seen[key][ended.index] = True
-            running &= ~done
-        kept = {key: values for key, values in info_out.items() if seen[key].all()}  # every episode reported it
-        return out[0], out[1].astype(np.int64), out[2], kept
+            if actions.shape[:2] != (m_count, first.copies):
+                raise ValueError(f"evaluate_many: act returned actions of shape {actions.shape}; allowed is "
+                                 f"[members, copies] = ({m_count}, {first.copies})")
+            for m in live:
+                rounds[m].step(actions[m])
+                obs[m] = rounds[m].obs
+            live = [m for m in live if rounds[m].running.any()]
+        for evaluation, round_ in zip(evaluations, rounds):
+            evaluation.add(round_)
+    return [evaluation.result() for evaluation in evaluations]
 
 
 # ---------------------------------------------------------------- a trained run, loaded
