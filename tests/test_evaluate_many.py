@@ -28,7 +28,7 @@ class Stacked:
 
     def __call__(self, obs):
         self.shapes.append(obs.shape)
-        return np.stack([p(o) for p, o in zip(self.policies, obs)])
+        return np.stack([p(o) for p, o in zip(self.policies, obs, strict=True)])
 
 
 def count_steps(evaluator: Evaluator) -> list[int]:
@@ -69,13 +69,13 @@ def test_each_member_equals_its_own_run(episodes):
     try:
         single_steps = [count_steps(e) for e in singles]
         many_steps = [count_steps(e) for e in many]
-        expected = [e.run(p, s, eps, 2) for e, p, s, eps in zip(singles, policies, seeds, EPSILONS)]
+        expected = [e.run(p, s, eps, 2) for e, p, s, eps in zip(singles, policies, seeds, EPSILONS, strict=True)]
         act = Stacked(policies)
         results = evaluate_many(many, act, seeds, EPSILONS, 2)
     finally:
         close(singles + many)
     assert len(results) == 3
-    for got, want in zip(results, expected):
+    for got, want in zip(results, expected, strict=True):
         same(got, want)
         assert len(got.returns) == episodes
     assert len({tuple(r.lengths) for r in results}) == 3  # the members really differ
@@ -85,7 +85,7 @@ def test_each_member_equals_its_own_run(episodes):
     # each env stepped only while its round ran, as alone; one act call per step while any member's round ran
     assert many_steps == single_steps and len(single_steps[0]) == -(-episodes // copies)
     assert len({sum(c) for c in single_steps}) > 1
-    assert len(act.shapes) == sum(max(member) for member in zip(*single_steps))
+    assert len(act.shapes) == sum(max(member) for member in zip(*single_steps, strict=True))
 
 
 def test_infos_match_on_crowdnav():
@@ -96,12 +96,13 @@ def test_infos_match_on_crowdnav():
         n_actions = int(singles[0].envs.single_action_space.n)
         policies = linear_policies(int(np.prod(space.shape)), n_actions, 3, seed=1)
         seeds = [0, 1, 2]
-        expected = [e.run(p, s, eps, n_actions) for e, p, s, eps in zip(singles, policies, seeds, EPSILONS)]
+        expected = [e.run(p, s, eps, n_actions)
+                    for e, p, s, eps in zip(singles, policies, seeds, EPSILONS, strict=True)]
         act = Stacked(policies)
         results = evaluate_many(many, act, seeds, EPSILONS, n_actions)
     finally:
         close(singles + many)
-    for got, want in zip(results, expected):
+    for got, want in zip(results, expected, strict=True):
         assert {"success", "collision", "timeout", "path_length"} <= set(want.infos)
         same(got, want)
     assert set(act.shapes) == {(3, 4, *space.shape)}

@@ -209,7 +209,7 @@ def evaluate_many(evaluators: list[Evaluator], act: Callable[[np.ndarray], np.nd
             raise ValueError(f"evaluate_many: evaluators[{m}] has copies={e.copies}, episodes={e.episodes}, "
                              f"observation shape {got[2]}; allowed is what evaluators[0] has: copies="
                              f"{first.copies}, episodes={first.episodes}, observation shape {shape}")
-    evaluations = [_Evaluation(e, s, eps, n_actions) for e, s, eps in zip(evaluators, seeds, epsilons)]
+    evaluations = [_Evaluation(e, s, eps, n_actions) for e, s, eps in zip(evaluators, seeds, epsilons, strict=True)]
     while (rounds := [ev.next_round() for ev in evaluations])[0] is not None:
         obs = np.empty((m_count, first.copies, *rounds[0].obs.shape[1:]), dtype=rounds[0].obs.dtype)
         for m, round_ in enumerate(rounds):
@@ -224,7 +224,7 @@ def evaluate_many(evaluators: list[Evaluator], act: Callable[[np.ndarray], np.nd
                 rounds[m].step(actions[m])
                 obs[m] = rounds[m].obs
             live = [m for m in live if rounds[m].running.any()]
-        for evaluation, round_ in zip(evaluations, rounds):
+        for evaluation, round_ in zip(evaluations, rounds, strict=True):
             evaluation.add(round_)
     return [evaluation.result() for evaluation in evaluations]
 
