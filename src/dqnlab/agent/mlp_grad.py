@@ -23,37 +23,67 @@ def supports(net: torch.nn.Module) -> bool:
     return type(net) is MLPQNet and net.activation in SUPPORTED_ACTIVATIONS
 
 
-def _forward_keep(net: MLPQNet, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
-    """Q-values and the input of every layer (x, h1, h2, ...), post-activation."""
+def layer_tensors(net: MLPQNet) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """(weight (out, in), bias (out,)) of every layer, input to output."""
+    return [(layer.weight, layer.bias) for layer in (*net.hidden, net.out)]
+
+
+def linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """x W^T + b; with a leading member axis (x (K, B, in), W (K, out, in), b (K, out)) one batched product."""
+    if x.dim() == 2:
+        return F.linear(x, weight, bias)
+    return torch.baddbmm(bias.unsqueeze(-2), x, weight.transpose(-1, -2))
+
+
+def forward_keep(layers: list[tuple[torch.Tensor, torch.Tensor]], activation, x: torch.Tensor
+                 ) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Q-values and the input of every layer (x, h1, h2, ...), post-activation. Shapes (B, ...) or, for stacked
+    weights, (K, B, ...)."""
     inputs = [x]
-    act = net.activation
-    for layer in net.hidden:
-        x = act(F.linear(x, layer.weight, layer.bias))
+    for weight, bias in layers[:-1]:
+        x = activation(linear(x, weight, bias))
         inputs.append(x)
-    return F.linear(x, net.out.weight, net.out.bias), inputs
+    return linear(x, *layers[-1]), inputs
+
+
+def _forward_keep(net: MLPQNet, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    return forward_keep(layer_tensors(net), net.activation, x)
+
+
+def mlp_grads(
+    layers: list[tuple[torch.Tensor, torch.Tensor]], relu: bool, inputs: list[torch.Tensor], n_rows: int,
+    dq: torch.Tensor,
+) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """(Under no_grad.) Backpropagate dL/dq (n_rows, A) through the layers whose inputs were kept: the (weight,
+    bias) gradients of every layer, input to output. With stacked weights every shape has a leading member axis.
+
+    ``inputs`` may hold more rows than ``n_rows`` (the next observations of a joint pass); only the first
+    ``n_rows`` carry gradient."""
+    grads: list[tuple[torch.Tensor, torch.Tensor]] = []
+    g = dq
+    for i in range(len(layers) - 1, -1, -1):
+        weight = layers[i][0]
+        a = inputs[i][..., :n_rows, :]
+        grads.append((g.transpose(-1, -2).matmul(a), g.sum(-2)))
+        if i == 0:
+            break
+        g = g.matmul(weight)
+        # the derivative of the activation, from its output (relu: pass where the output is > 0, in one op)
+        g = ops.relu_backward(g, a) if relu else g * (1 - a * a)
+    grads.reverse()
+    return grads
 
 
 def set_mlp_grads(
     net: MLPQNet, inputs: list[torch.Tensor], n_rows: int, dq: torch.Tensor
 ) -> None:
     """(Under no_grad.) Backpropagate dL/dq (n_rows, A) through the layers whose inputs were kept, writing
-    each parameter's .grad.
-
-    ``inputs`` may hold more rows than ``n_rows`` (the next observations of a joint pass); only the first
-    ``n_rows`` carry gradient."""
+    each parameter's .grad."""
     layers = [*net.hidden, net.out]
-    relu = net.activation is torch.relu
-    g = dq
-    for i in range(len(layers) - 1, -1, -1):
-        layer = layers[i]
-        a = inputs[i][:n_rows]
-        layer.weight.grad = g.t().mm(a)
-        layer.bias.grad = g.sum(0)
-        if i == 0:
-            break
-        g = g.mm(layer.weight)
-        # the derivative of the activation, from its output (relu: pass where the output is > 0, in one op)
-        g = ops.relu_backward(g, a) if relu else g * (1 - a * a)
+    grads = mlp_grads([(m.weight, m.bias) for m in layers], net.activation is torch.relu, inputs, n_rows, dq)
+    for layer, (gw, gb) in zip(layers, grads, strict=True):
+        layer.weight.grad = gw
+        layer.bias.grad = gb
 
 
 @torch.no_grad()
