@@ -161,6 +161,21 @@ def test_q_values_and_act_consume_each_rng_like_the_single_agent():
 
 
 def test_a_single_agent_continues_from_an_exported_member():
+    _continue_from_export()
+
+
+def test_without_torchs_fused_adam(monkeypatch):
+    """The stacked Adam of torch.optim's formulas (where torch has no fused kernel) gives the same numbers,
+    members at different step counts included."""
+    from dqnlab.agent import ops
+
+    monkeypatch.setitem(ops.PRIVATE, "_fused_adam_", None)
+    _, pop = _run_side_by_side("mlp")
+    assert pop._fused_groups is None
+    _continue_from_export()
+
+
+def _continue_from_export():
     net, obs_shape = NETS["mlp"]
     pop = PopulationAgent(_members("mlp"))
     reference = PopulationAgent(_members("mlp"))

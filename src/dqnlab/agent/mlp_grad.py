@@ -17,6 +17,7 @@ from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighte
 from dqnlab.nets.mlp import MLPQNet
 
 SUPPORTED_ACTIVATIONS = {torch.relu: "relu", torch.tanh: "tanh"}
+_IN_PLACE = {torch.relu: torch.relu_, torch.tanh: torch.tanh_}  # the same numbers, one allocation less a layer
 
 
 def supports(net: torch.nn.Module) -> bool:
@@ -40,6 +41,7 @@ def forward_keep(layers: list[tuple[torch.Tensor, torch.Tensor]], activation, x:
     """Q-values and the input of every layer (x, h1, h2, ...), post-activation. Shapes (B, ...) or, for stacked
     weights, (K, B, ...)."""
     inputs = [x]
+    activation = _IN_PLACE.get(activation, activation)
     for weight, bias in layers[:-1]:
         x = activation(linear(x, weight, bias))
         inputs.append(x)

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from dqnlab.agent import mlp_grad
+from dqnlab.agent import mlp_grad, ops
 from dqnlab.agent.dqn import DQNAgent
 from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighted_loss
 from dqnlab.config import ConfigError
@@ -191,6 +191,16 @@ class PopulationAgent:
         self._is_mse = torch.tensor([c.loss == "mse" for c in cfgs], device=dev).unsqueeze(1)
         deltas = [c.huber_delta for c in cfgs]
         self._delta: float | torch.Tensor = deltas[0] if len(set(deltas)) == 1 else col(deltas)
+        self._fused_groups = None
+        if self.optimizer_kind == "adam" and ops.has_fused_adam():
+            groups: dict[tuple[float, float, float], list[int]] = {}
+            for k, c in enumerate(cfgs):
+                groups.setdefault((c.lr, c.adam_eps, self.weight_decays[k]), []).append(k)
+            self._fused_groups = [(key, None if len(ks) == len(cfgs) else ks) for key, ks in groups.items()]
+            self._rows = {"param": self.online.unbind(0), "exp_avg": self.moments["exp_avg"].unbind(0),
+                          "exp_avg_sq": self.moments["exp_avg_sq"].unbind(0)}
+            self._step_t = torch.tensor(self.opt_steps, dtype=torch.float32, device=dev)
+            self._step_rows = self._step_t.unbind(0)
         self._online_layers = self._layers(self.online) if self._closed_form else None
         self._target_layers = self._layers(self.target) if self._closed_form else None
 
@@ -394,14 +404,18 @@ class PopulationAgent:
 
     def _optimizer_step(self, grad: torch.Tensor) -> None:
         """(Under no_grad.) Clip each member's gradient to its own global norm, then Adam or RMSprop with each
-        member's lr, eps and L2 weight decay (torch.optim's non-fused formulas)."""
+        member's lr, eps and L2 weight decay: torch's fused Adam kernel where this torch has it, else torch.optim's
+        non-fused formulas on the stacked tensors (RMSprop always)."""
         if self._max_norm is not None:
             norm = torch.linalg.vector_norm(grad, dim=1, keepdim=True)
             grad = grad / norm.add_(1e-6).div_(self._max_norm).clamp_min_(1.0)
         param = self.online
+        self.opt_steps += 1
+        if self._fused_groups is not None:
+            self._fused_adam(grad)
+            return
         if self._wd is not None:
             grad = grad.add(param * self._wd)
-        self.opt_steps += 1
         if self.optimizer_kind == "rmsprop":
             square_avg = self.moments["square_avg"]
             square_avg.mul_(RMSPROP_ALPHA).addcmul_(grad, grad, value=1 - RMSPROP_ALPHA)
@@ -411,11 +425,30 @@ class PopulationAgent:
         exp_avg, exp_avg_sq = self.moments["exp_avg"], self.moments["exp_avg_sq"]
         exp_avg.lerp_(grad, 1 - beta1)
         exp_avg_sq.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
-        # bias corrections in float64 on the host, as torch.optim.Adam computes them from its step count
+        # the bias corrections in float64 from the step counts, as torch.optim.Adam computes them
+        step = self.opt_steps[0]
+        if (self.opt_steps == step).all():  # the usual case: Python scalars, nothing to move to the device
+            denom = exp_avg_sq.sqrt().div_(np.sqrt(1 - beta2 ** step)).add_(self._eps)
+            param.addcdiv_(exp_avg * self._neg_lr, denom, value=1 / (1 - beta1 ** step))
+            return
         per_member = np.stack([-self._lr / (1 - beta1 ** self.opt_steps), np.sqrt(1 - beta2 ** self.opt_steps)])
         neg_step_size, bc2_sqrt = torch.from_numpy(per_member.astype(np.float32)).to(self.device).unsqueeze(2)
         denom = (exp_avg_sq.sqrt() / bc2_sqrt).add_(self._eps)
         param.addcdiv_(exp_avg * neg_step_size, denom)
+
+    def _fused_adam(self, grad: torch.Tensor) -> None:
+        """Adam by torch's fused kernel (the single agent's optimizer where this torch has it): one call per set of
+        members sharing lr, eps and weight decay, on their rows of the stacked tensors; each row's own step
+        count gives its bias correction."""
+        self._step_t.add_(1)
+        grads = grad.unbind(0)
+        beta1, beta2 = BETAS
+        for (lr, eps, wd), members in self._fused_groups:
+            pick = (lambda rows: rows) if members is None else (lambda rows: [rows[k] for k in members])
+            ops.PRIVATE["_fused_adam_"](
+                pick(self._rows["param"]), pick(grads), pick(self._rows["exp_avg"]),
+                pick(self._rows["exp_avg_sq"]), [], pick(self._step_rows), amsgrad=False, lr=lr, beta1=beta1,
+                beta2=beta2, weight_decay=wd, eps=eps, maximize=False, grad_scale=None, found_inf=None)
 
     def _update_target(self) -> None:
         """(Under no_grad.) Per member: a hard copy when its interval divides its update count, a Polyak step with
