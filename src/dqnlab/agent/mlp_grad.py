@@ -49,7 +49,13 @@ def forward_keep(layers: list[tuple[torch.Tensor, torch.Tensor]], activation, x:
 
 
 def _forward_keep(net: MLPQNet, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
-    return forward_keep(layer_tensors(net), net.activation, x)
+    """forward_keep of one network (F.linear on its layers straight: this runs every gradient step)."""
+    inputs = [x]
+    act = _IN_PLACE[net.activation]
+    for layer in net.hidden:
+        x = act(F.linear(x, layer.weight, layer.bias))
+        inputs.append(x)
+    return F.linear(x, net.out.weight, net.out.bias), inputs
 
 
 def mlp_grads(
@@ -62,14 +68,15 @@ def mlp_grads(
     ``inputs`` may hold more rows than ``n_rows`` (the next observations of a joint pass); only the first
     ``n_rows`` carry gradient."""
     grads: list[tuple[torch.Tensor, torch.Tensor]] = []
+    stacked = dq.dim() == 3  # bmm / mm straight: matmul's dispatch costs more than these small products
     g = dq
     for i in range(len(layers) - 1, -1, -1):
         weight = layers[i][0]
-        a = inputs[i][..., :n_rows, :]
-        grads.append((g.transpose(-1, -2).matmul(a), g.sum(-2)))
+        a = inputs[i][:, :n_rows] if stacked else inputs[i][:n_rows]
+        grads.append((torch.bmm(g.transpose(1, 2), a) if stacked else g.t().mm(a), g.sum(-2)))
         if i == 0:
             break
-        g = g.matmul(weight)
+        g = torch.bmm(g, weight) if stacked else g.mm(weight)
         # the derivative of the activation, from its output (relu: pass where the output is > 0, in one op)
         g = ops.relu_backward(g, a) if relu else g * (1 - a * a)
     grads.reverse()
@@ -83,7 +90,7 @@ def set_mlp_grads(
     each parameter's .grad."""
     layers = [*net.hidden, net.out]
     grads = mlp_grads([(m.weight, m.bias) for m in layers], net.activation is torch.relu, inputs, n_rows, dq)
-    for layer, (gw, gb) in zip(layers, grads, strict=True):
+    for layer, (gw, gb) in zip(layers, grads):
         layer.weight.grad = gw
         layer.bias.grad = gb
 
