@@ -2,14 +2,14 @@
 
 A 4-64-64-2 MLP (the closed-form path), batch 64, Double DQN, MSE loss, clipping at 10, Adam, one torch thread;
 the batches are made beforehand, so only the learner is timed. Single and stacked steps are timed in alternating
-rounds, so that load on the machine falls on both alike; the fastest round of each is reported (the least disturbed). ``--autograd`` adds the dueling head (the vmap path).
+rounds, so that load on the machine falls on both alike; the fastest round of each is reported (the least
+disturbed). ``--autograd`` adds a dueling head (the vmap path).
 
     .venv/bin/python benchmarks/stacked_learn.py [--autograd]
 """
 
 from __future__ import annotations
 
-import statistics
 import sys
 import time
 

@@ -282,7 +282,8 @@ def test_dropout_members_learn_and_act_without_dropout():
 def test_incompatible_members_are_refused_in_words():
     a = _agent(0, dict(hidden=[16, 16]), (4,))
     b = _agent(1, dict(hidden=[16, 8]), (4,))
-    with pytest.raises(ConfigError, match=r"share the network.*member 1 has parameter hidden.1.weight: shape \[8, 16\]"):
+    with pytest.raises(ConfigError, match=r"share the network.*member 1 has parameter hidden.1.weight: "
+                                          r"shape \[8, 16\]"):
         PopulationAgent([a, b])
     c = _agent(1, dict(hidden=[16, 16]), (4,), optimizer="rmsprop")
     with pytest.raises(ConfigError, match="agent.optimizer: member 0 has 'adam', member 1 has 'rmsprop'"):

@@ -90,7 +90,7 @@ def set_mlp_grads(
     each parameter's .grad."""
     layers = [*net.hidden, net.out]
     grads = mlp_grads([(m.weight, m.bias) for m in layers], net.activation is torch.relu, inputs, n_rows, dq)
-    for layer, (gw, gb) in zip(layers, grads):
+    for layer, (gw, gb) in zip(layers, grads, strict=True):
         layer.weight.grad = gw
         layer.bias.grad = gb
 

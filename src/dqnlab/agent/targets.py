@@ -1,8 +1,9 @@
 """The Bellman target and the DQN loss as plain functions of tensors.
 
 Both learners use them: the autograd path (``agent/dqn.py``, the reference for any network) and the closed-form
-path for plain MLPs (``agent/mlp_grad.py``, tested against the autograd one). Shapes: B samples, A actions; every function also takes a leading member axis (K, B) / (K, B, A), as a population's
-stacked learner passes them (its per-member Huber deltas as a (K, 1) tensor).
+path for plain MLPs (``agent/mlp_grad.py``, tested against the autograd one). Shapes: B samples, A actions; every
+function also takes a leading member axis, (K, B) / (K, B, A), as a population's stacked learner passes them (with
+one Huber delta per member as a (K, 1) tensor).
 """
 
 from __future__ import annotations

@@ -90,7 +90,7 @@ def _check_compatible(facts0: dict, agent: DQNAgent, k: int) -> None:
     """ConfigError in words where member k cannot share a stack with member 0."""
     facts = _facts(agent)
     sig0, sig = facts0["net"], facts["net"]
-    for (what0, desc0), (what, desc) in zip(sig0, sig):
+    for (what0, desc0), (what, desc) in zip(sig0, sig, strict=False):  # lengths compared below
         if what0 != what or desc0 != desc:
             raise ConfigError(
                 f"members of a population must share the network (net.hidden, net.head, net.head_hidden, "
@@ -443,11 +443,12 @@ class PopulationAgent:
         self._step_t.add_(1)
         grads = grad.unbind(0)
         beta1, beta2 = BETAS
+        lists = (self._rows["param"], grads, self._rows["exp_avg"], self._rows["exp_avg_sq"], self._step_rows)
         for (lr, eps, wd), members in self._fused_groups:
-            pick = (lambda rows: rows) if members is None else (lambda rows: [rows[k] for k in members])
+            params, grad_rows, exp_avgs, exp_avg_sqs, steps = (
+                lists if members is None else [[rows[k] for k in members] for rows in lists])
             ops.PRIVATE["_fused_adam_"](
-                pick(self._rows["param"]), pick(grads), pick(self._rows["exp_avg"]),
-                pick(self._rows["exp_avg_sq"]), [], pick(self._step_rows), amsgrad=False, lr=lr, beta1=beta1,
+                params, grad_rows, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=lr, beta1=beta1,
                 beta2=beta2, weight_decay=wd, eps=eps, maximize=False, grad_scale=None, found_inf=None)
 
     def _update_target(self) -> None:
