@@ -254,8 +254,9 @@ def test_a_member_does_not_depend_on_the_others(net_name):
         crowd.learn(b)
         mine = StackedBatch(**{f: getattr(b, f)[1:2] for f in b.__dataclass_fields__})
         alone.learn(mine)
-    torch.testing.assert_close(crowd.online[1:2], alone.online, atol=1e-6, rtol=1e-5)
-    torch.testing.assert_close(crowd.target[1:2], alone.target, atol=1e-6, rtol=1e-5)
+    # equal here bit for bit; a little room for BLAS kernels that block a batch of K otherwise than one of 1
+    torch.testing.assert_close(crowd.online[1:2], alone.online, atol=1e-7, rtol=1e-6)
+    torch.testing.assert_close(crowd.target[1:2], alone.target, atol=1e-7, rtol=1e-6)
 
 
 def test_dropout_members_learn_and_act_without_dropout():
