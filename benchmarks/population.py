@@ -108,7 +108,7 @@ def throughput_one(preset: str, k: int, steps: int, device: str) -> dict:
     from dqnlab.population import run as prun
     from dqnlab.population.members import with_seeds
 
-    cfg = load_config(preset, [f"train.total_steps={steps}", "train.eval_every=0", "train.stop_threshold=null",
+    cfg = load_config(preset, [f"train.total_steps={steps}", "train.eval_every=0", "train.stop_threshold=null", "train.stop_after_evals=null",
                                "train.checkpoint_every_episodes=0", "train.save_replay=false",
                                f"train.device={device}", "train.learning_starts=500"])
     with tempfile.TemporaryDirectory() as tmp:
