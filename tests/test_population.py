@@ -112,3 +112,23 @@ def test_a_member_whose_environment_fails_drops_out(looped, tmp_path):
     assert "FlakyCartPole fails" in result.members[0]["error"]
     assert json.loads((tmp_path / "pop" / "seed_0" / "summary.json").read_text())["status"] == "environment error"
     assert np.isfinite(result.pooled["final_eval_mean"]["mean"])
+
+
+def test_stacked_agent_trains_as_the_members_own_agents(monkeypatch, tmp_path):
+    """The stacked networks (one batched computation) against the members' own DQNAgents in turn: the same
+    episodes, evaluations and checkpoints, member by member (float rounding aside)."""
+    cfg = load_config("cartpole", SMALL)
+    cfgs = [*with_seeds(cfg, [0]), cfg.model_copy(update={"seed": 1, "agent": cfg.agent.model_copy(
+        update={"lr": 0.004, "double": False, "loss": "huber"})})]
+    prun.train_population(cfgs, tmp_path / "stacked", progress=False, pause_at=600)
+    prun.resume_population(tmp_path / "stacked", progress=False)  # the stacked path resumes too
+    monkeypatch.setattr(prun, "AGENT", [LoopedAgents])
+    prun.train_population(cfgs, tmp_path / "looped", progress=False)
+    for folder in ("seed_0", "seed_1"):
+        stacked = rows(tmp_path / "stacked" / folder / "evals.csv")
+        looped = rows(tmp_path / "looped" / folder / "evals.csv")
+        assert [r["step"] for r in stacked] == [r["step"] for r in looped]
+        assert np.allclose([float(r["mean"]) for r in stacked], [float(r["mean"]) for r in looped], atol=1e-6)
+        ep_s = rows(tmp_path / "stacked" / folder / "metrics.csv", drop=("wall_s", "loss"))
+        ep_l = rows(tmp_path / "looped" / folder / "metrics.csv", drop=("wall_s", "loss"))
+        assert ep_s == ep_l
