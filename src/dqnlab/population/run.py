@@ -14,25 +14,23 @@ A population folder:
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from dqnlab.config import ConfigError, RunConfig
 from dqnlab.errors import RunFolderError
 from dqnlab.io import atomic_write_json
 from dqnlab.lock import locked
+from dqnlab.population.folder import FORMAT, MANIFEST, is_population, read_manifest
+from dqnlab.population.folder import pooled as _pooled
+from dqnlab.population.folder import read_summary as _read_summary
 from dqnlab.population.members import check_members
 from dqnlab.training import checkpoint as ckpt
 from dqnlab.training import state
 from dqnlab.training.evaluate import read_run_config
 from dqnlab.training.log import Progress
-
-MANIFEST = "population.json"
 
 
 def _stacked_agent(agents: list[Any]) -> Any:
@@ -42,7 +40,6 @@ def _stacked_agent(agents: list[Any]) -> Any:
 
 
 AGENT = [_stacked_agent]  # what stacks the members' agents (tests put a reference implementation here)
-FORMAT = 1
 
 
 @dataclass
@@ -51,20 +48,6 @@ class PopulationResult:
     members: list[dict[str, Any]]  # per member: dir, seed, status, summary (summary.json), error
     pooled: dict[str, Any]  # pooled_summary of the members
     note: str | None = None
-
-
-def is_population(folder: str | Path) -> bool:
-    return (Path(folder) / MANIFEST).is_file()
-
-
-def read_manifest(folder: Path) -> dict[str, Any]:
-    try:
-        data = json.loads((folder / MANIFEST).read_text())
-        if data.get("format") != FORMAT or not isinstance(data.get("members"), list):
-            raise ValueError("unknown format")
-        return data
-    except (OSError, ValueError) as err:
-        raise RunFolderError(f"{folder / MANIFEST}: not a readable population manifest ({err})") from None
 
 
 def member_dirs(folder: Path, cfgs: list[RunConfig]) -> list[Path]:
@@ -189,13 +172,6 @@ def _train(folder: Path, members: list[Any], shared: Any, clock: Any, progress: 
     return _result(folder, members, _write_manifest(folder, members, runner.saved_clock), note=note)
 
 
-def _read_summary(run_dir: Path) -> dict[str, Any]:
-    try:
-        return json.loads((run_dir / "summary.json").read_text())
-    except (OSError, ValueError):
-        return {}
-
-
 def _write_manifest(folder: Path, members: list[Any], clock: Any) -> dict[str, Any]:
     entries = []
     for m in members:
@@ -226,24 +202,8 @@ def _result(folder: Path, members: list[Any], manifest: dict[str, Any], note: st
 
 def pooled_summary(summaries: list[dict[str, Any]], cfg: RunConfig) -> dict[str, Any]:
     """Over the members: the final evaluation's IQM with its 95% bootstrap interval, how many reached the stop
-    threshold and the median (and range) of the env steps to it, the statuses."""
-    from dqnlab.report.stats import summarize
-
-    finals = [s["final_eval_mean"] for s in summaries if s.get("final_eval_mean") is not None]
-    solved = [s["solved_at_step"] for s in summaries if s.get("solved_at_step") is not None]
-    out: dict[str, Any] = {"members": len(summaries), "threshold": cfg.train.stop_threshold,
-                           "statuses": {st: sum(s.get("status") == st for s in summaries)
-                                        for st in sorted({str(s.get("status")) for s in summaries})}}
-    if finals:
-        out["final_eval_mean"] = summarize(finals)
-    out["solved"] = len(solved)
-    if solved:
-        out["solved_at_step"] = {"median": float(np.median(solved)), "min": int(min(solved)),
-                                 "max": int(max(solved))}
-    walls = [s["wall_s"] for s in summaries if s.get("wall_s") is not None]
-    if walls:
-        out["member_wall_s_max"] = float(max(walls))
-    return out
+    threshold (``cfg``'s) and the median (and range) of the env steps to it, the statuses (``folder.pooled``)."""
+    return _pooled(summaries, cfg.train.stop_threshold)
 
 
 __all__ = ["PopulationResult", "train_population", "resume_population", "is_population", "pooled_summary",

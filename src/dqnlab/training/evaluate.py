@@ -19,6 +19,7 @@ from dqnlab.config import ConfigError, EnvConfig, RunConfig, from_yaml_text
 from dqnlab.envs import EpisodeStats, families_for, make_vec_env, require_next_step_autoreset
 from dqnlab.envs.crowdnav.metrics import ENDS, crowd_metrics
 from dqnlab.envs.metrics import eval_info_keys, summarize
+from dqnlab.population.folder import is_population, not_a_run_folder
 from dqnlab.training.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors, load_step
 
 MAX_PARALLEL = 16  # copies stepped together while evaluating
@@ -266,6 +267,8 @@ class Policy:
 def read_run_config(run_dir: Path) -> RunConfig:
     file = run_dir / "config.yaml"
     if not file.is_file():
+        if is_population(run_dir):
+            raise CheckpointError(not_a_run_folder(run_dir))
         raise CheckpointError(f"{run_dir}: not a run folder (no config.yaml)")
     return from_yaml_text(file.read_text(), str(file))
 
