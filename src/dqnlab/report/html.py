@@ -10,6 +10,11 @@ Every image is embedded as a base64 ``data:`` URI, the CSS and the one script ar
 - A grid folder (it has ``grid.json``): the grid's table (``table.csv``), its failures with their errors, per cell
   of the (rows, cols) axes a training band and the evaluations of its finished trials (the other axes, seeds,
   pooled), and the trials with links to their own reports where those exist.
+- A population folder (it has ``population.json``): the pooled summary over the members (the IQM of the final
+  evaluations with its bootstrap interval, how many reached the stop threshold and the env steps to it), every
+  member's training curve and evaluations overlaid with the median over the members and its interquartile band,
+  the members that failed with their errors, a row per member (the settings in which members differ, status,
+  env steps, final and best evaluation, solved at, wall time) with links to their own reports where those exist.
 
 The inline script sets ``document.body.dataset.images = "<loaded>/<total>"`` once the page's ``load`` event fires,
 counting the ``img`` elements that decoded (``complete`` and ``naturalWidth > 0``): a headless browser can check
@@ -18,99 +23,43 @@ that every figure shows.
 
 from __future__ import annotations
 
-import base64
 import csv
 import io
-import json
 import re
+from collections.abc import Callable
 from html import escape
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote
 
 import yaml
 
 from dqnlab.envs.metrics import Panel, report_panels
 from dqnlab.errors import RunFolderError
 from dqnlab.io import atomic_write_text
+from dqnlab.population.folder import MANIFEST
 from dqnlab.report import plots
+from dqnlab.report.page import (
+    REPORT_NAME,
+    cell,
+    data_uri,
+    failures,
+    figure,
+    heading,
+    page,
+    read_json,
+    report_link,
+    status_cell,
+    table,
+    tally,
+    text_cell,
+)
+from dqnlab.report.population import population_body
 
-REPORT_NAME = "report.html"
 PLOTS_DIR = "plots"
 FAILED_STATUSES = ("failed", "interrupted")
 
-CSS = """
-body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; margin: 2rem auto; max-width: 70rem;
-       padding: 0 1rem; color: #222; line-height: 1.4; }
-h1 { margin-bottom: 0.2rem; } h2 { border-bottom: 1px solid #ddd; padding-bottom: 0.2rem; margin-top: 2rem; }
-.description { color: #555; margin-top: 0; }
-table { border-collapse: collapse; margin: 0.5rem 0; font-size: 0.9rem; }
-th, td { border: 1px solid #ccc; padding: 0.25rem 0.6rem; text-align: left; vertical-align: top; }
-th { background: #f3f3f3; } tr:nth-child(even) td { background: #fafafa; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; }
-pre { background: #f6f8fa; border: 1px solid #e1e4e8; padding: 0.6rem; overflow-x: auto; font-size: 0.85rem; }
-pre.error { background: #fff5f5; border-color: #f3c2c2; white-space: pre-wrap; }
-.figures { display: flex; flex-wrap: wrap; gap: 1rem; }
-figure { margin: 0; flex: 1 1 32rem; max-width: 52rem; }
-figure img { width: 100%; border: 1px solid #eee; }
-figure img.recording, figure video { width: auto; max-width: 100%; border: 1px solid #eee; }
-figcaption { font-size: 0.85rem; color: #555; max-width: 50rem; }
-.status-finished { color: #1a7f37; } .status-failed { color: #cf222e; } .status-interrupted { color: #9a6700; }
-.status-pending { color: #666; }
-.note { color: #666; font-size: 0.9rem; }
-"""
 
-SCRIPT = """
-window.addEventListener("load", function () {
-  var images = Array.prototype.slice.call(document.getElementsByTagName("img"));
-  var loaded = images.filter(function (img) { return img.complete && img.naturalWidth > 0; }).length;
-  document.body.dataset.images = loaded + "/" + images.length;
-});
-"""
-
-
-# ---------------------------------------------------------------- pieces
-
-
-def _page(title: str, body: str) -> str:
-    return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
-            f'<meta name="viewport" content="width=device-width, initial-scale=1">\n'
-            f"<title>{escape(title)}</title>\n<style>{CSS}</style>\n</head>\n<body>\n{body}\n"
-            f"<script>{SCRIPT}</script>\n</body>\n</html>\n")
-
-
-def _data_uri(path: Path, mime: str) -> str:
-    return f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
-
-
-def _figure(png: Path, caption: str) -> str:
-    return (f'<figure><img alt="{escape(caption)}" src="{_data_uri(png, "image/png")}">'
-            f"<figcaption>{escape(caption)}</figcaption></figure>")
-
-
-def _cell(value: Any) -> str:
-    if isinstance(value, bool) or value is None:
-        return f"<td>{escape(json.dumps(value))}</td>"
-    if isinstance(value, int | float):
-        text = f"{value:.6g}" if isinstance(value, float) else str(value)
-        return f'<td class="num">{escape(text)}</td>'
-    if isinstance(value, dict | list):
-        return f"<td>{escape(json.dumps(value))}</td>"
-    return f"<td>{escape(str(value))}</td>"
-
-
-def _table(header: list[str], rows: list[list[str]]) -> str:
-    """An HTML table of already-escaped ``<td>`` cells (see ``_cell``)."""
-    head = "".join(f"<th>{escape(h)}</th>" for h in header)
-    body = "\n".join(f"<tr>{''.join(r)}</tr>" for r in rows)
-    return f"<table>\n<thead><tr>{head}</tr></thead>\n<tbody>\n{body}\n</tbody>\n</table>"
-
-
-def _read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
+# ---------------------------------------------------------------- a grid's table files
 
 
 def _csv_table(path: Path) -> str | None:
@@ -125,7 +74,7 @@ def _csv_table(path: Path) -> str | None:
     header, body = rows[0], rows[1:]
     width = max(len(header), *(len(r) for r in body)) if body else len(header)
     header = header + [""] * (width - len(header))
-    return _table(header, [[_text_cell(c) for c in r + [""] * (width - len(r))] for r in body])
+    return table(header, [[text_cell(c) for c in r + [""] * (width - len(r))] for r in body])
 
 
 def _markdown_body(text: str) -> str:
@@ -137,7 +86,7 @@ def _markdown_body(text: str) -> str:
     def flush() -> None:
         if block:
             header, *body = block
-            out.append(_table(header, [[_text_cell(c) for c in r] for r in body]))
+            out.append(table(header, [[text_cell(c) for c in r] for r in body]))
             block.clear()
 
     for line in text.splitlines():
@@ -155,14 +104,6 @@ def _markdown_body(text: str) -> str:
     return "\n".join(out)
 
 
-def _text_cell(text: str) -> str:
-    try:
-        float(text)
-    except ValueError:
-        return f"<td>{escape(text)}</td>"
-    return f'<td class="num">{escape(text)}</td>'
-
-
 # ---------------------------------------------------------------- a run
 
 
@@ -170,9 +111,9 @@ def _panel_figures(panel: Panel, run_dir: Path, tmp: Path) -> str:
     """A metrics family's panel drawn: one figure, or several in a row (``caption`` by file name)."""
     draw = getattr(plots, panel.plot)
     if isinstance(panel.caption, str):
-        return _figure(draw(run_dir, tmp / f"{panel.plot}.png"), panel.caption)
+        return figure(draw(run_dir, tmp / f"{panel.plot}.png"), panel.caption)
     pngs = draw(run_dir, tmp / panel.plot)
-    return f'<div class="figures">{"".join(_figure(p, panel.caption[p.name]) for p in pngs)}</div>'
+    return f'<div class="figures">{"".join(figure(p, panel.caption[p.name]) for p in pngs)}</div>'
 
 
 def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
@@ -182,26 +123,23 @@ def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
     except yaml.YAMLError:
         config = {}
     config = config if isinstance(config, dict) else {}
-    summary = _read_json(run_dir / "summary.json")
+    summary = read_json(run_dir / "summary.json")
     summary = summary if isinstance(summary, dict) else {}
     name = str(config.get("name") or summary.get("name") or run_dir.name)
     description = str(config.get("description") or "")
-    parts = [f"<h1>{escape(name)}</h1>"]
-    if description:
-        parts.append(f'<p class="description">{escape(description)}</p>')
-    parts.append(f'<p class="note">run folder: <code>{escape(str(run_dir))}</code></p>')
+    parts = heading(name, description, f"run folder: <code>{escape(str(run_dir))}</code>")
 
     parts.append("<h2>Summary</h2>")
     if summary:
-        parts.append(_table(["field", "value"], [[f"<td>{escape(str(k))}</td>", _cell(v)] for k, v in
+        parts.append(table(["field", "value"], [[f"<td>{escape(str(k))}</td>", cell(v)] for k, v in
                                                   summary.items()]))
     else:
         parts.append('<p class="note">no summary.json (the run has not written one yet)</p>')
 
     figures = [
-        _figure(plots.training_curve(run_dir, tmp / "training.png", window=window),
+        figure(plots.training_curve(run_dir, tmp / "training.png", window=window),
                 f"score (or return) per training episode and its trailing mean over {window} episodes"),
-        _figure(plots.eval_curve([run_dir], tmp / "evals.png"), "greedy evaluation mean against env steps"),
+        figure(plots.eval_curve([run_dir], tmp / "evals.png"), "greedy evaluation mean against env steps"),
     ]
     parts.append("<h2>Training</h2>")
     parts.append(f'<div class="figures">{"".join(figures)}</div>')
@@ -215,10 +153,10 @@ def _run_body(run_dir: Path, tmp: Path, window: int) -> tuple[str, str]:
     if gif.exists() or mp4.exists():
         parts.append("<h2>Recording</h2>")
         if gif.exists():
-            parts.append(f'<figure><img class="recording" alt="recording" src="{_data_uri(gif, "image/gif")}">'
+            parts.append(f'<figure><img class="recording" alt="recording" src="{data_uri(gif, "image/gif")}">'
                          "<figcaption>recording.gif</figcaption></figure>")
         if mp4.exists():
-            parts.append(f'<figure><video controls muted loop src="{_data_uri(mp4, "video/mp4")}"></video>'
+            parts.append(f'<figure><video controls muted loop src="{data_uri(mp4, "video/mp4")}"></video>'
                          "<figcaption>recording.mp4</figcaption></figure>")
 
     parts.append("<h2>Resolved config</h2>")
@@ -235,7 +173,7 @@ def _trial_dir(grid_dir: Path, trial: dict[str, Any]) -> Path | None:
 
 
 def _grid_body(grid_dir: Path, tmp: Path, window: int, trial_reports: bool) -> tuple[str, str]:
-    spec = _read_json(grid_dir / "grid.json")
+    spec = read_json(grid_dir / "grid.json")
     if not isinstance(spec, dict):
         raise RunFolderError(f"{grid_dir / 'grid.json'} is not a readable JSON object")
     name = str(spec.get("name") or grid_dir.name)
@@ -246,35 +184,23 @@ def _grid_body(grid_dir: Path, tmp: Path, window: int, trial_reports: bool) -> t
     for t in trials:
         t["labels"] = t.get("labels") if isinstance(t.get("labels"), dict) else {}
 
-    parts = [f"<h1>{escape(name)}</h1>"]
-    if description:
-        parts.append(f'<p class="description">{escape(description)}</p>')
-    counts: dict[str, int] = {}
-    for t in trials:
-        counts[str(t.get("status"))] = counts.get(str(t.get("status")), 0) + 1
-    tally = ", ".join(f"{n} {s}" for s, n in counts.items()) or "none"
-    parts.append(f'<p class="note">grid folder: <code>{escape(str(grid_dir))}</code>; axes: '
-                 f"{escape(', '.join(axes) or '-')}; {len(trials)} trials: {escape(tally)}</p>")
+    counts = tally([str(t.get("status")) for t in trials])
+    parts = heading(name, description, f"grid folder: <code>{escape(str(grid_dir))}</code>; axes: "
+                    f"{escape(', '.join(axes) or '-')}; {len(trials)} trials: {escape(counts)}")
 
     parts.append("<h2>Results</h2>")
-    table = _csv_table(grid_dir / "table.csv")
+    numbers = _csv_table(grid_dir / "table.csv")
     if (grid_dir / "table.md").exists():
         parts.append(_markdown_body((grid_dir / "table.md").read_text()))
-        if table is not None:
-            parts.append(f"<details><summary>every number (table.csv)</summary>{table}</details>")
-    elif table is not None:
-        parts.append(table)
+        if numbers is not None:
+            parts.append(f"<details><summary>every number (table.csv)</summary>{numbers}</details>")
+    elif numbers is not None:
+        parts.append(numbers)
     else:
         parts.append('<p class="note">no table yet</p>')
 
-    failures = [t for t in trials if t.get("status") in FAILED_STATUSES]
-    if failures:
-        parts.append("<h2>Failures</h2>")
-        for t in failures:
-            status = str(t.get("status"))
-            parts.append(f'<h3><span class="status-{escape(status)}">{escape(status)}</span>: '
-                         f"{escape(str(t.get('id')))}</h3>")
-            parts.append(f'<pre class="error">{escape(str(t.get("error") or "(no error message)"))}</pre>')
+    parts += failures([(str(t.get("status")), str(t.get("id")), t.get("error")) for t in trials
+                        if t.get("status") in FAILED_STATUSES])
 
     # one group per (rows, cols) cell, in the order the trials come; the other axes (seeds) pooled
     groups: dict[tuple[str | None, str | None], list[dict[str, Any]]] = {}
@@ -306,46 +232,48 @@ def _grid_body(grid_dir: Path, tmp: Path, window: int, trial_reports: bool) -> t
         ev = plots.eval_curve(dirs, tmp / f"evals_{slug}.png", labels=seeds, title=f"{label}: greedy evaluations")
         band_caption = f"{label}: mean over trials of the trailing mean ({window} episodes), min-max band over trials"
         ev_caption = f"{label}: greedy evaluation mean against env steps, one line per trial"
-        parts.append(f'<div class="figures">{_figure(band, band_caption)}{_figure(ev, ev_caption)}</div>')
+        parts.append(f'<div class="figures">{figure(band, band_caption)}{figure(ev, ev_caption)}</div>')
     if len(band_groups) > 1:
         parts.append("<h2>All cells</h2>")
-        parts.append(_figure(plots.group_band(band_groups, tmp / "band_all.png", window=window, title=name),
+        parts.append(figure(plots.group_band(band_groups, tmp / "band_all.png", window=window, title=name),
                              "every cell's mean training curve, min-max band over its trials"))
 
     parts.append("<h2>Trials</h2>")
     rows = []
     for t in trials:
-        status = str(t.get("status"))
-        run_dir = _trial_dir(grid_dir, t)
-        link = "<td></td>"
-        if run_dir is not None and trial_reports and (run_dir / "config.yaml").exists():
-            write_report(run_dir, window=window)
-        if run_dir is not None and (run_dir / REPORT_NAME).exists():
-            href = quote(f"{str(t.get('run_dir')).rstrip('/')}/{REPORT_NAME}")
-            link = f'<td><a href="{escape(href)}">report</a></td>'
+        link = report_link(grid_dir, t.get("run_dir"), _writer(window) if trial_reports else None)
         rows.append([f"<td>{escape(str(t.get('id')))}</td>",
                      *(f"<td>{escape(str(t['labels'].get(a, '')))}</td>" for a in axes),
-                     f'<td class="status-{escape(status)}">{escape(status)}</td>', link])
-    parts.append(_table(["id", *axes, "status", "report"], rows) if trials else '<p class="note">no trials</p>')
+                     status_cell(str(t.get("status"))), link])
+    parts.append(table(["id", *axes, "status", "report"], rows) if trials else '<p class="note">no trials</p>')
     return name, "\n".join(parts)
 
 
 # ---------------------------------------------------------------- entry point
 
 
+def _writer(window: int) -> Callable[[Path], Path]:
+    """What writes a trial's or a member's own report, for the page that links it."""
+    return lambda run_dir: write_report(run_dir, window=window)
+
+
 def write_report(path: str | Path, *, window: int = 20, trial_reports: bool = False) -> Path:
-    """Write ``report.html`` into ``path``, a grid folder (``grid.json``) or a run folder (``config.yaml``), and
-    return its path. ``trial_reports``: for a grid, write each trial's own report first, so the grid links them."""
+    """Write ``report.html`` into ``path``, a grid folder (``grid.json``), a population folder
+    (``population.json``) or a run folder (``config.yaml``), and return its path. ``trial_reports``: for a grid
+    or a population, write each trial's (member's) own report first, so the page links them."""
     folder = Path(path)
     plots_dir = folder / PLOTS_DIR  # the PNGs stay beside the page, for papers and slides; the page embeds them
     if (folder / "grid.json").exists():
         title, body = _grid_body(folder, plots_dir, window, trial_reports)
+    elif (folder / MANIFEST).exists():
+        title, body = population_body(folder, plots_dir, window, _writer(window) if trial_reports else None)
     elif (folder / "config.yaml").exists():
         title, body = _run_body(folder, plots_dir, window)
     else:
-        raise RunFolderError(f"{folder} is neither a run folder (no config.yaml) nor a grid folder (no grid.json)")
+        raise RunFolderError(f"{folder} is neither a run folder (no config.yaml), a grid folder (no grid.json) nor "
+                             f"a population folder (no {MANIFEST})")
     out = folder / REPORT_NAME
-    atomic_write_text(out, _page(title, body))
+    atomic_write_text(out, page(title, body))
     return out
 
 

@@ -10,6 +10,8 @@ What each figure shows:
 - ``group_band`` / ``training_band``: per group of runs (seeds), the mean over runs of each run's trailing mean per
   episode index, with a min-max (or +-1 std) band across the runs. Runs end at different episodes: each episode
   index is averaged over the runs that reached it, and the figure marks where that number drops.
+- ``members_band``: a population's members overlaid against env steps (the training score or return per episode,
+  smoothed; or the greedy evaluations), with the median over the members and the interquartile band.
 - ``eval_curve``: the greedy evaluations' mean return against env steps, one line per run (and the mean score,
   dashed on a right-hand axis of its own, where it differs from the return).
 - ``mountaincar``: study 002's two panels: the car's highest position per episode, with the flag at 0.5, and the
@@ -24,6 +26,7 @@ What each figure shows:
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Literal
@@ -502,5 +505,98 @@ def training_band(run_dirs: Sequence[Path], out: Path, label: str, window: int =
     return group_band({label: run_dirs}, out, window=window, band=band, title=title)
 
 
-__all__ = ["training_curve", "training_band", "group_band", "eval_curve", "mountaincar", "study0",
+MAX_BAND_POINTS = 500  # the common env-step grid of a population's median training curve
+END_SLACK = 0.01  # a member whose last env step is this close (a share of the x range) to the end reaches the end
+
+
+def _hold(x: np.ndarray, y: np.ndarray, grid: np.ndarray, end: float) -> np.ndarray:
+    """``y`` of the last ``x`` at or before each grid point (x sorted); NaN before ``x[0]`` and after ``end``."""
+    idx = np.searchsorted(x, grid, side="right") - 1
+    out = np.where(idx >= 0, y[np.clip(idx, 0, None)], np.nan)
+    return np.where(grid > end, np.nan, out)
+
+
+def _steps_values(rows: list[dict[str, str]], y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    x = _column(rows, "step")
+    ok = np.isfinite(x) & np.isfinite(y)
+    order = np.argsort(x[ok], kind="stable")
+    return x[ok][order], y[ok][order]
+
+
+def _median_band(stacked: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per column of a (members x points) array with NaN where a member is absent: how many are present, and the
+    25th, 50th and 75th percentiles over those (NaN where none is)."""
+    count = np.isfinite(stacked).sum(axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a column without members: NaN, not drawn
+        q25, med, q75 = np.nanpercentile(stacked, [25, 50, 75], axis=0)
+    return count, q25, med, q75
+
+
+def members_band(run_dirs: Sequence[Path], out: Path, kind: Literal["training", "evals"] = "training",
+                 window: int = 20, labels: Sequence[str] | None = None, title: str | None = None) -> Path:
+    """A population's members overlaid, one thin line each, against env steps, with the median over the members
+    and their interquartile band. ``kind="training"``: the score (or return) per training episode smoothed over
+    ``window`` episodes; the median at each env step takes each member's value of its latest episode, up to the
+    member's last env step (its last episode or evaluation). ``kind="evals"``: the greedy evaluations' mean
+    return; the members evaluate on one shared clock, so the median of the k-th evaluations is drawn at the median
+    of their env steps. Where a member stopped early, the median is over the others; the title says where."""
+    if kind not in ("training", "evals"):
+        raise ValueError(f"kind must be 'training' or 'evals', got {kind!r}")
+    run_dirs = [Path(r) for r in run_dirs]
+    labels = list(labels) if labels is not None else [run_label(r, run_dirs) for r in run_dirs]
+    series, whats = [], set()
+    for run_dir, label in zip(run_dirs, labels, strict=True):
+        train_rows, eval_rows = metrics(run_dir), evals(run_dir)
+        ev_x, ev_y = _steps_values(eval_rows, _column(eval_rows, "mean"))
+        if kind == "training":
+            y, what = _score(train_rows)
+            x, y = _steps_values(train_rows, trailing_mean(y, window))
+            whats.add(what)
+        else:
+            x, y = ev_x, ev_y
+        if x.size:
+            series.append((label, x, y, max(x[-1], ev_x[-1] if ev_x.size else x[-1])))
+    fig, (ax,) = _figure()
+    what = whats.pop() if len(whats) == 1 else "return"
+    note = ""
+    if series:
+        many = len(series) > 10
+        for i, (label, x, y, _) in enumerate(series):
+            ax.plot(x, y, lw=0.8, alpha=0.45, color="tab:blue" if many else f"C{i % 10}",
+                    label=(f"each of {len(series)} members" if i == 0 else None) if many else label)
+        if kind == "training":
+            steps = np.unique(np.concatenate([x for _, x, _, _ in series]))
+            grid = steps if steps.size <= MAX_BAND_POINTS else np.linspace(steps[0], steps[-1], MAX_BAND_POINTS)
+            slack = END_SLACK * float(grid[-1] - grid[0])
+            stacked = np.stack([_hold(x, y, grid, end + slack) for _, x, y, end in series])
+        else:
+            width = max(x.size for _, x, _, _ in series)
+            stacked, at = np.full((len(series), width), np.nan), np.full((len(series), width), np.nan)
+            for i, (_, x, y, _) in enumerate(series):
+                stacked[i, :x.size], at[i, :x.size] = y, x
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                grid = np.nanmedian(at, axis=0)
+        count, q25, med, q75 = _median_band(stacked)
+        shown = count > 0
+        if len(series) > 1:
+            ax.fill_between(grid[shown], q25[shown], q75[shown], color="0.3", alpha=0.2, lw=0,
+                            label="interquartile band")
+        ax.plot(grid[shown], med[shown], color="k", lw=2.2, label=f"median over {len(series)} members")
+        ax.legend(loc="best", fontsize="small" if len(series) > 4 else None)
+        full = np.flatnonzero(count == len(series))
+        if full.size and count[shown][-1] < len(series):
+            note = (f"\nall {len(series)} members to env step {grid[full[-1]]:.0f}, {int(count[shown][-1])} at the "
+                    "end; the median is over the members still there")
+    else:
+        _no_data(ax, "no member has " + ("episodes in metrics.csv" if kind == "training" else "evaluations"))
+    default = "training, per member" if kind == "training" else "greedy evaluations, per member"
+    ax.set_title((title or default) + note, fontsize="small" if note else "medium")
+    ax.set_xlabel("env step")
+    ax.set_ylabel(f"{what} (trailing mean of {window})" if kind == "training" else "greedy evaluation mean return")
+    ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+__all__ = ["training_curve", "training_band", "group_band", "eval_curve", "members_band", "mountaincar", "study0",
            "trailing_mean", "has_data", "FLAG_POSITION", "TIME_LIMIT"]
