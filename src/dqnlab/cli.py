@@ -158,7 +158,8 @@ def resume(
 
 @app.command("eval")
 def eval_(
-    run_dir: Annotated[Path, typer.Argument(help="a run folder with a checkpoint")],
+    run_dir: Annotated[Path, typer.Argument(help="a run folder with a checkpoint, or a population folder (each "
+                                            "member)")],
     episodes: Annotated[int, typer.Option(min=1, help="episodes to play")] = 10,
     seed: Annotated[int | None, typer.Option(help="seed of the first episode (default: apart from training's)")]
     = None,
@@ -173,11 +174,16 @@ def eval_(
     on MountainCar-v0), then the evaluation metrics of the env's metrics families, a line each (QWOP: distance, the
     shares finished and fell, the fastest race time; dqnlab/CrowdNav-v0: success, collision and timeout rates,
     mean time to goal, path length and discomfort frequency). Says which checkpoint and env step it used (--json:
-    "checkpoint", "step", "epsilon")."""
+    "checkpoint", "step", "epsilon"). On a population folder: each member so, a line each, then the mean and IQM
+    of the members' means (--json: {"population", "members": [...], "pooled"})."""
     _note_if_live(run_dir)
     from dqnlab.envs.metrics import eval_lines
+    from dqnlab.population.folder import is_population
     from dqnlab.training.evaluate import evaluate_run
 
+    if is_population(run_dir):
+        _eval_population(run_dir, episodes, seed, epsilon, checkpoint, best, as_json)
+        return
     try:
         result = evaluate_run(run_dir, episodes=episodes, seed=seed, best=best, epsilon=epsilon,
                               checkpoint=checkpoint)
@@ -198,6 +204,40 @@ def eval_(
     )
     for line in eval_lines(result.info_summary()):
         out.print(line, highlight=False, soft_wrap=True)
+
+
+def _eval_population(folder: Path, episodes: int, seed: int | None, epsilon: float | None, checkpoint: str | None,
+                     best: bool, as_json: bool) -> None:
+    """``dqnlab eval`` on a population folder: every member, a line each, then the pooled numbers."""
+    from dqnlab.population.evaluate import evaluate_population
+
+    try:
+        pop = evaluate_population(folder, episodes=episodes, seed=seed, best=best, epsilon=epsilon,
+                                  checkpoint=checkpoint)
+    except _user_errors() as e:
+        _fail(str(e))
+    if as_json:
+        sys.stdout.write(json.dumps(pop.as_dict()) + "\n")
+        return
+    which = "best" if best else (checkpoint or "last")
+    done = [m for m in pop.members if "error" not in m]
+    eps = done[0]["epsilon"]
+    acting = "greedy" if eps == 0 else f"epsilon {eps:g} (a random action that often)"
+    out.print(f"population {escape(str(folder))}: {len(pop.members)} members, each at its {escape(str(which))} "
+              f"checkpoint, {acting}", highlight=False, soft_wrap=True)
+    for m in pop.members:
+        if "error" in m:
+            out.print(f"  {escape(m['member'])}: not evaluated: {escape(m['error'])}", highlight=False, soft_wrap=True)
+            continue
+        out.print(f"  {escape(m['member'])}: {m['episodes']} episodes  mean {m['mean_return']:.2f}  std "
+                  f"{m['std_return']:.2f}  min {m['min_return']:.2f}  max {m['max_return']:.2f}"
+                  + (f"  score {m['mean_score']:.2f}" if m["scores"] != m["returns"] else "")
+                  + f"  (env step {m.get('step', '?')})", highlight=False, soft_wrap=True)
+    p, r = pop.pooled, pop.pooled["mean_return"]
+    few = "; few members: little more than their range" if r["few"] else ""
+    out.print(f"pooled over {p['evaluated']} of {p['members']} members: mean return {r['mean']:.2f}, IQM "
+              f"{r['iqm']:.2f} (95% bootstrap interval {r['ci_low']:.2f} to {r['ci_high']:.2f}{few})",
+              highlight=False, soft_wrap=True)
 
 
 class _GridProgressLine:
@@ -327,12 +367,13 @@ def compare(
 
 @app.command("report")
 def report_(
-    folder: Annotated[Path, typer.Argument(help="a run folder or a grid folder")],
-    trial_reports: Annotated[bool, typer.Option(help="grid: also a report per trial, linked from the grid's")]
-    = False,
+    folder: Annotated[Path, typer.Argument(help="a run folder, a grid folder or a population folder")],
+    trial_reports: Annotated[bool, typer.Option(help="grid or population: also a report per trial (member), "
+                                                "linked from the folder's")] = False,
 ) -> None:
-    """Write report.html (config, summary, table, every plot; self-contained, opens offline) into a run or grid
-    folder."""
+    """Write report.html (config, summary, table, every plot; self-contained, opens offline) into a run, grid or
+    population folder (a population's: the pooled summary, a row per member, the members' curves overlaid with
+    their median)."""
     _note_if_live(folder)
     from dqnlab.report.html import write_report
 
@@ -361,6 +402,10 @@ def record(
 ) -> None:
     """Record episodes of a trained agent, acting as in its evaluations, as a GIF or an MP4 (any environment that
     renders rgb_array)."""
+    from dqnlab.population.folder import is_population, not_a_run_folder
+
+    if is_population(run_dir):
+        _fail(f"dqnlab record plays one run: {not_a_run_folder(run_dir, 'record')}")
     _note_if_live(run_dir)
     from dqnlab.record import record_run
 
