@@ -45,7 +45,7 @@ print(json.dumps(out))
 
 
 def test_public_functions_are_typed_without_catch_all_keywords():
-    for name in ("train", "resume", "evaluate", "load", "load_config"):
+    for name in ("train", "train_population", "resume", "evaluate", "load", "load_config"):
         fn = getattr(dqnlab, name)
         sig = inspect.signature(fn)
         assert fn.__doc__ and len(fn.__doc__) > 40, name
