@@ -26,6 +26,7 @@ from dqnlab.training.evaluate import evaluate_run
 from dqnlab_test_envs import FLAKY
 from population_reference import LoopedAgents
 from test_population import SMALL
+from test_report import browser_image_count
 
 runner = CliRunner()
 
@@ -94,6 +95,12 @@ def test_trial_reports_writes_and_links_each_members_report(pop):
     for name in MEMBERS:
         assert (pop / name / "report.html").is_file()
         assert f'<a href="{name}/report.html">report</a>' in html
+
+
+def test_population_report_shows_every_image_in_chromium(pop, tmp_path):
+    report = write_report(pop)
+    n = len(re.findall(r"<img\b", report.read_text()))
+    assert n == 2 and browser_image_count(report, tmp_path / "profile") == (n, n)
 
 
 def test_report_shows_a_member_that_failed(looped, tmp_path):
