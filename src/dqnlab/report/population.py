@@ -52,8 +52,8 @@ def _num(value: Any, fmt: str = ".1f") -> str:
     return "-" if value is None else format(value, fmt)
 
 
-def _pooled_rows(pooled: dict[str, Any]) -> list[list[str]]:
-    """The pooled summary as (what, value) rows, in words."""
+def _pooled_rows(pooled: dict[str, Any], config_read: bool = True) -> list[list[str]]:
+    """The pooled summary as (what, value) rows, in words (``config_read``: whether the threshold is known)."""
     rows: list[list[str]] = []
 
     def row(what: str, value: str) -> None:
@@ -76,7 +76,8 @@ def _pooled_rows(pooled: dict[str, Any]) -> list[list[str]]:
         if at:
             row("env steps to the threshold", f"median {at['median']:.0f} (range {at['min']} to {at['max']})")
     else:
-        row("threshold", "none configured (train.stop_threshold)")
+        row("threshold", "none configured (train.stop_threshold)" if config_read else
+            "unknown: no member has a readable config.yaml")
     if pooled.get("statuses"):
         row("statuses", ", ".join(f"{n} {st}" for st, n in pooled["statuses"].items()))
     if pooled.get("member_wall_s_max") is not None:
@@ -105,7 +106,7 @@ def population_body(pop_dir: Path, tmp: Path, window: int, write_member: Callabl
     if len(summaries) < len(members):
         parts.append(f'<p class="note">{len(summaries)} of {len(members)} members have a summary.json; the others '
                      "have not ended (or not started)</p>")
-    parts.append(table(["", "value"], _pooled_rows(pooled)))
+    parts.append(table(["", "value"], _pooled_rows(pooled, config_read=bool(first))))
 
     dirs = [m.path for m in members if m.path.is_dir()]
     labels = [m.name for m in members if m.path.is_dir()]
@@ -116,10 +117,10 @@ def population_body(pop_dir: Path, tmp: Path, window: int, write_member: Callabl
     parts.append("<h2>Training</h2>")
     parts.append('<div class="figures">'
                  + figure(training, f"each member's score (or return) per training episode, trailing mean over "
-                           f"{window} episodes, against env steps; the median over the members, and the band "
-                           "between their 25th and 75th percentiles")
+                          f"{window} episodes, against env steps; the median over the members, and the band "
+                          "between their 25th and 75th percentiles")
                  + figure(evals, "each member's greedy evaluation mean return against env steps; the median over "
-                           "the members and their interquartile band")
+                          "the members and their interquartile band")
                  + "</div>")
 
     parts += failures([(m.last_status, m.name, m.error) for m in members if m.error])
@@ -128,12 +129,10 @@ def population_body(pop_dir: Path, tmp: Path, window: int, write_member: Callabl
     rows = []
     for m, cfg in zip(members, configs, strict=True):
         s, flat = m.summary, _flat(cfg)
-        solved = s.get("solved_at_step")
+        known = [cell(s[k]) if s.get(k) is not None else "<td>-</td>"
+                 for k in ("env_steps", "episodes", "final_eval_mean", "best_eval_mean", "solved_at_step")]
         rows.append([f"<td>{escape(m.name)}</td>", cell(m.seed), *(cell(flat.get(k)) for k in differ),
-                     status_cell(m.last_status), cell(s.get("env_steps")), cell(s.get("episodes")),
-                     cell(s.get("final_eval_mean")), cell(s.get("best_eval_mean")),
-                     cell(solved) if solved is not None else "<td>-</td>",
-                     f'<td class="num">{escape(_num(s.get("wall_s")))}</td>',
+                     status_cell(m.last_status), *known, f'<td class="num">{escape(_num(s.get("wall_s")))}</td>',
                      report_link(pop_dir, m.name, write_member)])
     header = ["member", "seed", *differ, "status", "env steps", "episodes", "final eval", "best eval", "solved at",
               "wall s", "report"]
