@@ -132,3 +132,19 @@ def test_stacked_agent_trains_as_the_members_own_agents(monkeypatch, tmp_path):
         ep_s = rows(tmp_path / "stacked" / folder / "metrics.csv", drop=("wall_s", "loss"))
         ep_l = rows(tmp_path / "looped" / folder / "metrics.csv", drop=("wall_s", "loss"))
         assert ep_s == ep_l
+
+
+@pytest.mark.parametrize("extra", [["replay.kind=prioritized"], ["agent.target=mc", "train.record_values=true"]])
+def test_members_sampled_one_by_one_or_with_values(monkeypatch, tmp_path, extra):
+    """Prioritized replay (sampled member by member, priorities put back per member) and Monte-Carlo targets with
+    values.csv: the stacked population writes what the members' own agents write."""
+    cfg = load_config("cartpole", [*SMALL, "train.total_steps=800", *extra])
+    prun.train_population(with_seeds(cfg, [0, 1]), tmp_path / "stacked", progress=False)
+    monkeypatch.setattr(prun, "AGENT", [LoopedAgents])
+    prun.train_population(with_seeds(cfg, [0, 1]), tmp_path / "looped", progress=False)
+    for folder in ("seed_0", "seed_1"):
+        names = ["metrics.csv", "evals.csv"] + (["values.csv"] if "train.record_values=true" in extra else [])
+        for name in names:
+            a = rows(tmp_path / "stacked" / folder / name, drop=("wall_s", "train_wall_s", "loss", "q_taken"))
+            b = rows(tmp_path / "looped" / folder / name, drop=("wall_s", "train_wall_s", "loss", "q_taken"))
+            assert a == b, name
