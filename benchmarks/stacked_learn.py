@@ -1,6 +1,6 @@
 """Microseconds per gradient step of a population's stacked learner against K, next to one DQNAgent.learn.
 
-A 4-64-64-2 MLP (the closed-form path), batch 64, Double DQN, MSE loss, clipping at 10, Adam, one torch thread;
+A 4-64-64-2 MLP (the closed-form path), batch 64, Double DQN, MSE loss, clipping at 10, Adam, one torch thread (THREADS=2 in the environment: two);
 the batches are made beforehand, so only the learner is timed. Single and stacked steps are timed in alternating
 rounds, so that load on the machine falls on both alike; the fastest round of each is reported (the least
 disturbed). ``--autograd`` adds a dueling head (the vmap path).
@@ -75,7 +75,7 @@ def measure(net: NetConfig, ks=KS, rounds: int = 7, calls: int = 200) -> list[tu
 
 
 def main() -> None:
-    torch.set_num_threads(1)
+    torch.set_num_threads(int(__import__("os").environ.get("THREADS", "1")))
     nets = [("mlp 4-64-64-2 (closed form)", NetConfig(hidden=[64, 64]))]
     if "--autograd" in sys.argv:
         nets.append(("dueling 4-64-[32]-2 (vmap autograd)", NetConfig(hidden=[64], head="dueling",
