@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from dqnlab.agent import mlp_grad
+from dqnlab.agent import mlp_grad, ops
 from dqnlab.agent.dqn import DQNAgent
 from dqnlab.config import AgentConfig, NetConfig
 
@@ -60,12 +60,10 @@ def _fast_step_with_grads(agent, ref, grads):
 
 
 def test_direct_fused_adam_equals_torch_adam():
-    from dqnlab.agent.dqn import make_optimizer
-
     torch.manual_seed(1)
     a = DQNAgent(AgentConfig(lr=1e-2, max_grad_norm=None), NetConfig(hidden=[16, 16]), (5,), 3)
     ref = [p.detach().clone().requires_grad_(True) for p in a._params]
-    ref_opt = make_optimizer(a.cfg, ref)
+    ref_opt = torch.optim.Adam(ref, lr=a.cfg.lr, eps=a.cfg.adam_eps, fused=ops.has_fused_adam() or None)
     for _ in range(5):
         _fast_step_with_grads(a, ref, [torch.randn_like(p) for p in ref])
         ref_opt.step()
@@ -83,12 +81,10 @@ def test_direct_fused_adam_equals_torch_adam():
 
 
 def test_clipping_inside_the_fused_step_equals_clip_then_adam():
-    from dqnlab.agent.dqn import make_optimizer
-
     torch.manual_seed(2)
     a = DQNAgent(AgentConfig(lr=1e-2, max_grad_norm=0.5), NetConfig(hidden=[16, 16]), (5,), 3)
     ref = [p.detach().clone().requires_grad_(True) for p in a._params]
-    ref_opt = make_optimizer(a.cfg, ref)
+    ref_opt = torch.optim.Adam(ref, lr=a.cfg.lr, eps=a.cfg.adam_eps, fused=ops.has_fused_adam() or None)
     for _ in range(6):
         _fast_step_with_grads(a, ref, [torch.randn_like(p) * 3 for p in ref])
         torch.nn.utils.clip_grad_norm_(ref, 0.5)

@@ -13,7 +13,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from dqnlab.agent import mlp_grad, ops
+from dqnlab.agent import adam, mlp_grad, ops
+from dqnlab.agent.adam import FusedAdam
 from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
@@ -35,9 +36,13 @@ def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> None:
         ops.div_(grads, clip_divisor(grads, max_norm))
 
 
-def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: float = 0.0) -> torch.optim.Optimizer:
-    """Adam or RMSprop, with L2 weight decay (net.weight_decay); the fused Adam kernel where this torch build has
-    it for the parameters' device."""
+def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: float = 0.0
+                   ) -> torch.optim.Optimizer | FusedAdam:
+    """Adam or RMSprop, with L2 weight decay (net.weight_decay). Adam is the fused kernel where this torch build
+    has it for the parameters' device: FusedAdam (agent/adam.py: torch.optim.Adam(fused=True)'s numbers and
+    state_dict, without importing torch's compiler stack), else torch.optim.Adam."""
+    if cfg.optimizer == "adam" and adam.applies(params):
+        return FusedAdam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
     if cfg.optimizer == "rmsprop":
         return torch.optim.RMSprop(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
     if not ops.has_fused_adam():
@@ -48,10 +53,10 @@ def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: f
         return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
 
 
-def _fused_adam_lists(opt: torch.optim.Optimizer) -> tuple | None:
+def _fused_adam_lists(opt: torch.optim.Optimizer | FusedAdam) -> tuple | None:
     """(state, params, exp_avgs, exp_avg_sqs, steps, group) of a single-group fused Adam, or None where the plain
     ``step()`` must run (another optimizer, amsgrad, several groups, no torch._fused_adam_)."""
-    if not isinstance(opt, torch.optim.Adam) or len(opt.param_groups) != 1 or not ops.has_fused_adam():
+    if not isinstance(opt, (FusedAdam, torch.optim.Adam)) or len(opt.param_groups) != 1 or not ops.has_fused_adam():
         return None
     group = opt.param_groups[0]
     if not group.get("fused") or group.get("amsgrad") or group.get("maximize") or group.get("capturable"):
