@@ -4,6 +4,7 @@ clear messages and exit codes (2: a config, folder or checkpoint the command can
 from __future__ import annotations
 
 import contextlib
+import gc
 import json
 import os
 import signal
@@ -62,8 +63,33 @@ def _user_errors():
     return (ConfigError, CheckpointError, RunFolderError)
 
 
+# The garbage collector of the dqnlab process (main() only: the commands called in-process, as the tests do, leave
+# it alone). Importing torch and the rest makes ~190k long-lived objects, and the collections they trigger find no
+# garbage (~0.3 s of a start-up of ~1.5 s); the interpreter's shutdown walks them all again (~0.3 s more). So
+# main() starts with the collector off; a training turns it back on once its imports are done, with the objects
+# made so far frozen (never walked again), and every other command turns it on at once; at exit, one collection,
+# then everything is frozen for the shutdown. A run's numbers do not depend on when the collector runs.
+_gc_paused = False
+
+
+def _imports_done() -> None:
+    """Turn the collector back on if main() paused it, with what start-up made frozen."""
+    global _gc_paused
+    if _gc_paused:
+        _gc_paused = False
+        gc.freeze()
+        gc.enable()
+
+
+@app.callback()
+def _before_command(ctx: typer.Context) -> None:
+    if ctx.invoked_subcommand not in ("train", "resume"):  # those turn it on after their imports
+        _imports_done()
+
+
 def _training(start):
     """Run ``start()`` (a training or resume), turning its errors into messages and exit codes."""
+    _imports_done()
     try:
         return start()
     except _user_errors() as e:
@@ -515,10 +541,16 @@ def _exit_at_once(signum, frame) -> None:  # noqa: ARG001
 
 
 def main() -> None:
+    global _gc_paused
+    gc.disable()
+    _gc_paused = True
     try:
         app()
     finally:
         signal.signal(signal.SIGINT, _exit_at_once)
+        _imports_done()
+        gc.collect()  # the garbage there is, finalised now; the shutdown then has nothing to walk
+        gc.freeze()
 
 
 if __name__ == "__main__":
