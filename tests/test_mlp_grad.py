@@ -1,11 +1,13 @@
 """The closed-form MLP gradients equal autograd's, for every case the fast path accepts."""
 
+import numpy as np
 import pytest
 import torch
 
 from dqnlab.agent import mlp_grad, ops
 from dqnlab.agent.dqn import DQNAgent
 from dqnlab.config import AgentConfig, NetConfig
+from dqnlab.replay import Batch
 
 
 def _batch(n, d, a, seed):
@@ -93,3 +95,29 @@ def test_clipping_inside_the_fused_step_equals_clip_then_adam():
             torch.testing.assert_close(p.detach(), r.detach(), rtol=1e-5, atol=1e-7)
         clipped = torch.linalg.vector_norm(torch.stack([p.grad.norm() for p in a._params]))
         assert clipped <= 0.5 * 1.0001
+
+
+@pytest.mark.parametrize("loss", ["mse", "huber"])
+def test_the_reported_loss_and_td_errors_computed_when_read_are_those_of_the_step(loss):
+    """DQNAgent.learn leaves the loss and the TD errors to be computed when read: the same numbers, bit for bit,
+    as mlp_dqn_step's, read before or after later steps."""
+    cfg, net = AgentConfig(loss=loss, huber_delta=0.7, lr=1e-2), NetConfig(hidden=[16, 16])
+    torch.manual_seed(3)
+    a = DQNAgent(cfg, net, (5,), 3)
+    torch.manual_seed(3)
+    ref = DQNAgent(cfg, net, (5,), 3)
+    infos, expected = [], []
+    for k in range(4):
+        b = _batch(32, 5, 3, seed=10 + k)
+        infos.append(a.learn(Batch(**{key: v.numpy() for key, v in b.items()}, indices=np.arange(32))))
+        expected.append(mlp_grad.mlp_dqn_step(ref.online, ref.target, double=True, loss=loss, huber_delta=0.7, **b))
+        with torch.no_grad():
+            ref._optimizer_step()
+            ref.updates += 1
+            ref._update_target()
+    for info, (loss_ref, td_ref) in zip(infos, expected, strict=True):
+        assert torch.equal(info.loss_tensor, loss_ref) and info.loss == float(loss_ref)
+        assert torch.equal(info.td_error, td_ref)
+        np.testing.assert_array_equal(info.td_abs, td_ref.abs().numpy())
+    for p, r in zip(a._params, ref._params, strict=True):
+        assert torch.equal(p, r)

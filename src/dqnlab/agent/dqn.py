@@ -7,7 +7,6 @@ the ``DQNAgent`` class only holds the networks and the optimizer and wires the f
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -77,12 +76,38 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-@dataclass
 class LearnInfo:
-    """What one gradient step reports; the conversions to Python and NumPy happen only when read."""
+    """What one gradient step reports, computed only when read: the loss from Q(s, a), the target y and the
+    weights (a run reads it once per burst of gradient steps), the TD errors y - Q(s, a) (read by prioritized
+    replay); the same numbers as computing them at once. ``loss`` / ``td_error`` given are kept as they are."""
 
-    loss_tensor: torch.Tensor
-    td_error: torch.Tensor  # y - Q(s, a) per sample, (B,)
+    __slots__ = ("_q_taken", "_y", "_weights", "_kind", "_huber_delta", "_loss", "_td_error")
+
+    def __init__(self, q_taken: torch.Tensor | None, y: torch.Tensor | None, weights: torch.Tensor | None, kind: str,
+                 huber_delta: float, loss: torch.Tensor | None = None, td_error: torch.Tensor | None = None):
+        self._q_taken, self._y, self._weights = q_taken, y, weights
+        self._kind, self._huber_delta = kind, huber_delta
+        self._loss, self._td_error = loss, td_error
+
+    @classmethod
+    def known(cls, loss: torch.Tensor, td_error: torch.Tensor) -> LearnInfo:
+        """A step's report whose loss and TD errors are already computed (the autograd path)."""
+        return cls(None, None, None, "", 0.0, loss=loss, td_error=td_error)
+
+    @property
+    def loss_tensor(self) -> torch.Tensor:
+        if self._loss is None:
+            with torch.no_grad():
+                self._loss = weighted_loss(elementwise_loss(self._q_taken, self._y, self._kind, self._huber_delta),
+                                           self._weights)
+        return self._loss
+
+    @property
+    def td_error(self) -> torch.Tensor:
+        """y - Q(s, a) per sample, (B,)."""
+        if self._td_error is None:
+            self._td_error = self._y - self._q_taken
+        return self._td_error
 
     @property
     def loss(self) -> float:
@@ -192,18 +217,19 @@ class DQNAgent:
         terminated = t(batch.terminated).bool()
         weights = t(batch.weights).float()
 
-        if self._closed_form:
-            loss, td_error = mlp_grad.mlp_dqn_step(
-                self.online, self.target, obs, action, reward, discount, terminated, next_obs, weights,
-                self.cfg.double, self.cfg.loss, self.cfg.huber_delta)
+        kind, delta = self.cfg.loss, self.cfg.huber_delta
+        if self._closed_form:  # the loss and TD errors are left to LearnInfo, computed only if read
+            q_taken, y = mlp_grad.mlp_dqn_grads(self.online, self.target, obs, action, reward, discount,
+                                                terminated, next_obs, weights, self.cfg.double, kind, delta)
+            info = LearnInfo(q_taken, y, weights, kind, delta)
         else:
             loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights)
+            info = LearnInfo.known(loss.detach(), td_error)
         with torch.no_grad():  # one context for both: entering one costs as much as a small op
             self._optimizer_step()
             self.updates += 1
             self._update_target()
-
-        return LearnInfo(loss_tensor=loss.detach(), td_error=td_error)
+        return info
 
     def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights):
         """The loss by autograd, for any network; leaves the gradients in ``.grad``."""

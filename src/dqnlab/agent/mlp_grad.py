@@ -72,6 +72,28 @@ def mlp_dqn_step(
     huber_delta: float,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The weighted mean DQN loss and TD errors (y - Q(s, a)); the gradients are left in online's ``.grad``."""
+    q_taken, y = mlp_dqn_grads(online, target, obs, action, reward, discount, terminated, next_obs, weights,
+                               double, loss, huber_delta)
+    return weighted_loss(elementwise_loss(q_taken, y, loss, huber_delta), weights), y - q_taken
+
+
+@torch.no_grad()
+def mlp_dqn_grads(
+    online: MLPQNet,
+    target: torch.nn.Module,
+    obs: torch.Tensor,
+    action: torch.Tensor,
+    reward: torch.Tensor,
+    discount: torch.Tensor,
+    terminated: torch.Tensor,
+    next_obs: torch.Tensor,
+    weights: torch.Tensor,
+    double: bool,
+    loss: str,
+    huber_delta: float,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The gradients of the weighted mean DQN loss, left in online's ``.grad``; returns Q(s, a) and the target y,
+    from which the loss and the TD errors follow (``mlp_dqn_step``; the agent computes them only when read)."""
     n = obs.shape[0]
     obs = obs.float().flatten(1)
     next_obs_f = next_obs.float().flatten(1)
@@ -84,8 +106,7 @@ def mlp_dqn_step(
     y = td_target(reward, discount, terminated, target(next_obs), next_q_online)
     idx = action.unsqueeze(1)
     q_taken = q.gather(1, idx).squeeze(1)
-    per = elementwise_loss(q_taken, y, loss, huber_delta)
-    dlast = loss_grad(q_taken, y, loss, huber_delta)  # d per / d q_taken
+    dlast = loss_grad(q_taken, y, loss, huber_delta)  # d elementwise_loss / d q_taken
     dq = torch.zeros_like(q).scatter_(1, idx, (dlast * weights).unsqueeze(1).div_(n))
     set_mlp_grads(online, inputs, n, dq)
-    return weighted_loss(per, weights), y - q_taken
+    return q_taken, y
