@@ -7,13 +7,13 @@ the ``DQNAgent`` class only holds the networks and the optimizer and wires the f
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 import torch
 from torch import nn
 
-from dqnlab.agent import mlp_grad, ops
+from dqnlab.agent import adam, mlp_grad, ops
+from dqnlab.agent.adam import FusedAdam
 from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
@@ -35,9 +35,13 @@ def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> None:
         ops.div_(grads, clip_divisor(grads, max_norm))
 
 
-def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: float = 0.0) -> torch.optim.Optimizer:
-    """Adam or RMSprop, with L2 weight decay (net.weight_decay); the fused Adam kernel where this torch build has
-    it for the parameters' device."""
+def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: float = 0.0
+                   ) -> torch.optim.Optimizer | FusedAdam:
+    """Adam or RMSprop, with L2 weight decay (net.weight_decay). Adam is the fused kernel where this torch build
+    has it for the parameters' device: FusedAdam (agent/adam.py: torch.optim.Adam(fused=True)'s numbers and
+    state_dict, without importing torch's compiler stack), else torch.optim.Adam."""
+    if cfg.optimizer == "adam" and adam.applies(params):
+        return FusedAdam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
     if cfg.optimizer == "rmsprop":
         return torch.optim.RMSprop(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
     if not ops.has_fused_adam():
@@ -48,10 +52,10 @@ def make_optimizer(cfg: AgentConfig, params: list[torch.Tensor], weight_decay: f
         return torch.optim.Adam(params, lr=cfg.lr, eps=cfg.adam_eps, weight_decay=weight_decay)
 
 
-def _fused_adam_lists(opt: torch.optim.Optimizer) -> tuple | None:
+def _fused_adam_lists(opt: torch.optim.Optimizer | FusedAdam) -> tuple | None:
     """(state, params, exp_avgs, exp_avg_sqs, steps, group) of a single-group fused Adam, or None where the plain
     ``step()`` must run (another optimizer, amsgrad, several groups, no torch._fused_adam_)."""
-    if not isinstance(opt, torch.optim.Adam) or len(opt.param_groups) != 1 or not ops.has_fused_adam():
+    if not isinstance(opt, (FusedAdam, torch.optim.Adam)) or len(opt.param_groups) != 1 or not ops.has_fused_adam():
         return None
     group = opt.param_groups[0]
     if not group.get("fused") or group.get("amsgrad") or group.get("maximize") or group.get("capturable"):
@@ -72,12 +76,38 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-@dataclass
 class LearnInfo:
-    """What one gradient step reports; the conversions to Python and NumPy happen only when read."""
+    """What one gradient step reports, computed only when read: the loss from Q(s, a), the target y and the
+    weights (a run reads it once per burst of gradient steps), the TD errors y - Q(s, a) (read by prioritized
+    replay); the same numbers as computing them at once. ``loss`` / ``td_error`` given are kept as they are."""
 
-    loss_tensor: torch.Tensor
-    td_error: torch.Tensor  # y - Q(s, a) per sample, (B,)
+    __slots__ = ("_q_taken", "_y", "_weights", "_kind", "_huber_delta", "_loss", "_td_error")
+
+    def __init__(self, q_taken: torch.Tensor | None, y: torch.Tensor | None, weights: torch.Tensor | None, kind: str,
+                 huber_delta: float, loss: torch.Tensor | None = None, td_error: torch.Tensor | None = None):
+        self._q_taken, self._y, self._weights = q_taken, y, weights
+        self._kind, self._huber_delta = kind, huber_delta
+        self._loss, self._td_error = loss, td_error
+
+    @classmethod
+    def known(cls, loss: torch.Tensor, td_error: torch.Tensor) -> LearnInfo:
+        """A step's report whose loss and TD errors are already computed (the autograd path)."""
+        return cls(None, None, None, "", 0.0, loss=loss, td_error=td_error)
+
+    @property
+    def loss_tensor(self) -> torch.Tensor:
+        if self._loss is None:
+            with torch.no_grad():
+                self._loss = weighted_loss(elementwise_loss(self._q_taken, self._y, self._kind, self._huber_delta),
+                                           self._weights)
+        return self._loss
+
+    @property
+    def td_error(self) -> torch.Tensor:
+        """y - Q(s, a) per sample, (B,)."""
+        if self._td_error is None:
+            self._td_error = self._y - self._q_taken
+        return self._td_error
 
     @property
     def loss(self) -> float:
@@ -187,18 +217,19 @@ class DQNAgent:
         terminated = t(batch.terminated).bool()
         weights = t(batch.weights).float()
 
-        if self._closed_form:
-            loss, td_error = mlp_grad.mlp_dqn_step(
-                self.online, self.target, obs, action, reward, discount, terminated, next_obs, weights,
-                self.cfg.double, self.cfg.loss, self.cfg.huber_delta)
+        kind, delta = self.cfg.loss, self.cfg.huber_delta
+        if self._closed_form:  # the loss and TD errors are left to LearnInfo, computed only if read
+            q_taken, y = mlp_grad.mlp_dqn_grads(self.online, self.target, obs, action, reward, discount,
+                                                terminated, next_obs, weights, self.cfg.double, kind, delta)
+            info = LearnInfo(q_taken, y, weights, kind, delta)
         else:
             loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights)
+            info = LearnInfo.known(loss.detach(), td_error)
         with torch.no_grad():  # one context for both: entering one costs as much as a small op
             self._optimizer_step()
             self.updates += 1
             self._update_target()
-
-        return LearnInfo(loss_tensor=loss.detach(), td_error=td_error)
+        return info
 
     def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights):
         """The loss by autograd, for any network; leaves the gradients in ``.grad``."""
