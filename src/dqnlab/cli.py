@@ -248,30 +248,30 @@ def compare(
     out_dir: Annotated[Path | None, typer.Option("--out", help="grid folder (default runs/<grid name>)")] = None,
     overwrite: Annotated[bool, typer.Option(help="discard this grid folder's results and start afresh")] = False,
     report: Annotated[bool, typer.Option(help="write report.html with the table and plots at the end")] = True,
-    list_: Annotated[bool, typer.Option("--list", help="list the trials and their state; run nothing")] = False,
+    list_: Annotated[bool, typer.Option("--list", help="list the trials and their state, and the population "
+                                        "each trial to run would join; run nothing")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress line, no line per trial")] = False,
+    fuse: Annotated[str, typer.Option(help="auto: the trials that can share a population (same env, network, "
+                                      "replay shape; any seed, lr, gamma...) train together in one process, "
+                                      "up to 64 each, cut so that every worker has work; off: every trial in a "
+                                      "process of its own")] = "auto",
 ) -> None:
     """Run a grid of trials in parallel; finished trials are kept, so running it again does only what is left.
     Writes table.md, table.csv, trials.csv and report.html in the grid folder. Ctrl-C, or SIGINT / SIGTERM to
     this process, stops the running trials with a checkpoint (exit 130); the same command again resumes them."""
     from dqnlab.experiments import load_grid
     from dqnlab.experiments.backends import make_backend
+    from dqnlab.experiments.fuse import check_fuse
     from dqnlab.experiments.runner import run_grid
 
     try:
+        check_fuse(fuse)
         spec = load_grid(grid)
         pool = make_backend(backend, workers, address)
     except _user_errors() as e:
         _fail(str(e))
     if list_:
-        from dqnlab.experiments.trial import trial_status
-
-        folder = out_dir if out_dir is not None else Path("runs") / spec.name
-        _note_if_live(folder)
-        for t in spec.trials:
-            state = trial_status(folder, t.id, t.folder)
-            typer.echo(f"{t.id:<48} {state:<11} {t.config.env.id} {t.config.net.name}")
-        typer.echo(f"{len(spec.trials)} trials; grid folder {folder}")
+        _list_grid(spec, out_dir if out_dir is not None else Path("runs") / spec.name, pool, fuse)
         return
     total = len(spec.trials)
     seen = {"n": 0}
@@ -304,7 +304,8 @@ def compare(
     progress = None if quiet else _GridProgressLine()
     try:
         with progress or contextlib.nullcontext():
-            result = run_grid(spec, out_dir, pool, overwrite=overwrite, on_event=on_event, on_progress=progress)
+            result = run_grid(spec, out_dir, pool, overwrite=overwrite, on_event=on_event, on_progress=progress,
+                              fuse=fuse)
     except _user_errors() as e:
         _fail(str(e))
     counts = ", ".join(f"{n} {k}" for k, n in sorted(result.counts.items()))
@@ -323,6 +324,27 @@ def compare(
         raise typer.Exit(130)
     if result.counts.get("failed"):
         raise typer.Exit(1)
+
+
+def _list_grid(spec, folder: Path, pool, fuse: str) -> None:
+    """``compare --list``: each trial's state, and the population it runs in (a live marker says so) or would
+    join (the plan a run would make now)."""
+    from dqnlab.experiments.fuse import plan, population_of
+    from dqnlab.experiments.runner import TrialState, workers_of
+    from dqnlab.experiments.trial import running_marker, trial_status
+
+    _note_if_live(folder)
+    states = [TrialState(t.id, t.labels, t.folder, t.config_sha, status=trial_status(folder, t.id, t.folder))
+              for t in spec.trials]
+    todo = [s for s in states if s.status not in ("finished", "running")]
+    joins = population_of(plan(spec, folder, todo, workers_of(pool), fuse))
+    for t, s in zip(spec.trials, states, strict=True):
+        where = joins.get(t.id)
+        if s.status == "running":
+            where = (running_marker(folder, t.id) or {}).get("population")
+        typer.echo(f"{t.id:<48} {s.status:<11} {t.config.env.id} {t.config.net.name}"
+                   f"{'  ' + where if where else ''}")
+    typer.echo(f"{len(spec.trials)} trials; grid folder {folder}")
 
 
 @app.command("report")

@@ -6,8 +6,10 @@ The grid folder::
     grid.json      every trial: id, labels, run folder, status (finished / running / failed / interrupted /
                    pending, as ``trial.trial_status`` reads it from the files), error; and every invocation
                    ("runs"): when, backend, workers, trials run, wall seconds
-    running/       <trial id>.json while a worker runs that trial (its process id and host)
+    running/       <trial id>.json while a worker runs that trial (its process id and host, its population)
     trials/<id>/   an ordinary run folder per trial, with done.json once it has finished (failed.json if not)
+    populations/<name>/population.json   trials trained together as one population (``fuse="auto"``, see
+                   ``experiments.fuse``); its members' run folders are the trials' folders
     trials.csv     one row per trial: labels, status, final score and return, episodes, env steps, wall time
     table.md       the results laid out as the grid's table (002's Table 1), with published numbers beside
     table.csv      the same numbers, one row per table row
@@ -18,6 +20,7 @@ Reports read these files, never live objects: ``dqnlab report DIR`` works on a g
 from __future__ import annotations
 
 import json
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -131,6 +134,11 @@ def write_state(grid: Grid, out_dir: Path, states: list[TrialState], runs: list[
         "trials": [s.as_json() for s in states]})
 
 
+def workers_of(backend: Any) -> int:
+    """How many tasks a backend runs at once (Ray without a count: this machine's CPUs)."""
+    return int(getattr(backend, "workers", None) or os.cpu_count() or 1)
+
+
 def _previous_runs(out_dir: Path) -> list[dict[str, Any]]:
     """The invocations recorded so far (when, which backend, how many workers, how long, how many trials)."""
     try:
@@ -182,6 +190,34 @@ def _trial_spec(grid: Grid, out: Path, s: TrialState) -> dict[str, Any]:
             "run_dir": str(out / s.run_dir), "attempt": s.attempts, "marker": str(marker_path(out, s.id))}
 
 
+def _task_spec(grid: Grid, out: Path, task: Any) -> dict[str, Any]:
+    """A trial's spec (``run_trial``), or a population's (``run_population_task``)."""
+    specs = [_trial_spec(grid, out, s) for s in task.states]
+    if task.population is None:
+        return specs[0]
+    return {"population": task.population, "dir": str(out / task.population), "members": specs}
+
+
+def _member_outcomes(task: Any, outcome: Any) -> list[Any]:
+    """One Outcome per trial of ``task``: a population's value holds a record per member (with "error" where
+    it failed); an error of the whole population is each member's."""
+    from dqnlab.experiments.backends import Outcome
+
+    if task.population is None:
+        return [outcome]
+    if not outcome.ok:
+        return [outcome] * len(task.states)
+    records = {r["id"]: r for r in outcome.value["members"]}
+    out = []
+    for s in task.states:
+        r = records.get(s.id)
+        if r is None:
+            out.append(Outcome(error=f"population {task.population} returned no record of this trial"))
+        else:
+            out.append(Outcome(error=r["error"]) if "error" in r else Outcome(value=r))
+    return out
+
+
 def _take_outcome(out: Path, s: TrialState, outcome: Any, stopping: bool, notify: Callable) -> bool:
     """Record how one attempt of a trial ended; True if it is to be tried again in this invocation."""
     from dqnlab.experiments.trial import FAILED, marker_path
@@ -208,31 +244,41 @@ def _take_outcome(out: Path, s: TrialState, outcome: Any, stopping: bool, notify
 def run_grid(grid: Grid, out_dir: str | Path | None = None, backend: Any = None, *, overwrite: bool = False,
              on_event: Callable[[str, TrialState, dict[str, Any] | None], None] | None = None,
              on_progress: Callable[[GridProgress], None] | None = None,
-             progress_every_s: float = 1.0) -> GridResult:
+             progress_every_s: float = 1.0, fuse: str = "auto", max_members: int = 64) -> GridResult:
     """Run what is left of ``grid`` into ``out_dir`` (default runs/<name>) on ``backend`` (default: a local pool
     of as many workers as CPUs), then write trials.csv and the table. ``on_event(kind, trial, record)`` hears
     of each trial as it starts a round ("start"), ends ("finished" / "retry" / "failed" / "interrupted"), or
     was finished already ("skipped"). ``on_progress(progress)`` hears every ``progress_every_s`` seconds while
     trials run (and grid.json is rewritten then if a trial's state changed). The grid folder is locked while it
-    runs (a second ``compare`` into it is refused); each trial locks its own run folder."""
+    runs (a second ``compare`` into it is refused); each trial locks its own run folder.
+
+    ``fuse="auto"``: the trials that can share a population train together, one population a task, at most
+    ``max_members`` trials each (``experiments.fuse`` has the rule); ``"off"``: every trial in a task of its
+    own. Either way events, retries and grid.json go trial by trial."""
+    from dqnlab.experiments.fuse import check_fuse
+
+    check_fuse(fuse, max_members)
     out = (Path(out_dir) if out_dir is not None else Path("runs") / grid.name).absolute()  # workers may be elsewhere
     with locked(out, "grid folder"):
-        return _run_grid(grid, out, backend, overwrite, on_event, on_progress, progress_every_s)
+        return _run_grid(grid, out, backend, overwrite, on_event, on_progress, progress_every_s, fuse, max_members)
 
 
 def _run_grid(grid: Grid, out: Path, backend: Any, overwrite: bool,
               on_event: Callable[[str, TrialState, dict[str, Any] | None], None] | None,
-              on_progress: Callable[[GridProgress], None] | None, progress_every_s: float) -> GridResult:
+              on_progress: Callable[[GridProgress], None] | None, progress_every_s: float, fuse: str,
+              max_members: int) -> GridResult:
     from dqnlab.experiments.backends import LocalBackend
+    from dqnlab.experiments.fuse import plan
     from dqnlab.experiments.table import write_tables
-    from dqnlab.experiments.trial import run_trial
+    from dqnlab.experiments.trial import run_task
 
     t0 = time.perf_counter()
     backend = backend or LocalBackend()
     states = prepare(grid, out, overwrite)
     runs = _previous_runs(out)
     this_run = {"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "backend": getattr(backend, "name", "?"),
-                "workers": getattr(backend, "workers", None), "trials_run": 0, "wall_s": None}
+                "workers": getattr(backend, "workers", None), "fuse": fuse, "populations": 0, "trials_run": 0,
+                "wall_s": None}
     runs.append(this_run)
     total_steps = {t.id: t.config.train.total_steps for t in grid.trials}
     notify = on_event or (lambda kind, trial, record: None)
@@ -248,17 +294,23 @@ def _run_grid(grid: Grid, out: Path, backend: Any, overwrite: bool,
             on_progress(progress_of(out, states, total_steps))
 
     todo = [s for s in states if s.status != "finished"]
+    first = True
     while todo and not backend.stop_requested:
         for s in todo:
             s.tries += 1
             s.attempts = s.tries
             notify("start", s, None)
-        specs = [_trial_spec(grid, out, s) for s in todo]
+        tasks = plan(grid, out, todo, workers_of(backend), fuse if first else "off", max_members)
+        if first:
+            this_run["populations"] = sum(t.population is not None for t in tasks)
+        first = False
         retry = []
-        for index, outcome in backend.map(run_trial, specs, tick=tick, tick_s=progress_every_s):
-            this_run["trials_run"] += 1
-            if _take_outcome(out, todo[index], outcome, backend.stop_requested, notify):
-                retry.append(todo[index])
+        specs = [_task_spec(grid, out, t) for t in tasks]
+        for index, outcome in backend.map(run_task, specs, tick=tick, tick_s=progress_every_s):
+            for s, member in zip(tasks[index].states, _member_outcomes(tasks[index], outcome), strict=True):
+                this_run["trials_run"] += 1
+                if _take_outcome(out, s, member, backend.stop_requested, notify):
+                    retry.append(s)
             refresh_statuses(out, states)
             write_state(grid, out, states, runs)
             if on_progress is not None:

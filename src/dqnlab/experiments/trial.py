@@ -6,6 +6,9 @@ A trial folder with a checkpoint but no ``done.json`` was interrupted or failed:
 its last good checkpoint (a damaged one: from scratch). While a worker runs a trial, ``running/<id>.json`` in the
 grid folder names its process; ``trial_status`` reads these files, and is the one place a trial's state is decided
 (``grid.json`` and ``dqnlab compare --list`` both use it).
+
+``run_population_task`` runs several trials as one population (``experiments.fuse`` says which) and leaves the
+same files in each trial's folder; ``run_task`` is what a backend runs: either of the two, as its spec says.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from typing import Any
 
 from dqnlab.config import RunConfig, validate
 from dqnlab.io import atomic_write_json
+from dqnlab.population.run import is_population, resume_population, train_population
 from dqnlab.training import checkpoint as ckpt
 from dqnlab.training.run import resume, run
 
@@ -132,16 +136,23 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
     if done is not None:
         return done
     cfg = validate(spec["config"])
-    marker = Path(spec["marker"]) if spec.get("marker") else None
-    if marker is not None:
-        marker.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(marker, {"id": spec["id"], "pid": os.getpid(), "host": socket.gethostname(),
-                                   "attempt": spec.get("attempt", 1), "started": time.time()})
+    marker = _mark(spec)
     try:
         return _run(spec, cfg, run_dir)
     finally:
         if marker is not None:
             marker.unlink(missing_ok=True)
+
+
+def _mark(spec: dict[str, Any], population: str | None = None) -> Path | None:
+    """Write the trial's running marker, if its spec names one; its path."""
+    marker = Path(spec["marker"]) if spec.get("marker") else None
+    if marker is not None:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(marker, {"id": spec["id"], "pid": os.getpid(), "host": socket.gethostname(),
+                                   "attempt": spec.get("attempt", 1), "started": time.time(),
+                                   **({"population": population} if population else {})})
+    return marker
 
 
 def _run(spec: dict[str, Any], cfg: RunConfig, run_dir: Path) -> dict[str, Any]:
@@ -161,4 +172,58 @@ def _run(spec: dict[str, Any], cfg: RunConfig, run_dir: Path) -> dict[str, Any]:
               "wall_s": round(time.perf_counter() - t0, 3)}
     if summary["status"] == "finished":
         atomic_write_json(run_dir / DONE, record)
+    return record
+
+
+def run_task(spec: dict[str, Any]) -> dict[str, Any]:
+    """What a grid's backend runs: a population (a spec with "members", see ``run_population_task``) or one
+    trial (``run_trial``)."""
+    return run_population_task(spec) if "members" in spec else run_trial(spec)
+
+
+def run_population_task(spec: dict[str, Any]) -> dict[str, Any]:
+    """``spec``: {"population" (its folder's name in the grid folder), "dir" (that folder), "members" (a
+    ``run_trial`` spec per trial)}. Trains the members as one population into "dir" (population.json there),
+    each into its trial's own run folder; resumes the population if "dir" holds one already. Leaves each
+    finished member's ``done.json`` (the record ``run_trial`` returns) and each failed member's ``failed.json``.
+    Returns {"population", "members": [a record per member: as ``run_trial``'s, or with "error" if it
+    failed]}; an error of the population as a whole raises, for the grid to retry its trials one by one."""
+    folder, members = Path(spec["dir"]), spec["members"]
+    markers = [_mark(m, spec["population"]) for m in members]
+    try:
+        t0 = time.perf_counter()
+        for m in members:
+            (Path(m["run_dir"]) / FAILED).unlink(missing_ok=True)
+        if is_population(folder):
+            result = resume_population(folder, progress=False)
+        else:
+            result = train_population([validate(m["config"]) for m in members], folder,
+                                      dirs=[m["run_dir"] for m in members], progress=False, overwrite=True)
+        wall_s = round(time.perf_counter() - t0, 3)
+        rows = {os.path.normpath(r["dir"]): r for r in result.members}
+        return {"population": spec["population"],
+                "members": [_member_record(m, rows.get(os.path.normpath(m["run_dir"])), spec["population"], wall_s)
+                            for m in members]}
+    finally:
+        for marker in markers:
+            if marker is not None:
+                marker.unlink(missing_ok=True)
+
+
+def _member_record(m: dict[str, Any], row: dict[str, Any] | None, population: str, wall_s: float
+                   ) -> dict[str, Any]:
+    """A member's record, as ``run_trial`` gives a trial's; its done.json or failed.json written."""
+    run_dir = Path(m["run_dir"])
+    status = row["status"] if row is not None else "missing"
+    record = {"id": m["id"], "status": status, "summary": (row or {}).get("summary") or {},
+              "config_sha": m["config_sha"], "attempt": m.get("attempt", 1), "wall_s": wall_s,
+              "population": population}
+    if status == "finished":
+        atomic_write_json(run_dir / DONE, record)
+    elif status != "interrupted":
+        why = (row or {}).get("error") or (f"it ended {status}" if row is not None else
+                                           "its population did not train it")
+        record["error"] = f"dqnlab.errors.RunStopped: {why} (a member of {population})"
+        atomic_write_json(run_dir / FAILED, {"id": m["id"], "error": record["error"],
+                                             "attempts": m.get("attempt", 1)})
     return record
