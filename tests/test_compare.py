@@ -43,12 +43,13 @@ def listed_statuses(path: Path, out: Path) -> dict[str, str]:
 
 def test_sigint_to_the_compare_process_alone_stops_trials_with_checkpoints(tmp_path):
     """`kill -INT <pid of dqnlab compare>` (not its process group) stops the running trials after a checkpoint,
-    exit 130; the same command again resumes them from those checkpoints and finishes the grid."""
+    exit 130; the same command again resumes them from those checkpoints and finishes the grid. Every trial in a
+    process of its own (--fuse off); test_fuse.py does the same with populations."""
     path = grid_file(tmp_path, axes={"seed": [0, 1, 2]},
                      set={**TINY, "train.total_steps": 10000, "train.eval_every": 0})
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "dqnlab", "compare", str(path), "--out", str(out), "--workers", "2",
-           "--no-report"]
+           "--no-report", "--fuse", "off"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)  # our own group
     deadline = time.time() + 120
     while time.time() < deadline and len(list(out.glob("trials/*/checkpoints/latest.json"))) < 2:
