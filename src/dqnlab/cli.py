@@ -285,7 +285,8 @@ def compare(
         if kind == "finished":
             s = record["summary"]
             score = s.get("final_eval_score")
-            out.print(f"{where}: finished in {record['wall_s']:.1f} s, final score "
+            together = f" (in {escape(record['population'])})" if record.get("population") else ""
+            out.print(f"{where}: finished in {record['wall_s']:.1f} s{together}, final score "
                       f"{'-' if score is None else format(score, '.2f')}, {s['episodes']} episodes, "
                       f"{s['env_steps']} env steps", highlight=False)
         elif kind == "skipped":

@@ -1,8 +1,8 @@
 """Where trials run. A backend has one method, ``map(fn, items)``: it runs ``fn(item)`` for every item and yields
 ``(index, Outcome)`` as each one ends, in the order they end.
 
-- ``LocalBackend``: a pool of worker processes on this machine, each trial in a process of its own forked from a
-  server that has imported torch once (so a trial starts in milliseconds, and a trial that crashes, even by a
+- ``LocalBackend``: a pool of worker processes on this machine, each trial (or population of trials) in a
+  process of its own forked from a server that has imported torch and the population code once (so a trial starts in milliseconds, and a trial that crashes, even by a
   kill, takes nothing else down). Each worker runs in a process group of its own, so a terminal's Ctrl-C reaches
   only this process, which passes SIGINT / SIGTERM on to every running trial (through a shared value each
   worker watches, so a trial that is still starting gets it once its loop handles signals): Ctrl-C in a terminal
@@ -104,7 +104,8 @@ class LocalBackend:
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any], *, tick: Callable[[], None] | None = None,
             tick_s: float = 1.0) -> Iterator[tuple[int, Outcome]]:
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["dqnlab.experiments.trial"])
+        ctx.set_forkserver_preload(["dqnlab.experiments.trial", "dqnlab.population.loop",
+                                    "dqnlab.population.stacked"])
         pending = list(enumerate(items))[::-1]
         running: dict[Any, tuple[int, mp.process.BaseProcess, Any]] = {}
         old = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
