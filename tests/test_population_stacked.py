@@ -161,6 +161,21 @@ def test_q_values_and_act_consume_each_rng_like_the_single_agent():
 
 
 def test_a_single_agent_continues_from_an_exported_member():
+    _continue_from_export()
+
+
+def test_without_torchs_fused_adam(monkeypatch):
+    """The stacked Adam of torch.optim's formulas (where torch has no fused kernel) gives the same numbers,
+    members at different step counts included."""
+    from dqnlab.agent import ops
+
+    monkeypatch.setitem(ops.PRIVATE, "_fused_adam_", None)
+    _, pop = _run_side_by_side("mlp")
+    assert pop._fused_groups is None
+    _continue_from_export()
+
+
+def _continue_from_export():
     net, obs_shape = NETS["mlp"]
     pop = PopulationAgent(_members("mlp"))
     reference = PopulationAgent(_members("mlp"))
@@ -239,8 +254,9 @@ def test_a_member_does_not_depend_on_the_others(net_name):
         crowd.learn(b)
         mine = StackedBatch(**{f: getattr(b, f)[1:2] for f in b.__dataclass_fields__})
         alone.learn(mine)
-    torch.testing.assert_close(crowd.online[1:2], alone.online, atol=1e-6, rtol=1e-5)
-    torch.testing.assert_close(crowd.target[1:2], alone.target, atol=1e-6, rtol=1e-5)
+    # equal here bit for bit; a little room for BLAS kernels that block a batch of K otherwise than one of 1
+    torch.testing.assert_close(crowd.online[1:2], alone.online, atol=1e-7, rtol=1e-6)
+    torch.testing.assert_close(crowd.target[1:2], alone.target, atol=1e-7, rtol=1e-6)
 
 
 def test_dropout_members_learn_and_act_without_dropout():
@@ -267,7 +283,8 @@ def test_dropout_members_learn_and_act_without_dropout():
 def test_incompatible_members_are_refused_in_words():
     a = _agent(0, dict(hidden=[16, 16]), (4,))
     b = _agent(1, dict(hidden=[16, 8]), (4,))
-    with pytest.raises(ConfigError, match=r"share the network.*member 1 has parameter hidden.1.weight: shape \[8, 16\]"):
+    with pytest.raises(ConfigError, match=r"share the network.*member 1 has parameter hidden.1.weight: "
+                                          r"shape \[8, 16\]"):
         PopulationAgent([a, b])
     c = _agent(1, dict(hidden=[16, 16]), (4,), optimizer="rmsprop")
     with pytest.raises(ConfigError, match="agent.optimizer: member 0 has 'adam', member 1 has 'rmsprop'"):
