@@ -2,17 +2,17 @@
 ``(index, Outcome)`` as each one ends, in the order they end.
 
 - ``LocalBackend``: a pool of worker processes on this machine, each trial (or population of trials) in a
-  process of its own forked from a server that has imported torch and the population code once (so a trial starts in milliseconds, and a trial that crashes, even by a
-  kill, takes nothing else down). Each worker runs in a process group of its own, so a terminal's Ctrl-C reaches
-  only this process, which passes SIGINT / SIGTERM on to every running trial (through a shared value each
-  worker watches, so a trial that is still starting gets it once its loop handles signals): Ctrl-C in a terminal
-  and a ``kill -INT`` of this process alone do the same. It stops handing out trials; the running ones
-  checkpoint and stop, and ``map`` ends once they have. A second signal is sent to the workers at once: their
-  trials stop without a new checkpoint. A worker whose grid process is gone (killed outright) stops its trial
-  with a checkpoint, as on SIGTERM. ``map(..., tick=f)`` calls ``f()`` every ``tick_s`` seconds while it
-  waits (progress lines).
-- ``RayBackend``: the same, as Ray tasks with one CPU each, on a Ray started for the grid or on the cluster at
-  ``address``. Ray is imported only here, and only when this backend is made.
+  process of its own forked from a server that has imported torch and the population code once (so a trial
+  starts in milliseconds, and a trial that crashes, even by a kill, takes nothing else down). Each worker runs
+  in a process group of its own, so a terminal's Ctrl-C reaches only this process, which passes SIGINT /
+  SIGTERM on to every running trial (through a shared value each worker watches, so a trial that is still
+  starting gets it once its loop handles signals): Ctrl-C in a terminal and a ``kill -INT`` of this process
+  alone do the same. It stops handing out trials; the running ones checkpoint and stop, and ``map`` ends once
+  they have. A second signal is sent to the workers at once: their trials stop without a new checkpoint. A
+  worker whose grid process is gone (killed outright) stops its trial with a checkpoint, as on SIGTERM.
+  ``map(..., tick=f)`` calls ``f()`` every ``tick_s`` seconds while it waits (progress lines).
+- ``RayBackend``: the same, as Ray tasks with one CPU each (a population is one task), on a Ray started for
+  the grid or on the cluster at ``address``. Ray is imported only here, and only when this backend is made.
 """
 
 from __future__ import annotations
