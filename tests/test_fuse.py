@@ -163,6 +163,25 @@ def test_a_failed_member_is_retried_alone_and_finishes(tmp_path):
     assert grid["runs"][0]["trials_run"] == 3  # one member twice, the other once
 
 
+def test_a_population_whose_process_dies_is_retried_trial_by_trial(tmp_path):
+    """A member's env kills the whole process (as an out-of-memory kill would): every member of that population
+    failed this attempt; each is retried alone, from the population's checkpoint, and finishes."""
+    g = load_grid(grid_file(tmp_path, axes={"seed": [0, 1]}, set={
+        **TINY, "env.id": FLAKY, "env.num_envs": 1, "env.vectorization": "sync",
+        "env.kwargs": {"at_step": 150, "mode": "crash", "once_file": str(tmp_path / "crashed-once")}}))
+    out = tmp_path / "out"
+    events = []
+    result = run_grid(g, out, LocalBackend(1), on_event=lambda kind, trial, rec: events.append((kind, trial.id)))
+    assert result.counts == {"finished": 2}
+    assert ("retry", "s0") in events and ("retry", "s1") in events
+    assert {e["status"] for e in manifest(out, "all")["members"]} == {"running"}  # it died as they ran
+    for k in (0, 1):
+        done = json.loads((out / "trials" / f"s{k}" / "done.json").read_text())
+        assert done["attempt"] == 2 and done["summary"]["resumes"] == 1 and "population" not in done
+    # the population is not resumed: its members went on alone (their checkpoints are newer than it names)
+    assert shapes(plan(g, out, states(g), workers=1)) == [(None, ["s0"]), (None, ["s1"])]
+
+
 def test_interrupted_populations_resume(tmp_path):
     """SIGINT to compare stops both populations with a checkpoint (exit 130); the same command again resumes
     them as populations, and every member finishes having resumed once."""
@@ -188,7 +207,8 @@ def test_interrupted_populations_resume(tmp_path):
             assert 0 < e["step"] < 15000
     statuses = {t["id"]: t["status"] for t in json.loads((out / "grid.json").read_text())["trials"]}
     assert set(statuses.values()) == {"interrupted"} and not list((out / "running").iterdir())
-    listed = CliRunner().invoke(app, ["compare", str(path), "--out", str(out), "--list", "--workers", "2"])
+    # they go back into their populations, whatever the workers now (4: a fresh plan would run 4 trials alone)
+    listed = CliRunner().invoke(app, ["compare", str(path), "--out", str(out), "--list", "--workers", "4"])
     assert [line.split()[-1] for line in listed.output.splitlines()[:-1]] == [
         "populations/all", "populations/all", "populations/all~2", "populations/all~2"]
     again = subprocess.run([*cmd, "-q"], capture_output=True, text=True, timeout=300)
