@@ -4,6 +4,7 @@ local pool with 1 worker, with 2, and Ray with 2) to measure what parallel trial
 
     .venv/bin/python benchmarks/grids.py study2 [--workers 2] [--out DIR]
     .venv/bin/python benchmarks/grids.py classic --speedup
+    .venv/bin/python benchmarks/grids.py classic --fuse-ab     # populations against a process per trial
 
 An --out folder that already holds the grid's finished trials is tabled as it is (its recorded invocations give
 the wall time).
@@ -28,9 +29,9 @@ from dqnlab.experiments.backends import make_backend  # noqa: E402
 from dqnlab.experiments.runner import run_grid  # noqa: E402
 
 
-def run(name: str, out: Path, backend: str, workers: int) -> float:
+def run(name: str, out: Path, backend: str, workers: int, fuse: str = "auto") -> float:
     t0 = time.perf_counter()
-    result = run_grid(load_grid(name), out, make_backend(backend, workers),
+    result = run_grid(load_grid(name), out, make_backend(backend, workers), fuse=fuse,
                       on_event=lambda kind, trial, rec: print(f"  {kind}: {trial.id}", flush=True))
     if result.counts.get("finished", 0) != len(result.trials):
         print(f"warning: {result.counts}", flush=True)
@@ -43,7 +44,10 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, help="grid folder (default: a temporary one)")
     ap.add_argument("--speedup", action="store_true", help="also 1 worker and Ray, each from scratch")
+    ap.add_argument("--fuse-ab", action="store_true", help="only: --fuse auto against --fuse off, alternating")
     args = ap.parse_args()
+    if args.fuse_ab:
+        return fuse_ab(args)
     tmp = Path(tempfile.mkdtemp(prefix=f"dqnlab-{args.grid}-"))
     out = args.out or tmp / f"local{args.workers}"
     run(args.grid, out, "local", args.workers)
@@ -72,6 +76,30 @@ def main() -> None:
         lines += ["", f"The three tables are {'identical' if same else 'NOT identical'} (same seeds, one torch "
                   "thread per trial).", ""]
     publish(f"## Grid `{args.grid}`", "\n".join(lines))
+
+
+def fuse_ab(args) -> None:
+    """The grid with populations (--fuse auto) and with a process per trial (--fuse off), same workers, one after
+    the other from scratch in one session; both wall times and both tables."""
+    tmp = Path(tempfile.mkdtemp(prefix=f"dqnlab-{args.grid}-"))
+    walls, tables = {}, {}
+    for fuse in ("auto", "off"):
+        out = tmp / fuse
+        walls[fuse] = run(args.grid, out, "local", args.workers, fuse)
+        tables[fuse] = (out / "table.md").read_text().split("\n", 2)[2].strip()
+        print(f"--fuse {fuse}: {walls[fuse]:.1f} s", flush=True)
+    pops = len(list((tmp / "auto" / "populations").glob("*/population.json")))
+    heading = f"## Grid `{args.grid}`: populations (--fuse auto) against a process per trial (--fuse off)"
+    lines = [heading, "",
+             f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
+             f"{peers.cpu_count()} cores; `python benchmarks/grids.py {args.grid} --fuse-ab --workers "
+             f"{args.workers}`: the whole grid from scratch twice in one session, {args.workers} workers each.", "",
+             "| | wall s |", "|---|---|",
+             f"| --fuse auto ({pops} populations) | {walls['auto']:.1f} |",
+             f"| --fuse off (a process per trial) | {walls['off']:.1f} |",
+             f"| speed-up | {walls['off'] / walls['auto']:.2f}x |", "",
+             "--fuse auto:", "", tables["auto"], "", "--fuse off:", "", tables["off"], ""]
+    publish(heading, "\n".join(lines))
 
 
 if __name__ == "__main__":

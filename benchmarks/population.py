@@ -108,7 +108,8 @@ def throughput_one(preset: str, k: int, steps: int, device: str) -> dict:
     from dqnlab.population import run as prun
     from dqnlab.population.members import with_seeds
 
-    cfg = load_config(preset, [f"train.total_steps={steps}", "train.eval_every=0", "train.stop_threshold=null", "train.stop_after_evals=null",
+    cfg = load_config(preset, [f"train.total_steps={steps}", "train.eval_every=0", "train.stop_threshold=null",
+                               "train.stop_after_evals=null",
                                "train.checkpoint_every_episodes=0", "train.save_replay=false",
                                f"train.device={device}", "train.learning_starts=500"])
     with tempfile.TemporaryDirectory() as tmp:
@@ -133,7 +134,7 @@ def throughput(args) -> None:
              "| x K=1 |", "|---|---|---|---|---|---|---|"]
     for env in args.env.split(","):
         preset = ENVS[env]
-        steps = args.steps if args.steps else (6_000 if env == "cartpole" else 6_000)
+        steps = args.steps or 6_000
         base = None
         for k in ks:
             r = throughput_one(preset, k, steps, args.device)

@@ -1,6 +1,7 @@
 """Microseconds per gradient step of a population's stacked learner against K, next to one DQNAgent.learn.
 
-A 4-64-64-2 MLP (the closed-form path), batch 64, Double DQN, MSE loss, clipping at 10, Adam, one torch thread (THREADS=2 in the environment: two);
+A 4-64-64-2 MLP (the closed-form path), batch 64, Double DQN, MSE loss, clipping at 10, Adam, one torch thread
+(THREADS=2 in the environment: two);
 the batches are made beforehand, so only the learner is timed. Single and stacked steps are timed in alternating
 rounds, so that load on the machine falls on both alike; the fastest round of each is reported (the least
 disturbed). ``--autograd`` adds a dueling head (the vmap path).
