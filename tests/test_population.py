@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from dqnlab.config import ConfigError, load_config
+from dqnlab.errors import RunFolderError
 from dqnlab.population import run as prun
 from dqnlab.population.members import check_members, fuse_key, parse_seeds, with_seeds
 from dqnlab.training.evaluate import evaluate_run
@@ -148,3 +149,11 @@ def test_members_sampled_one_by_one_or_with_values(monkeypatch, tmp_path, extra)
             a = rows(tmp_path / "stacked" / folder / name, drop=("wall_s", "train_wall_s", "loss", "q_taken"))
             b = rows(tmp_path / "looped" / folder / name, drop=("wall_s", "train_wall_s", "loss", "q_taken"))
             assert a == b, name
+
+
+def test_a_run_folder_is_not_made_a_population(looped, tmp_path):
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "config.yaml").write_text("seed: 0\n")
+    with pytest.raises(RunFolderError, match="is a run or grid folder"):
+        prun.train_population(with_seeds(load_config("cartpole", SMALL), [0, 1]), tmp_path / "run", progress=False)
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["config.yaml"]

@@ -75,6 +75,8 @@ def train_population(cfgs: list[RunConfig], out_dir: str | Path, *, dirs: list[s
                           f"got {[str(d) for d in dirs]}")
     with contextlib.ExitStack() as locks:
         locks.enter_context(locked(folder, "population folder"))
+        if (folder / "config.yaml").exists() or (folder / "grid.json").exists():
+            raise RunFolderError(f"{folder} is a run or grid folder, not a population's; pick another --out")
         if (folder / MANIFEST).exists() and not overwrite:
             raise RunFolderError(f"{folder} already holds a population; continue it with `dqnlab resume {folder}`, "
                                  "or pass --overwrite to replace it")
