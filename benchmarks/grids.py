@@ -88,7 +88,7 @@ def fuse_ab(args) -> None:
         walls[fuse] = run(args.grid, out, "local", args.workers, fuse)
         tables[fuse] = (out / "table.md").read_text().split("\n", 2)[2].strip()
         print(f"--fuse {fuse}: {walls[fuse]:.1f} s", flush=True)
-    pops = len(list((tmp / "auto" / "populations").glob("*/population.json")))
+    pops = len(list((tmp / "auto" / "populations").rglob("population.json")))
     heading = f"## Grid `{args.grid}`: populations (--fuse auto) against a process per trial (--fuse off)"
     lines = [heading, "",
              f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
