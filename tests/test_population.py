@@ -157,3 +157,44 @@ def test_a_run_folder_is_not_made_a_population(looped, tmp_path):
     with pytest.raises(RunFolderError, match="is a run or grid folder"):
         prun.train_population(with_seeds(load_config("cartpole", SMALL), [0, 1]), tmp_path / "run", progress=False)
     assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["config.yaml"]
+
+
+def test_a_killed_population_resumes_exactly(tmp_path):
+    """kill -9 of `dqnlab train --seeds` once population.json names a checkpoint past the start; `dqnlab resume`
+    then writes what an uninterrupted population writes."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)}
+    sets = [a for s in [*SMALL, "train.total_steps=2400"] for a in ("--set", s)]
+    cli = [sys.executable, "-m", "dqnlab"]
+    subprocess.run([*cli, "train", "cartpole", "--seeds", "0-1", "--out", str(tmp_path / "whole"), "-q", *sets],
+                   check=True, env=env, capture_output=True)
+    proc = subprocess.Popen([*cli, "train", "cartpole", "--seeds", "0-1", "--out", str(tmp_path / "killed"), "-q",
+                             *sets], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    manifest = tmp_path / "killed" / "population.json"
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and proc.poll() is None:
+            try:
+                if json.loads(manifest.read_text())["clock"]["steps"] > 0:
+                    break
+            except (OSError, ValueError, KeyError):
+                pass
+            time.sleep(0.02)
+        assert proc.poll() is None, "the population ended before a checkpoint past its start could be seen"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    done = subprocess.run([*cli, "resume", str(tmp_path / "killed"), "-q"], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    for folder in ("seed_0", "seed_1"):
+        for name in ("metrics.csv", "evals.csv"):
+            assert rows(tmp_path / "whole" / folder / name) == rows(tmp_path / "killed" / folder / name), name
