@@ -153,9 +153,8 @@ def _assemble(cfgs: list[RunConfig], dirs: list[Path], statuses: list[str] | Non
 def _train(folder: Path, members: list[Any], shared: Any, clock: Any, progress: bool, pause_at: int | None,
            note: str | None = None) -> PopulationResult:
     from dqnlab.population.loop import PopulationLoop
-    from dqnlab.training import evaluate as ev
+    from dqnlab.training.evaluate import evaluate_many
 
-    evaluate_many = getattr(ev, "evaluate_many", None)
     going = [m for m in members if m.status == "running"]
     agent = AGENT[0]([m.parts.agent for m in going])
     for j, m in enumerate(going):
