@@ -198,3 +198,20 @@ def test_a_killed_population_resumes_exactly(tmp_path):
     for folder in ("seed_0", "seed_1"):
         for name in ("metrics.csv", "evals.csv"):
             assert rows(tmp_path / "whole" / folder / name) == rows(tmp_path / "killed" / folder / name), name
+
+
+def test_a_population_resumed_without_its_replays_refills_before_learning(looped, tmp_path):
+    """train.save_replay = false: as a single run, the members refill train.learning_starts env steps of replay
+    after the resume before they take a gradient step again."""
+    cfg = load_config("cartpole", [*SMALL, "train.save_replay=false"])
+    prun.train_population(with_seeds(cfg, [0, 1]), tmp_path / "p", progress=False, pause_at=700)
+    before = [json.loads((tmp_path / "p" / f / "summary.json").read_text())["gradient_steps"]
+              for f in ("seed_0", "seed_1")]
+    steps = json.loads((tmp_path / "p" / "population.json").read_text())["clock"]["steps"]
+    prun.resume_population(tmp_path / "p", progress=False, pause_at=steps + 150)  # learning_starts is 200
+    after = [json.loads((tmp_path / "p" / f / "summary.json").read_text())["gradient_steps"]
+             for f in ("seed_0", "seed_1")]
+    assert before == after and min(before) > 0
+    prun.resume_population(tmp_path / "p", progress=False)
+    done = [json.loads((tmp_path / "p" / f / "summary.json").read_text()) for f in ("seed_0", "seed_1")]
+    assert all(s["status"] == "finished" and s["gradient_steps"] > b for s, b in zip(done, before, strict=True))

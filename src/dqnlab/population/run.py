@@ -125,6 +125,8 @@ def resume_population(folder: str | Path, *, progress: bool = True, pause_at: in
             m.parts.restored = state.restore(m.parts, checkpoint)
             truncate_to_checkpoint(d, m.parts.cfg, m.parts.c.episodes, checkpoint.step)
         clock = Clock(**manifest["clock"])
+        if any(m.parts.c.learn_resume_at > m.parts.c.env_steps for m in going):  # a replay was not saved
+            clock.learn_resume_at = clock.steps + going[0].parts.cfg.train.learning_starts
         return _train(folder, members, shared, clock, progress, pause_at, note="; ".join(notes) or None)
 
 
