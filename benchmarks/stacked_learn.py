@@ -19,7 +19,7 @@ import torch
 
 from dqnlab.agent.dqn import DQNAgent
 from dqnlab.config import AgentConfig, NetConfig
-from dqnlab.population.stacked import PopulationAgent, StackedBatch
+from dqnlab.population.stacked import PopulationAgent
 from dqnlab.replay import Batch
 
 B, OBS, A = 64, (4,), 2
@@ -63,7 +63,7 @@ def measure(net: NetConfig, ks=KS, rounds: int = 7, calls: int = 200) -> list[tu
     rows = []
     for k in ks:
         pop = PopulationAgent([_agent(s, net) for s in range(k)])
-        batches = [StackedBatch(**_arrays(rng, (k,))) for _ in range(16)]
+        batches = [Batch(**_arrays(rng, (k,)), indices=np.zeros((k, B), np.int64)) for _ in range(16)]
         pop_round = _timer(pop.learn, batches)
         n = max(20, calls // max(1, k // 8))
         single_round(50), pop_round(20)  # warm up

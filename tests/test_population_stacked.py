@@ -9,7 +9,7 @@ import torch
 
 from dqnlab.agent.dqn import DQNAgent
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
-from dqnlab.population.stacked import PopulationAgent, StackedBatch
+from dqnlab.population.stacked import PopulationAgent
 from dqnlab.replay import Batch
 
 A = 3
@@ -56,13 +56,13 @@ def _batch(rng, K, B, obs_shape):
     else:
         obs = rng.normal(size=(K, B, *obs_shape)).astype(np.float32) * 2
         next_obs = rng.normal(size=(K, B, *obs_shape)).astype(np.float32) * 2
-    return StackedBatch(
+    return Batch(
         obs=obs, action=rng.integers(0, A, size=(K, B)), reward=rng.normal(size=(K, B)).astype(np.float32) * 3,
         discount=np.full((K, B), 0.97, np.float32), terminated=rng.random((K, B)) < 0.3, next_obs=next_obs,
-        weights=(rng.random((K, B)) + 0.5).astype(np.float32))
+        weights=(rng.random((K, B)) + 0.5).astype(np.float32), indices=np.zeros((K, B), np.int64))
 
 
-def _member_batch(b: StackedBatch, k: int) -> Batch:
+def _member_batch(b: Batch, k: int) -> Batch:
     return Batch(obs=b.obs[k], action=b.action[k], reward=b.reward[k], discount=b.discount[k],
                  terminated=b.terminated[k], next_obs=b.next_obs[k], weights=b.weights[k],
                  indices=np.arange(b.action.shape[1]))
@@ -252,7 +252,7 @@ def test_a_member_does_not_depend_on_the_others(net_name):
     for _ in range(4):
         b = _batch(rng, 3, 16, obs_shape)
         crowd.learn(b)
-        mine = StackedBatch(**{f: getattr(b, f)[1:2] for f in b.__dataclass_fields__})
+        mine = Batch(**{f: getattr(b, f)[1:2] for f in b.__dataclass_fields__})
         alone.learn(mine)
     # equal here bit for bit; a little room for BLAS kernels that block a batch of K otherwise than one of 1
     torch.testing.assert_close(crowd.online[1:2], alone.online, atol=1e-7, rtol=1e-6)

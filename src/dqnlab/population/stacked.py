@@ -26,26 +26,12 @@ from dqnlab.agent import mlp_grad, ops
 from dqnlab.agent.dqn import DQNAgent
 from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighted_loss
 from dqnlab.config import ConfigError
+from dqnlab.replay import Batch
 
-__all__ = ["PopLearnInfo", "PopulationAgent", "StackedBatch"]
+__all__ = ["PopLearnInfo", "PopulationAgent"]
 
 BETAS = (0.9, 0.999)  # torch.optim.Adam's defaults, which make_optimizer keeps
 RMSPROP_ALPHA = 0.99  # torch.optim.RMSprop's default
-
-
-@dataclass
-class StackedBatch:
-    """One batch per member, stacked: ``obs[K, B, ...]``, ``action[K, B]`` int64, ``reward[K, B]`` float32,
-    ``discount[K, B]`` float32, ``terminated[K, B]`` bool, ``next_obs[K, B, ...]``, ``weights[K, B]`` float32
-    (NumPy arrays or tensors)."""
-
-    obs: np.ndarray
-    action: np.ndarray
-    reward: np.ndarray
-    discount: np.ndarray
-    terminated: np.ndarray
-    next_obs: np.ndarray
-    weights: np.ndarray
 
 
 @dataclass
@@ -318,8 +304,10 @@ class PopulationAgent:
 
     # ------------------------------------------------------------------ learning
 
-    def learn(self, batch: StackedBatch) -> PopLearnInfo:
-        """One gradient step of every member on its own batch; each member's target update when it is due."""
+    def learn(self, batch: Batch) -> PopLearnInfo:
+        """One gradient step of every member on its own batch; each member's target update when it is due.
+        ``batch``: the replays' Batch with a member axis in front (``obs[K, B, ...]``, ``action[K, B]``, ...;
+        NumPy arrays or tensors), as ``SharedReplays.sample`` gathers it; its ``indices`` are not read."""
         t = self.device
         obs, next_obs = _to_tensor(batch.obs, t), _to_tensor(batch.next_obs, t)
         action = _to_tensor(batch.action, t).long()
