@@ -66,7 +66,7 @@ def plan(grid: Any, out: Path, todo: list[Any], workers: int, fuse: str = "auto"
     check_fuse(fuse, max_members)
     if fuse == "off":
         return [Task([s]) for s in todo]
-    from dqnlab.population.members import fuse_key
+    from dqnlab.population.members import fuse_key, unstacked
     from dqnlab.training import checkpoint as ckpt
 
     configs = {t.id: t.config for t in grid.trials}
@@ -77,7 +77,7 @@ def plan(grid: Any, out: Path, todo: list[Any], workers: int, fuse: str = "auto"
     for s in todo:
         if id(s) in claimed:
             continue
-        if ckpt.has_checkpoint(out / s.run_dir / "checkpoints"):
+        if ckpt.has_checkpoint(out / s.run_dir / "checkpoints") or unstacked(configs[s.id]) is not None:
             fixed.append(Task([s]))
         else:
             groups.setdefault(fuse_key(configs[s.id]), []).append(s)

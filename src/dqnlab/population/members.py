@@ -28,6 +28,21 @@ def _at(data: dict[str, Any], dotted: str) -> Any:
     return data
 
 
+# Config choices the stacked learner does not implement, as (dotted field, the value that means "off"): a member
+# with another value trains alone (``train --seeds`` says so before anything runs; a grid runs it as its own task).
+UNSTACKED: tuple[tuple[str, Any], ...] = ()
+
+
+def unstacked(cfg: RunConfig) -> str | None:
+    """The first field that keeps ``cfg`` out of a population, as ``field = value``, or None."""
+    data = cfg.model_dump(mode="json")
+    for field, off in UNSTACKED:
+        value = _at(data, field)
+        if value != off:
+            return f"{field} = {value!r}"
+    return None
+
+
 def fuse_key(cfg: RunConfig) -> str:
     """A string equal for two configs exactly when they can train in one population."""
     data = cfg.model_dump(mode="json")
@@ -38,6 +53,11 @@ def check_members(cfgs: list[RunConfig]) -> None:
     """ConfigError naming the first shared field in which a member differs from the first one."""
     if not cfgs:
         raise ConfigError("a population needs at least one member")
+    for k, cfg in enumerate(cfgs):
+        why = unstacked(cfg)
+        if why is not None:
+            raise ConfigError(f"population member {k} ({cfg.name}, seed {cfg.seed}) has {why}, which populations do "
+                              f"not train yet; train each seed apart (dqnlab train ... --seed N)")
     first = cfgs[0].model_dump(mode="json")
     for k, cfg in enumerate(cfgs[1:], start=1):
         data = cfg.model_dump(mode="json")
