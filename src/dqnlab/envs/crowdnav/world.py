@@ -126,6 +126,98 @@ def _cross(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]
 
 
+START_GAP_M = 2 * RADIUS_M + DISCOMFORT_M  # 0.8 m between any two starts and goals at a reset
+_CANDIDATE_ROUNDS = 100  # random candidates, 16 at a time, before the placement falls back to a fixed grid
+
+
+def _circle_grid() -> np.ndarray:
+    """Fixed candidate starts over the whole circle-crossing start region (the 4 m circle, +-0.5 m in x and y):
+    1 degree apart along the circle, 0.1 m apart across it, ordered along the circle."""
+    theta = np.deg2rad(np.arange(360.0))
+    offs = np.arange(-0.5, 0.5001, 0.1)
+    ox, oy = np.meshgrid(offs, offs, indexing="ij")
+    grid = CIRCLE_RADIUS_M * np.exp(1j * theta)[:, None] + (ox + 1j * oy).ravel()[None, :]
+    return grid.ravel()
+
+
+def _fits_circle(cand: np.ndarray, placed: np.ndarray) -> np.ndarray:
+    """Which candidate starts ``cand (C,)`` (x + iy) are 0.8 m from every placed start and every placed goal; a
+    goal is minus its start (the robot's too), so ``|c - p|`` checks start to start and goal to goal, ``|c + p|``
+    start to goal and goal to start."""
+    rel = cand[:, None] - placed[None, :]
+    opp = cand[:, None] + placed[None, :]
+    return np.minimum(np.abs(rel), np.abs(opp)).min(axis=1) >= START_GAP_M
+
+
+def _greedy_circle_starts() -> np.ndarray:
+    """The deterministic placement: the robot's start, then in turn the first grid point that fits, until none
+    does (``max_circle_pedestrians`` is how many it places)."""
+    grid = _circle_grid()
+    placed = [-1j * CIRCLE_RADIUS_M]
+    free = _fits_circle(grid, np.array(placed))
+    while free.any():
+        c = grid[np.argmax(free)]
+        placed.append(c)
+        free &= _fits_circle(grid, np.array([c]))
+    return np.array(placed[1:])
+
+
+def max_room_pedestrians(room_size_m: float, num_obstacles: int) -> int:
+    """The most pedestrians the room places (``settings`` refuses more): the free area left by the largest boxes
+    (1.2 m a side, and the 0.4 m margin around each, none overlapping, at most the square their centres are drawn
+    in grown by 1 m) in the square 0.5 m inside the walls, covered to 40% by discs of half the 0.8 m gap, less one
+    for the robot. 40% is below the 54.7% at which random sequential placement of discs jams (Feder 1980), so
+    random points with the grid as fallback find room."""
+    spread = room_size_m / 2 - 2.5
+    blocked = min(num_obstacles * (1.2 + 2 * (RADIUS_M + 0.1)) ** 2, (2 * spread + 2.0) ** 2 if num_obstacles else 0)
+    free = (room_size_m - 1.0) ** 2 - blocked
+    return max(0, int(0.4 * free / (np.pi * (START_GAP_M / 2) ** 2)) - 1)
+
+
+_GREEDY_CIRCLE: np.ndarray | None = None
+
+
+def max_circle_pedestrians() -> int:
+    """The most pedestrians circle crossing places (``settings`` refuses more): how many a deterministic greedy
+    placement fits, each start and goal 0.8 m from every other start and goal, the robot's included, on a grid
+    of candidates over the start region (``_circle_grid``). The placement at a reset uses it as its last
+    resort, so every count up to this one can always be placed; a denser arrangement may exist."""
+    global _GREEDY_CIRCLE
+    if _GREEDY_CIRCLE is None:
+        _GREEDY_CIRCLE = _greedy_circle_starts()
+    return len(_GREEDY_CIRCLE)
+
+
+def circle_starts(num: int, rng: np.random.Generator) -> np.ndarray:
+    """``num`` pedestrian starts (x + iy) for circle crossing, each 0.8 m from every other start and goal (the
+    robot's at (0, -4) and (0, 4) included). Each is the first of 16 random candidates (a random angle, +-0.5 m
+    of noise) that fits, up to 100 rounds; then a random one of the fixed grid's candidates that fit; if none
+    does, the draws start over (up to 10 times), and at last the deterministic greedy placement is taken."""
+    for _ in range(10):
+        placed = np.zeros(num + 1, dtype=np.complex128)
+        placed[0] = -1j * CIRCLE_RADIUS_M
+        for k in range(num):
+            for _ in range(_CANDIDATE_ROUNDS):
+                u = rng.random((3, 16))
+                cand = CIRCLE_RADIUS_M * np.exp(2j * np.pi * u[0]) + (u[1] - 0.5 + 1j * (u[2] - 0.5)) * (
+                    2 * CIRCLE_NOISE_M)
+                ok = np.flatnonzero(_fits_circle(cand, placed[:k + 1]))
+                if ok.size:
+                    placed[k + 1] = cand[ok[0]]
+                    break
+            else:
+                grid = _circle_grid()
+                ok = np.flatnonzero(_fits_circle(grid, placed[:k + 1]))
+                if not ok.size:
+                    break
+                placed[k + 1] = grid[ok[rng.integers(ok.size)]]
+        else:
+            return placed[1:]
+    max_circle_pedestrians()
+    assert _GREEDY_CIRCLE is not None and num <= len(_GREEDY_CIRCLE)
+    return _GREEDY_CIRCLE[:num].copy()
+
+
 class CrowdWorld:
     """N worlds of one ``Settings``. ``reset_world(i, rng)`` starts world i's episode from its generator;
     ``step(actions, active)`` advances every world one time step and returns (reward, terminated, truncated);
@@ -164,6 +256,8 @@ class CrowdWorld:
         self.collision = np.zeros(n, dtype=bool)
         self.timeout = np.zeros(n, dtype=bool)
         self.goal_distance = np.zeros(n)
+        self.start_distance = np.zeros(n)  # the goal distance at the reset: what a failed episode's progress nets to
+        self.max_steps = s.max_steps  # the vector env's max_episode_steps may lower it
         self.ranges = np.zeros((n, nb))
         # the last lidar_history scans / range, current first; a world just reset fills it with its first scan
         self.history = np.ones((n, s.lidar_history, nb), dtype=np.float32)
@@ -190,30 +284,18 @@ class CrowdWorld:
         self.min_distance[i] = np.inf
         self.discomfort_steps[i] = 0
         self.success[i] = self.collision[i] = self.timeout[i] = False
-        self.goal_distance[i] = np.hypot(*(self.goal[i] - self.robot[i]))
+        self.goal_distance[i] = self.start_distance[i] = np.hypot(*(self.goal[i] - self.robot[i]))
         self._fresh[i] = True
 
     def _reset_circle(self, i: int, rng: np.random.Generator) -> None:
         """CrowdNav's circle crossing: the robot from (0, -4) to (0, 4) facing its goal; each pedestrian at a
         random angle on the 4 m circle, +-0.5 m of noise, its goal the opposite point, kept 0.8 m (two radii and
-        the discomfort distance) from every other agent's start and goal (candidates drawn 16 at a time)."""
+        the discomfort distance) from every other agent's start and goal (``circle_starts``)."""
         self.robot[i] = (0.0, -CIRCLE_RADIUS_M)
         self.goal[i] = (0.0, CIRCLE_RADIUS_M)
         self.heading[i] = np.pi / 2
-        starts = np.zeros(self.s.num_pedestrians + 1, dtype=np.complex128)  # x + iy
-        starts[0] = -1j * CIRCLE_RADIUS_M
-        gap = 2 * RADIUS_M + DISCOMFORT_M
-        for k in range(self.s.num_pedestrians):
-            for _ in range(100):  # candidates 16 at a time; the first that fits is taken
-                u = rng.random((3, 16))
-                cand = CIRCLE_RADIUS_M * np.exp(2j * np.pi * u[0]) + (u[1] - 0.5 + 1j * (u[2] - 0.5)) * (
-                    2 * CIRCLE_NOISE_M)
-                # every goal is minus its start (the robot's too), so starts apart means goals apart
-                ok = np.flatnonzero(np.abs(cand[:, None] - starts[None, :k + 1]).min(axis=1) >= gap)
-                if ok.size:
-                    break
-            starts[k + 1] = cand[ok[0] if ok.size else 0]
-        self.ped[i, :, 0], self.ped[i, :, 1] = starts[1:].real, starts[1:].imag
+        starts = circle_starts(self.s.num_pedestrians, rng)
+        self.ped[i, :, 0], self.ped[i, :, 1] = starts.real, starts.imag
         self.ped_goal[i] = -self.ped[i]
 
     def _reset_room(self, i: int, rng: np.random.Generator) -> None:
@@ -250,17 +332,29 @@ class CrowdWorld:
 
     def _free_point(self, i: int, rng: np.random.Generator, taken: list[np.ndarray]) -> np.ndarray:
         """A point of the room 0.5 m from the walls, outside the boxes by a radius and 0.1 m, 0.8 m from
-        ``taken``."""
+        ``taken``: the first of 1000 random points that is, else a random one of a fixed 0.1 m grid's points
+        that are; RuntimeError if none is (``max_room_pedestrians`` keeps the counts well below that)."""
         h = self.s.room_size_m / 2 - 0.5
         boxes = self.boxes[i]
         margin = RADIUS_M + 0.1
-        gap = 2 * RADIUS_M + DISCOMFORT_M
+        gap = START_GAP_M
         for _ in range(1000):
             pt = rng.uniform(-h, h, 2)
             inside = ((pt > boxes[:, 0] - margin) & (pt < boxes[:, 1] + margin)).all(axis=1).any()
             if not inside and (not taken or np.hypot(*(np.array(taken) - pt).T).min() >= gap):
                 return pt
-        return pt
+        axis = np.arange(-h, h + 1e-9, 0.1)
+        grid = np.stack(np.meshgrid(axis, axis, indexing="ij"), axis=-1).reshape(-1, 2)
+        inside = ((grid[:, None] > boxes[None, :, 0] - margin) & (grid[:, None] < boxes[None, :, 1] + margin)).all(
+            axis=2).any(axis=1)
+        ok = ~inside
+        if taken:
+            t = np.array(taken)
+            ok &= np.hypot(grid[:, None, 0] - t[None, :, 0], grid[:, None, 1] - t[None, :, 1]).min(axis=1) >= gap
+        if not ok.any():
+            raise RuntimeError(f"room: no free point 0.8 m from the {len(taken)} agents placed so far "
+                               f"(num_pedestrians = {self.s.num_pedestrians})")
+        return grid[np.flatnonzero(ok)[rng.integers(int(ok.sum()))]]
 
     # ------------------------------------------------------------------ one time step
 
@@ -313,7 +407,7 @@ class CrowdWorld:
         self.collision = collision
         self.success = reached & ~collision
         terminated = collision | reached
-        self.timeout = (self.steps >= s.max_steps) & ~terminated
+        self.timeout = (self.steps >= self.max_steps) & ~terminated
 
         goal_distance = np.hypot(gx - mx, gy - my)
         progress = self.goal_distance - goal_distance
@@ -327,6 +421,9 @@ class CrowdWorld:
                 reward += np.where(near, (gap - DISCOMFORT_M) * (DISCOMFORT_SCALE * dt), 0.0)
             if terminated.any():
                 reward = np.where(collision, COLLISION_REWARD, np.where(self.success, GOAL_REWARD, 0.0)) + reward
+            failed = collision | self.timeout
+            if failed.any():  # the potential goes back to its start value: no progress is kept without the goal
+                reward = reward - np.where(failed, s.progress_reward * (self.start_distance - goal_distance), 0.0)
         self._new_pedestrian_goals(active, rngs)
         return reward.astype(np.float32), terminated, self.timeout.copy()
 
