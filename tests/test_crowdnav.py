@@ -154,7 +154,8 @@ def test_collision_is_checked_along_the_step():
     reward, terminated, truncated = w.step(np.array([STRAIGHT]), np.ones(1, bool), (rng,))
     assert np.hypot(*(w.robot[0] - w.ped[0, 0])) > 0.6  # apart at the end of the step
     assert w.collision[0] and terminated[0] and not truncated[0] and not w.success[0]
-    assert reward[0] == pytest.approx(-0.25 + 0.1 * 2.0)  # the collision, and the 2 m of progress
+    # the collision; its step's 2 m of progress is taken back with the rest (none): a failed episode keeps none
+    assert reward[0] == pytest.approx(-0.25)
     assert w.min_distance[0] < 0
 
 

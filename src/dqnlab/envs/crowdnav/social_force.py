@@ -15,6 +15,21 @@ walls:
 * walls and obstacle edges: ``f_aB = -grad U0 exp(-d/R)``, d the distance to the nearest point of the segment,
   U0 = 10 m^2/s^2, R = 0.2 m.
 
+Bodies do not pass through each other: where two pedestrians of radius r touch (centre distance d < 2r), the
+body force and sliding friction of Helbing, Farkas and Vicsek (2000) act,
+
+    f_ab += (k g(2r - d) n_ab + kappa g(2r - d) (v_b - v_a) . t_ab t_ab) / m,     g(x) = max(x, 0),
+
+``n_ab`` the unit vector from b to a, ``t_ab`` its normal, k = 1.2e5 kg/s^2, kappa = 2.4e5 kg/(m s) and the
+paper's mass m = 80 kg (this module works per unit mass: k/m = 1500 s^-2, kappa/m = 3000 /(m s)); against a wall
+or an obstacle edge at distance d < r, ``(k g(r - d) n - kappa g(r - d) (v_a . t) t) / m``. The contact is stiff
+(k/m gives a period of 0.16 s, shorter than a sub-step), so a world where two bodies, or a body and a wall, could
+touch during the plain sub-step (the closest approach of two bodies along their straight paths, or a body
+against a wall at either end) is taken again from the sub-step's start in ``CONTACT_STEP_S`` (0.025 s)
+micro-steps with the contact force, the social, drive and wall-potential accelerations held at their start; the overlap the
+friction sees is capped at ``FRICTION_OVERLAP_MAX_M`` (0.0067 m), where one explicit micro-step would reverse the
+sliding rather than stop it. Worlds where nothing touches keep the plain sub-step.
+
 Integrated by semi-implicit Euler sub-steps (velocity first, capped, then position). Arrays carry a leading world
 dimension: positions ``(N, P, 2)``, walls ``(N, S, 2, 2)``; nothing loops over pedestrians or walls.
 """
@@ -33,6 +48,12 @@ U0_M2_S2 = 10.0
 R_M = 0.2
 SPEED_CAP = 1.3  # |v| <= 1.3 v0
 _B_MIN_M = 1e-3
+RADIUS_M = 0.3  # every pedestrian's body
+MASS_KG = 80.0  # Helbing, Farkas and Vicsek (2000)
+BODY_K = 1.2e5 / MASS_KG  # body force per unit mass and metre of overlap, s^-2
+FRICTION_KAPPA = 2.4e5 / MASS_KG  # sliding friction per unit mass, metre of overlap and m/s of sliding, 1/(m s)
+CONTACT_STEP_S = 0.025
+FRICTION_OVERLAP_MAX_M = 0.5 / (FRICTION_KAPPA * CONTACT_STEP_S)
 
 
 def pedestrian_repulsion(pos: np.ndarray, others: np.ndarray, others_vel: np.ndarray, direction: np.ndarray,
@@ -83,19 +104,76 @@ def wall_repulsion(pos: np.ndarray, seg_a: np.ndarray, seg_d: np.ndarray, seg_dd
     return np.einsum("nps,npsk->npk", scale, away)
 
 
+def body_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray,
+                 walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """The contact accelerations ``(N, P)`` of Helbing, Farkas and Vicsek (2000), per unit mass (the module's
+    docstring), as complex numbers x + iy: pedestrians ``pos``/``vel (N, P)`` complex against each other
+    (``not_self (P, P)`` 0 where a is b) and against the ``walls`` (start, direction as complex ``(N, S)``,
+    |direction|^2) when given."""
+    r = pos[..., :, None] - pos[:, None, :]  # (N, P, P): r_a - r_b
+    d = np.abs(r) + (1.0 - not_self)
+    g = np.maximum(2 * RADIUS_M - d, 0.0) * not_self
+    out = np.zeros(pos.shape, dtype=np.complex128)
+    if g.any():
+        n = r / d
+        # the sliding (v_b - v_a) . t along t = i n, and the force n (k g + i kappa g slide)
+        slide = ((vel[:, None, :] - vel[..., :, None]) * np.conj(n)).imag
+        out += (n * (g * BODY_K + 1j * (np.minimum(g, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA) * slide)).sum(axis=2)
+    if walls is not None:
+        seg_a, seg_d, seg_dd = walls
+        rel = pos[:, :, None] - seg_a[:, None, :]  # (N, P, S)
+        u = np.clip((rel * np.conj(seg_d[:, None, :])).real / seg_dd[:, None, :], 0.0, 1.0)
+        away = rel - u * seg_d[:, None, :]
+        dw = np.maximum(np.abs(away), 1e-9)
+        gw = np.maximum(RADIUS_M - dw, 0.0)
+        if gw.any():
+            n = away / dw
+            vt = (vel[..., None] * np.conj(n)).imag  # v_a . t, t = i n
+            out += (n * (gw * BODY_K - 1j * (np.minimum(gw, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA) * vt)).sum(
+                axis=2)
+    return out
+
+
+def _touching(p0: np.ndarray, p1: np.ndarray, walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> np.ndarray:
+    """Worlds ``(N,)`` where two pedestrians' bodies touch along their straight paths from ``p0`` to ``p1``
+    (N, P, 2) (the closest approach of each pair over the sub-step), or a body touches a wall at either end."""
+    r0x = p0[..., 0, None] - p0[:, None, :, 0]
+    r0y = p0[..., 1, None] - p0[:, None, :, 1]
+    dx = (p1[..., 0, None] - p1[:, None, :, 0]) - r0x
+    dy = (p1[..., 1, None] - p1[:, None, :, 1]) - r0y
+    u = np.clip(-(r0x * dx + r0y * dy) / np.maximum(dx * dx + dy * dy, 1e-12), 0.0, 1.0)
+    cx, cy = r0x + u * dx, r0y + u * dy
+    near = cx * cx + cy * cy < (2 * RADIUS_M) ** 2
+    p = p0.shape[1]
+    near[:, np.arange(p), np.arange(p)] = False
+    touch = near.any(axis=(1, 2))
+    if walls is not None:
+        seg_a, seg_d, seg_dd = walls
+        for q in (p0, p1):
+            rel = q[:, :, None, :] - seg_a[:, None, :, :]
+            w = np.clip(np.einsum("npsk,nsk->nps", rel, seg_d) / seg_dd[:, None, :], 0.0, 1.0)
+            away = rel - w[..., None] * seg_d[:, None, :, :]
+            touch |= (np.hypot(away[..., 0], away[..., 1]) < RADIUS_M).any(axis=(1, 2))
+    return touch
+
+
 def integrate(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, v0: np.ndarray, walking: np.ndarray,
               dt: float, substeps: int, walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
               robot_pos: np.ndarray | None = None, robot_vel: np.ndarray | None = None) -> None:
     """Advance ``pos`` and ``vel`` (N, P, 2) in place by ``dt`` in ``substeps`` sub-steps. ``goal (N, P, 2)``,
     ``v0 (N, P)`` desired speeds, ``walking (N, P)`` False for pedestrians standing at a final goal;
     ``walls`` = (start, direction, |direction|^2) of the segments or None; ``robot_pos``/``robot_vel (N, 2)``
-    when the pedestrians see the robot (it is then one more agent that pushes them, as a pedestrian would)."""
+    when the pedestrians see the robot (it is then one more agent that pushes them, as a pedestrian would; the
+    body contact is between pedestrians and against walls only)."""
     n_ped = pos.shape[1]
     if n_ped == 0:
         return
     h = dt / substeps
     vmax = SPEED_CAP * v0
     not_self = 1.0 - np.eye(n_ped, n_ped if robot_pos is None else n_ped + 1, dtype=np.float32)
+    not_self_peds = 1.0 - np.eye(n_ped)
+    micro = max(1, int(np.ceil(h / CONTACT_STEP_S - 1e-9)))
+    hc = h / micro
     desired_speed = (np.where(walking, v0, 0.0) / TAU_S)[..., None]
     for _ in range(substeps):
         to_goal = goal - pos
@@ -109,7 +187,25 @@ def integrate(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, v0: np.ndarray
         acc += pedestrian_repulsion(pos, others, others_vel, direction, not_self)
         if walls is not None:
             acc += wall_repulsion(pos, *walls)
+        p0, v0_ = pos.copy(), vel.copy()
         vel += h * acc
         speed = np.hypot(vel[..., 0], vel[..., 1])
         vel *= np.minimum(1.0, vmax / np.maximum(speed, 1e-9))[..., None]
         pos += h * vel
+        if n_ped < 2 and walls is None:
+            continue
+        touch = _touching(p0, pos, walls)
+        if touch.any():  # those worlds again from the sub-step's start, in micro-steps with the contact force
+            idx = np.flatnonzero(touch)
+            p = p0[idx, :, 0] + 1j * p0[idx, :, 1]  # complex x + iy: half the array operations
+            v = v0_[idx, :, 0] + 1j * v0_[idx, :, 1]
+            a = acc[idx, :, 0] + 1j * acc[idx, :, 1]
+            cap = vmax[idx]
+            w = None if walls is None else (walls[0][idx, :, 0] + 1j * walls[0][idx, :, 1],
+                                            walls[1][idx, :, 0] + 1j * walls[1][idx, :, 1], walls[2][idx])
+            for _ in range(micro):
+                v += hc * (a + body_contact(p, v, not_self_peds, w))
+                v *= np.minimum(1.0, cap / np.maximum(np.abs(v), 1e-9))
+                p += hc * v
+            pos[idx, :, 0], pos[idx, :, 1] = p.real, p.imag
+            vel[idx, :, 0], vel[idx, :, 1] = v.real, v.imag
