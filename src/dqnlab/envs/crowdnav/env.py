@@ -106,6 +106,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from dqnlab.envs import checks
 from dqnlab.envs.crowdnav.world import CrowdWorld, Settings, settings
 
 
@@ -119,10 +120,7 @@ def observation_space(s: Settings) -> spaces.Box:
 
 
 def _render_size(value: int | tuple[int, int]) -> tuple[int, int]:
-    size = (int(value), int(value)) if isinstance(value, int | np.integer) else tuple(int(v) for v in value)
-    if len(size) != 2 or min(size) < 16:
-        raise ValueError(f"render_size = {value!r}: give an int or (height, width), each at least 16")
-    return size  # type: ignore[return-value]
+    return checks.size("render_size", value, 16)
 
 
 class CrowdNavEnv(gym.Env):
@@ -154,9 +152,7 @@ class CrowdNavEnv(gym.Env):
             raise RuntimeError("CrowdNavEnv.step before reset")
         if self._ended:
             raise RuntimeError("CrowdNavEnv.step after the episode ended: call reset")
-        a = int(action)
-        if not 0 <= a < self.settings.num_actions:
-            raise ValueError(f"action = {action!r}: must be in [0, {self.settings.num_actions})")
+        a = checks.discrete_action(self.action_space, action)
         reward, terminated, truncated = self.world.step(np.array([a]), self._active, (self.np_random,))
         obs = self.world.observe((self.np_random,))[0]
         self._ended = bool(terminated[0] or truncated[0])

@@ -2,7 +2,12 @@
 num_envs=N)``), with Gymnasium 1.x NEXT_STEP autoreset: the step after an episode's end resets that world and
 returns its first observation with reward 0, terminated and truncated False (its action is ignored). World i
 seeded ``seed + i`` plays the episodes of ``CrowdNavEnv`` seeded ``seed + i``. Infos follow Gymnasium's vector
-convention: a dict of arrays, each key with its ``_key`` mask (all True: every world reports every key)."""
+convention: a dict of arrays, each key with its ``_key`` mask (all True: every world reports every key).
+
+As Gymnasium's vector envs do: ``max_episode_steps`` (``gymnasium.make_vec(..., max_episode_steps=k)``) truncates
+every world after k steps (or at ``time_limit_s``, whichever comes first; the info's ``timeout`` is then set as
+for the time limit); ``np_random_seed`` and ``np_random`` are the worlds' seeds and generators as tuples, as
+``SyncVectorEnv`` reports them (``(7, 8, 9)`` for 3 worlds after ``reset(seed=7)``)."""
 
 from __future__ import annotations
 
@@ -14,6 +19,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from dqnlab.envs import checks
 from dqnlab.envs.crowdnav.env import _render_size, observation_space
 from dqnlab.envs.crowdnav.world import CrowdWorld, settings
 
@@ -24,9 +30,10 @@ class CrowdNavVectorEnv(VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, render_size: int | tuple[int, int] = 400,
-                 **options: Any):
-        if int(num_envs) < 1:
-            raise ValueError(f"num_envs = {num_envs!r}: must be at least 1")
+                 max_episode_steps: int | None = None, **options: Any):
+        checks.integer("num_envs", num_envs, 1)
+        if max_episode_steps is not None:
+            checks.integer("max_episode_steps", max_episode_steps, 1)
         self.settings = s = settings(**options)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode = {render_mode!r}: allowed are None, 'rgb_array'")
@@ -39,7 +46,11 @@ class CrowdNavVectorEnv(VectorEnv):
         self.single_observation_space = observation_space(s)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.world = CrowdWorld(s, self.num_envs)
+        self.max_episode_steps = max_episode_steps
+        if max_episode_steps is not None:
+            self.world.max_steps = min(s.max_steps, int(max_episode_steps))
         self._rngs: list[np.random.Generator] | None = None
+        self._seeds: list[int] = []
         self._prev_done = np.zeros(self.num_envs, dtype=bool)
         self._masks = np.ones(self.num_envs, dtype=bool)
 
@@ -53,11 +64,10 @@ class CrowdNavVectorEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed: {len(seeds)} seeds for {self.num_envs} envs")
         if self._rngs is None:
-            self._rngs = [seeding.np_random(sd)[0] for sd in seeds]
-        else:  # like a single env: a None seed keeps drawing from the world's generator
-            self._rngs = [g if sd is None else seeding.np_random(sd)[0] for g, sd in zip(self._rngs, seeds,
-                                                                                      strict=True)]
-        self._np_random = self._rngs[0]
+            self._seed_worlds([None] * self.num_envs)
+        # like a single env: a None seed keeps drawing from the world's generator
+        self._seed_worlds(seeds)
+        assert self._rngs is not None
         for i, g in enumerate(self._rngs):
             self.world.reset_world(i, g)
         self._prev_done[:] = False
@@ -66,9 +76,7 @@ class CrowdNavVectorEnv(VectorEnv):
     def step(self, actions: Any):
         if self._rngs is None:
             raise RuntimeError("CrowdNavVectorEnv.step before reset")
-        actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
-        if actions.min() < 0 or actions.max() >= self.settings.num_actions:
-            raise ValueError(f"actions {actions!r}: each must be in [0, {self.settings.num_actions})")
+        actions = checks.vector_actions(self.action_space, actions, self.num_envs)
         resetting = self._prev_done
         reward, terminated, truncated = self.world.step(actions, ~resetting, self._rngs)
         if resetting.any():
@@ -79,6 +87,32 @@ class CrowdNavVectorEnv(VectorEnv):
             truncated[resetting] = False
         self._prev_done = terminated | truncated
         return self.world.observe(self._rngs), reward, terminated, truncated, self._infos()
+
+    def _seed_worlds(self, seeds: list[int | None]) -> None:
+        """New generators for the worlds whose seed is not None (all of them before the first reset)."""
+        fresh = self._rngs is None
+        rngs = list(self._rngs) if self._rngs is not None else [None] * self.num_envs
+        kept = list(self._seeds) if self._seeds else [-1] * self.num_envs
+        for i, sd in enumerate(seeds):
+            if fresh or sd is not None:
+                rngs[i], kept[i] = seeding.np_random(sd)
+        self._rngs, self._seeds = rngs, kept  # type: ignore[assignment]
+        self._np_random, self._np_random_seed = self._rngs[0], self._seeds[0]
+
+    @property
+    def np_random_seed(self) -> tuple[int, ...]:  # type: ignore[override]
+        """The worlds' seeds, as ``SyncVectorEnv`` reports its copies' (drawn at random before a seeded reset)."""
+        if self._rngs is None:
+            self._seed_worlds([None] * self.num_envs)
+        return tuple(self._seeds)
+
+    @property
+    def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
+        """The worlds' generators, as ``SyncVectorEnv`` reports its copies'."""
+        if self._rngs is None:
+            self._seed_worlds([None] * self.num_envs)
+        assert self._rngs is not None
+        return tuple(self._rngs)
 
     def _infos(self) -> dict[str, Any]:
         infos: dict[str, Any] = self.world.info_arrays()

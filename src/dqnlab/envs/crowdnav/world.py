@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dqnlab.envs import checks
 from dqnlab.envs.crowdnav import lidar, social_force
 
 RADIUS_M = 0.3  # robot and pedestrians
@@ -83,35 +84,43 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
     if reward_type not in REWARD_TYPES:
         raise ValueError(f"reward_type = {reward_type!r}: allowed are {', '.join(map(repr, REWARD_TYPES))}")
     room = scenario == "room"
-    num_pedestrians = (10 if room else 5) if num_pedestrians is None else int(num_pedestrians)
-    time_limit_s = (100.0 if room else 25.0) if time_limit_s is None else float(time_limit_s)
-    robot_speed_m_s = (0.2 if room else 1.0) if robot_speed_m_s is None else float(robot_speed_m_s)
-    checks = [
-        (0 <= num_pedestrians <= 100, "num_pedestrians", num_pedestrians, "0 to 100"),
-        (num_beams >= 1, "num_beams", num_beams, "at least 1"),
-        (0 < lidar_range_m <= 10.0, "lidar_range_m", lidar_range_m, "in (0, 10]"),
-        (lidar_noise_m >= 0, "lidar_noise_m", lidar_noise_m, "0 (off) or more"),
-        (angular_velocity_max_rad_s > 0, "angular_velocity_max_rad_s", angular_velocity_max_rad_s, "above 0"),
-        (num_angular >= 1, "num_angular", num_angular, "at least 1"),
-        (time_step_s > 0, "time_step_s", time_step_s, "above 0"),
-        (time_limit_s >= time_step_s, "time_limit_s", time_limit_s, "at least one time step"),
-        (0 < robot_speed_m_s <= 2.0, "robot_speed_m_s", robot_speed_m_s, "in (0, 2]"),
-        (substeps >= 1, "substeps", substeps, "at least 1"),
-        (room_size_m >= 6.0, "room_size_m", room_size_m, "at least 6"),
-        (0 <= num_obstacles <= 10, "num_obstacles", num_obstacles, "0 to 10"),
-        (1 <= lidar_history <= 16, "lidar_history", lidar_history, "1 to 16"),
-    ]
-    for ok, name, value, allowed in checks:
-        if not ok:
-            raise ValueError(f"{name} = {value!r}: must be {allowed}")
+    robot_visible, slow_down = checks.flag("robot_visible", robot_visible), checks.flag("slow_down", slow_down)
+    num_pedestrians = (10 if room else 5) if num_pedestrians is None else checks.integer(
+        "num_pedestrians", num_pedestrians, 0, 100)
+    num_beams = checks.integer("num_beams", num_beams, 1)
+    lidar_range_m = checks.real("lidar_range_m", lidar_range_m, 0.0, 10.0, low_open=True)
+    lidar_noise_m = checks.real("lidar_noise_m", lidar_noise_m, 0.0)
+    angular_velocity_max_rad_s = checks.real("angular_velocity_max_rad_s", angular_velocity_max_rad_s, 0.0,
+                                             low_open=True)
+    num_angular = checks.integer("num_angular", num_angular, 1)
+    time_step_s = checks.real("time_step_s", time_step_s, 0.0, low_open=True)
+    time_limit_s = (100.0 if room else 25.0) if time_limit_s is None else checks.real(
+        "time_limit_s", time_limit_s, time_step_s)
+    if time_limit_s / time_step_s > 1e9:
+        raise ValueError(f"time_limit_s = {time_limit_s!r}: must be at most 1e9 time steps of {time_step_s:g} s")
+    robot_speed_m_s = (0.2 if room else 1.0) if robot_speed_m_s is None else checks.real(
+        "robot_speed_m_s", robot_speed_m_s, 0.0, 2.0, low_open=True)
+    progress_reward = checks.real("progress_reward", progress_reward)
+    substeps = checks.integer("substeps", substeps, 1)
+    room_size_m = checks.real("room_size_m", room_size_m, 6.0)
+    num_obstacles = checks.integer("num_obstacles", num_obstacles, 0, 10)
+    lidar_history = checks.integer("lidar_history", lidar_history, 1, 16)
+    # the starts: refuse what cannot be placed 0.8 m apart
+    fit = max_room_pedestrians(room_size_m, num_obstacles) if room else max_circle_pedestrians()
+    if num_pedestrians > fit:
+        how = (f"a {room_size_m:g} m room with {num_obstacles} obstacles, each start {START_GAP_M:g} m from every "
+               "other and the robot's (max_room_pedestrians: 40% of its free area)" if room else
+               f"circle crossing, each start and goal {START_GAP_M:g} m from every other start and goal, the "
+               "robot's included (max_circle_pedestrians: a deterministic greedy placement)")
+        raise ValueError(f"num_pedestrians = {num_pedestrians}: at most {fit} fit in {how}")
     return Settings(
         scenario=scenario, reward_type=reward_type, num_pedestrians=num_pedestrians,
-        robot_visible=bool(robot_visible), num_beams=int(num_beams), lidar_range_m=float(lidar_range_m),
-        lidar_noise_m=float(lidar_noise_m), angular_velocity_max_rad_s=float(angular_velocity_max_rad_s),
-        num_angular=int(num_angular), slow_down=bool(slow_down), time_step_s=float(time_step_s),
-        time_limit_s=time_limit_s, robot_speed_m_s=robot_speed_m_s, progress_reward=float(progress_reward),
-        substeps=int(substeps), room_size_m=float(room_size_m), num_obstacles=int(num_obstacles),
-        lidar_history=int(lidar_history))
+        robot_visible=robot_visible, num_beams=num_beams, lidar_range_m=lidar_range_m,
+        lidar_noise_m=lidar_noise_m, angular_velocity_max_rad_s=angular_velocity_max_rad_s,
+        num_angular=num_angular, slow_down=slow_down, time_step_s=time_step_s,
+        time_limit_s=time_limit_s, robot_speed_m_s=robot_speed_m_s, progress_reward=progress_reward,
+        substeps=substeps, room_size_m=room_size_m, num_obstacles=num_obstacles,
+        lidar_history=lidar_history)
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:

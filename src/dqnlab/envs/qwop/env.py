@@ -80,6 +80,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from dqnlab.envs import checks
 from dqnlab.envs.qwop import body as qb
 from dqnlab.envs.qwop.render import Rasteriser, crop_view, full_view
 
@@ -87,16 +88,8 @@ _STATE_DIM = len(qb.PARTS) * 5 + 4
 _STATE_BOUND = 100.0  # state values are clipped to +-100 (metres, m/s: never reached while the runner is whole)
 
 
-def _size(value: int | tuple[int, int] | list[int], name: str) -> tuple[int, int]:
-    if isinstance(value, int | np.integer):
-        value = (int(value), int(value))
-    if len(value) != 2 or min(value) < 8:
-        raise ValueError(f"{name} = {value!r}: give an int or (height, width), each at least 8")
-    return int(value[0]), int(value[1])
-
-
 def _choice(value: Any, name: str, allowed: tuple[Any, ...]) -> Any:
-    if value not in allowed:
+    if not any(value is a or (type(value) is type(a) and value == a) for a in allowed):
         raise ValueError(f"{name} = {value!r}: allowed are {', '.join(map(repr, allowed))}")
     return value
 
@@ -128,23 +121,25 @@ class QWOPEnv(gym.Env):
         self.obs_type = _choice(obs_type, "obs_type", ("state", "pixels"))
         self.pixel_color = _choice(pixel_color, "pixel_color", ("grey", "rgb"))
         self.pixel_view = _choice(pixel_view, "pixel_view", ("full", "crop"))
-        self.pixel_size = _size(pixel_size, "pixel_size")
+        self.pixel_size = checks.size("pixel_size", pixel_size, 8)
         self.reward_type = _choice(reward_type, "reward_type", ("distance", "survive"))
-        self.num_actions = _choice(num_actions, "num_actions", (16, 9))
+        self.num_actions = checks.integer("num_actions", num_actions)
+        _choice(self.num_actions, "num_actions", (16, 9))
         self.render_mode = _choice(render_mode, "render_mode", (None, *self.metadata["render_modes"]))
-        if int(frame_skip) < 1:
-            raise ValueError(f"frame_skip = {frame_skip!r}: must be at least 1")
-        if time_limit is not None and int(time_limit) < 1:
-            raise ValueError(f"time_limit = {time_limit!r}: must be at least 1, or None for no limit")
-        if reset_noise < 0 or settle_steps < 0:
-            raise ValueError("reset_noise and settle_steps must not be negative")
-        self.frame_skip = int(frame_skip)
+        self.frame_skip = checks.integer("frame_skip", frame_skip, 1)
+        if time_limit is not None:
+            try:
+                checks.integer("time_limit", time_limit, 1)
+            except ValueError as err:
+                raise ValueError(f"{err}, or None for no limit") from None
         self.time_limit = None if time_limit is None else int(time_limit)
-        self.torso_may_touch = bool(torso_may_touch)
-        self.step_cost, self.finish_bonus, self.fall_penalty = float(step_cost), float(finish_bonus), float(
-            fall_penalty)
-        self.settle_steps, self.reset_noise = int(settle_steps), float(reset_noise)
-        self.render_size = _size(render_size, "render_size")
+        self.torso_may_touch = checks.flag("torso_may_touch", torso_may_touch)
+        self.step_cost = checks.real("step_cost", step_cost)
+        self.finish_bonus = checks.real("finish_bonus", finish_bonus)
+        self.fall_penalty = checks.real("fall_penalty", fall_penalty)
+        self.settle_steps = checks.integer("settle_steps", settle_steps, 0)
+        self.reset_noise = checks.real("reset_noise", reset_noise, 0.0)
+        self.render_size = checks.size("render_size", render_size, 8)
         self.metadata = {**self.metadata, "render_fps": 1.0 / (qb.TIMESTEP * self.frame_skip)}
 
         self.action_space = spaces.Discrete(self.num_actions)
@@ -189,9 +184,7 @@ class QWOPEnv(gym.Env):
             raise RuntimeError("QWOPEnv.step before reset")
         if self._fell or self._finished:
             raise RuntimeError("QWOPEnv.step after the episode ended: call reset")
-        a = int(action)
-        if not 0 <= a < self.num_actions:
-            raise ValueError(f"action = {action!r}: must be in [0, {self.num_actions})")
+        a = checks.discrete_action(self.action_space, action)
         runner = self._runner
         runner.set_keys(*self._action_tuples[a])
         self._keys = self._action_keys[a].astype(np.float32)
