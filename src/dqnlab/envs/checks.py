@@ -80,5 +80,6 @@ def size(name: str, value: Any, least: int) -> tuple[int, int]:
     ok = isinstance(pair, tuple | list) and len(pair) == 2 and all(
         isinstance(v, int | np.integer) and not isinstance(v, bool | np.bool_) and v >= least for v in pair)
     if not ok:
-        raise ValueError(f"{name} = {value!r}: give an int or (height, width), each an integer of at least {least}")
+        raise ValueError(f"{name} = {value!r}: must be an int or (height, width), each an integer of at least "
+                         f"{least}")
     return int(pair[0]), int(pair[1])

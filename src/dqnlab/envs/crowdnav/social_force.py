@@ -23,12 +23,13 @@ body force and sliding friction of Helbing, Farkas and Vicsek (2000) act,
 ``n_ab`` the unit vector from b to a, ``t_ab`` its normal, k = 1.2e5 kg/s^2, kappa = 2.4e5 kg/(m s) and the
 paper's mass m = 80 kg (this module works per unit mass: k/m = 1500 s^-2, kappa/m = 3000 /(m s)); against a wall
 or an obstacle edge at distance d < r, ``(k g(r - d) n - kappa g(r - d) (v_a . t) t) / m``. The contact is stiff
-(k/m gives a period of 0.16 s, shorter than a sub-step), so a world where two bodies, or a body and a wall, could
-touch during the plain sub-step (the closest approach of two bodies along their straight paths, or a body
-against a wall at either end) is taken again from the sub-step's start in ``CONTACT_STEP_S`` (0.025 s)
-micro-steps with the contact force, the social, drive and wall-potential accelerations held at their start; the overlap the
-friction sees is capped at ``FRICTION_OVERLAP_MAX_M`` (0.0067 m), where one explicit micro-step would reverse the
-sliding rather than stop it. Worlds where nothing touches keep the plain sub-step.
+(two bodies pressed together oscillate at sqrt(2 k/m) = 55 rad/s, and explicit steps are stable only below
+2 / 55 s = 0.036 s, where a sub-step is 0.125 s), so a world where two bodies touch during the plain sub-step
+(the closest approach of two bodies along their straight paths), or a body touches a wall at either end of it, is
+taken again from the sub-step's start in ``CONTACT_STEP_S`` (0.025 s) micro-steps with the contact force, the
+drive, social and wall-potential accelerations held at their start; the overlap the friction sees is capped at
+``FRICTION_OVERLAP_MAX_M`` (0.0067 m), where one explicit micro-step would reverse the sliding rather than stop
+it. Worlds where nothing touches keep the plain sub-step.
 
 Integrated by semi-implicit Euler sub-steps (velocity first, capped, then position). Arrays carry a leading world
 dimension: positions ``(N, P, 2)``, walls ``(N, S, 2, 2)``; nothing loops over pedestrians or walls.
