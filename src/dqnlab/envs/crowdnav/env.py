@@ -8,23 +8,30 @@ A unicycle robot of radius 0.3 m moves at a constant linear speed and chooses it
 (``dqnlab.envs.crowdnav.social_force``: desired speed v0 ~ N(1.34, 0.26) m/s, at least 0.3, speed capped at
 1.3 v0, tau 0.5 s, V0 2.1 m^2/s^2, sigma 0.3 m, a 200 degree field of view with weight 0.5 outside it, walls
 U0 10 m^2/s^2, R 0.2 m; the ellipse's stride time is the paper's 2 s), integrated in ``substeps`` (2)
-semi-implicit Euler sub-steps of 0.125 s per time step. By default they do not see the robot (the literature's
-benchmark); with ``robot_visible=True`` it pushes them as a pedestrian would. Everything is NumPy over all
-beams, pedestrians and walls at once (``dqnlab.envs.crowdnav.world``); the vector env
-(``CrowdNavVectorEnv``) steps N worlds in the same arrays, and this env is that core with N = 1.
+semi-implicit Euler sub-steps of 0.125 s per time step. Bodies in contact push back and rub (the body force
+k = 1.2e5 kg/s^2 and sliding friction kappa = 2.4e5 kg/(m s) of Helbing, Farkas and Vicsek 2000, for 80 kg),
+between pedestrians and against walls, so they do not pass through each other: over 300 episodes the median
+least centre distance between two pedestrians is 0.59 m for bodies that touch at 0.6 m (0.24 m without it).
+By default they do not see the robot (the literature's benchmark); with ``robot_visible=True`` it pushes them
+as a pedestrian would. Everything is NumPy over all beams, pedestrians and walls at once
+(``dqnlab.envs.crowdnav.world``); the vector env (``CrowdNavVectorEnv``) steps N worlds in the same arrays, and
+this env is that core with N = 1.
 
 Scenarios:
 
 * ``"circle_crossing"`` (default; the crowd-navigation literature's benchmark): the robot from (0, -4) to
   (0, 4), facing its goal; ``num_pedestrians`` (5) pedestrians start at random angles on the 4 m circle with
-  uniform +-0.5 m of noise in x and y, each bound for the opposite point, kept 0.8 m (two radii plus the 0.2 m
-  discomfort distance) from every other start and goal. A pedestrian that reaches its goal stops there.
-  No walls.
+  uniform +-0.5 m of noise in x and y, each bound for the opposite point, its start and its goal kept 0.8 m
+  (two radii plus the 0.2 m discomfort distance) from every other start and goal, the robot's included (random
+  candidates; a fixed grid of them when those fail; ``world.circle_starts``). At most
+  ``world.max_circle_pedestrians()`` (26) fit so: a deterministic greedy placement on that grid finds them, and
+  the env refuses more. A pedestrian that reaches its goal stops there. No walls.
 * ``"room"`` (study 003's setting): walls around a ``room_size_m`` (10 m) square, ``num_obstacles`` (3)
   axis-aligned boxes, 0.5 to 1.2 m a side, within 2.5 m of the centre (their edges are segments for the LIDAR,
   the pedestrians and the robot); ``num_pedestrians`` (10; 5 to 20 are the intended range) pedestrians start at
-  random free points and walk to random free goals, a new goal when one is reached (or after 20 s without
-  reaching it, so no one stays stuck behind a box). The robot starts 1 m from a random wall, its goal 1 m from
+  random free points 0.8 m from each other and from the robot (at most ``world.max_room_pedestrians``: 53 in the
+  default room) and walk to random free goals, a new goal when one is reached (or after 20 s without reaching
+  it, so no one stays stuck behind a box). The robot starts 1 m from a random wall, its goal 1 m from
   the opposite wall, each at a random place along it (within 3 m of the middle), the robot facing its goal.
 
 ## Action Space
@@ -59,9 +66,17 @@ the step's mean heading (the chord of the arc, to second order).
 
 ``reward_type="crowdnav"`` (default, the literature's): +1 on reaching the goal, -0.25 on a collision, else
 ``(d - 0.2) * 0.5 * dt`` when the least gap ``d`` between the robot's and a pedestrian's bodies during the step
-is under 0.2 m; plus on every step ``progress_reward`` (0.1) per metre the goal distance shrank (-0.1 per
-metre it grew), so a straight run from 8 m away collects 0.8 beside the goal's 1. The progress term is a
-potential difference: it changes what is learned early, not which paths are best (for gamma near 1).
+is under 0.2 m; plus the progress term, a potential difference phi(s') - phi(s) with phi = -``progress_reward``
+(0.1) x the goal distance: 0.1 per metre the goal distance shrank on every step (-0.1 per metre it grew), and on
+the step an episode ends in a collision or a timeout, minus all the progress of the episode (0.1 x (start
+distance - end distance)): the potential of an end other than the goal is that of the start. So the progress
+nets to 0.1 x (start distance - final distance) on a success (0.8 of a straight run from 8 m away, beside the
+goal's 1) and to zero on every episode that does not reach the goal: a collision returns -0.25 (less any
+discomfort) wherever it happens, less than a safe timeout's 0 (less any discomfort). Without the take-back a
+collision 1 m from the goal returned +0.45, more than a safe timeout, and the penalty was worth 2.5 m of progress.
+It is shaping, not Ng, Harada and Russell's (1999) policy-invariant kind: undiscounted, and the take-back at a
+timeout depends on the clock, which the observation does not carry. It speeds learning and never pays for a
+collision or a timeout.
 ``reward_type="study3"`` (study 003): ``(0.3 - w) * 15`` per step for angular velocity ``w``, -200 on a
 collision, +500 at the goal; kept to show its flaw: turning one way (negative w) pays more every step.
 
@@ -88,8 +103,14 @@ angular_velocity_max_rad_s=1.0, num_angular=21, slow_down=False, time_step_s=0.2
 robot_speed_m_s=None, progress_reward=0.1, substeps=2, room_size_m=10.0, num_obstacles=3, lidar_history=1,
 render_mode=None, render_size=400)``; ``lidar_history`` (1 to 16) is how many of the last scans the observation
 carries (above); ``None`` takes the scenario's default (circle crossing: 5 pedestrians, 25 s, 1 m/s; room:
-10 pedestrians, 100 s, 0.2 m/s). ``gymnasium.make_vec("dqnlab/CrowdNav-v0", num_envs=N, ...)`` gives
-``CrowdNavVectorEnv``, the N worlds in one NumPy pass (world i seeded ``seed + i``; NEXT_STEP autoreset).
+10 pedestrians, 100 s, 0.2 m/s). Each argument is checked (``dqnlab.envs.checks``): integers must be ints (not
+bools, strings or floats, ``9.0`` included), numbers finite, flags bools; a bad one is a ValueError naming it,
+its value and what is allowed. ``step`` refuses an action its action space does not contain (a float, a string,
+NaN, out of range) in the same way. ``gymnasium.make_vec("dqnlab/CrowdNav-v0", num_envs=N, ...)`` gives
+``CrowdNavVectorEnv``, the N worlds in one NumPy pass (world i seeded ``seed + i``; NEXT_STEP autoreset); its
+``max_episode_steps`` is a time limit of the env's own (``timeout`` set, progress taken back), where
+``gymnasium.make(..., max_episode_steps=k)`` and the sync vector env wrap Gymnasium's TimeLimit, which the env
+does not see (neither happens): give ``time_limit_s`` for the same episodes either way.
 ``render_mode="rgb_array"``: a ``render_size`` square (H, W, 3) uint8 top-down frame (``render.py``).
 
 ``info`` at every step (and after reset): ``time`` (s), ``path_length`` (m), ``min_distance`` (the least gap
