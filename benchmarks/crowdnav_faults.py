@@ -64,6 +64,24 @@ def main() -> None:
     print(f"  a pedestrian starts within 0.8 m of another start or goal: {near / args.episodes:.3f}")
     print(f"  least pedestrian centre distance: median {np.median(least):.3f} m, 10th percentile "
           f"{np.percentile(least, 10):.3f} m, below 0.6 m (overlap) in {np.mean(least < 0.6):.3f}")
+    # the robot straight to its goal through the crowd (seeds 0 .. episodes - 1): how the episodes end
+    env = CrowdWorld(s, 1)
+    ends = {"success": 0, "collision": 0, "timeout": 0}
+    returns = []
+    for seed in range(args.episodes):
+        rng = seeding.np_random(seed)[0]
+        env.reset_world(0, rng)
+        total = 0.0
+        for _ in range(s.max_steps):
+            r, term, trunc = env.step(np.array([s.num_angular // 2]), np.ones(1, bool), (rng,))
+            total += float(r[0])
+            if term[0] or trunc[0]:
+                break
+        returns.append(total)
+        for k in ends:
+            ends[k] += bool(getattr(env, k)[0])
+    print("  straight to the goal: " + ", ".join(f"{k} {v / args.episodes:.3f}" for k, v in ends.items())
+          + f", mean return {np.mean(returns):+.3f}")
     # a collision 1 m short of the goal against a safe timeout (the robot alone, the reward only)
     w = CrowdWorld(settings(num_pedestrians=1), 1)
     rng = seeding.np_random(0)[0]

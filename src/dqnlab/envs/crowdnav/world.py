@@ -142,11 +142,19 @@ _CANDIDATE_ROUNDS = 100  # random candidates, 16 at a time, before the placement
 def _circle_grid() -> np.ndarray:
     """Fixed candidate starts over the whole circle-crossing start region (the 4 m circle, +-0.5 m in x and y):
     1 degree apart along the circle, 0.1 m apart across it, ordered along the circle."""
+    global _CIRCLE_GRID
+    if _CIRCLE_GRID is not None:
+        return _CIRCLE_GRID
     theta = np.deg2rad(np.arange(360.0))
     offs = np.arange(-0.5, 0.5001, 0.1)
     ox, oy = np.meshgrid(offs, offs, indexing="ij")
     grid = CIRCLE_RADIUS_M * np.exp(1j * theta)[:, None] + (ox + 1j * oy).ravel()[None, :]
-    return grid.ravel()
+    _CIRCLE_GRID = grid.ravel()
+    _CIRCLE_GRID.flags.writeable = False
+    return _CIRCLE_GRID
+
+
+_CIRCLE_GRID: np.ndarray | None = None
 
 
 def _fits_circle(cand: np.ndarray, placed: np.ndarray) -> np.ndarray:
@@ -309,8 +317,8 @@ class CrowdWorld:
 
     def _reset_room(self, i: int, rng: np.random.Generator) -> None:
         """003's room: walls around ``room_size_m`` square, ``num_obstacles`` boxes near the middle, the robot
-        1 m from a random wall facing its goal 1 m from the opposite one, pedestrians and their goals in free
-        space (not in a box, 0.8 m from each other and from the robot)."""
+        1 m from a random wall facing its goal 1 m from the opposite one, pedestrians at free points (not in a
+        box) 0.8 m from each other and from the robot, their goals at free points."""
         s = self.s
         h = s.room_size_m / 2
         corners = np.array([(-h, -h), (h, -h), (h, h), (-h, h)])
