@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dqnlab.envs.crowdnav import lidar, social_force
+from dqnlab.envs.crowdnav import lidar, orca, scenarios, social_force
 
 RADIUS_M = 0.3  # robot and pedestrians
 DISCOMFORT_M = 0.2  # a gap between bodies below this is uncomfortable (the literature's discomfort distance)
@@ -21,7 +21,8 @@ CIRCLE_RADIUS_M = 4.0
 CIRCLE_NOISE_M = 0.5  # start positions uniform within +-0.5 m of the circle point in x and y (CrowdNav's noise)
 GOAL_PATIENCE_S = 20.0  # room: a pedestrian that has not reached its goal in this time gets a new one
 SPEED_LEVELS = (1.0, 0.5, 0.0)  # the slow-down option: full, half, stop
-SCENARIOS = ("circle_crossing", "room")
+SCENARIOS = ("circle_crossing", "square_crossing", "room")
+PEDESTRIAN_MODELS = ("social_force", "orca")
 REWARD_TYPES = ("crowdnav", "study3")
 GOAL_REWARD, COLLISION_REWARD, DISCOMFORT_SCALE = 1.0, -0.25, 0.5  # reward_type="crowdnav"
 # reward_type="study3" (study 003): per step (turn reference - w) * scale, and the collision and goal rewards
@@ -52,6 +53,7 @@ class Settings:
     room_size_m: float = 10.0
     num_obstacles: int = 3
     lidar_history: int = 1
+    pedestrian_model: str = "social_force"
 
     @property
     def num_actions(self) -> int:
@@ -75,14 +77,22 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
              lidar_noise_m: float = 0.0, angular_velocity_max_rad_s: float = 1.0, num_angular: int = 21,
              slow_down: bool = False, time_step_s: float = 0.25, time_limit_s: float | None = None,
              robot_speed_m_s: float | None = None, progress_reward: float = 0.1, substeps: int = 2,
-             room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1) -> Settings:
+             room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1,
+             pedestrian_model: str = "social_force") -> Settings:
     """Check the keyword options and fill the scenario's defaults (None: circle_crossing 5 pedestrians, 25 s,
     1 m/s; room 10 pedestrians, 100 s, 0.2 m/s)."""
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario = {scenario!r}: allowed are {', '.join(map(repr, SCENARIOS))}")
     if reward_type not in REWARD_TYPES:
         raise ValueError(f"reward_type = {reward_type!r}: allowed are {', '.join(map(repr, REWARD_TYPES))}")
+    if pedestrian_model not in PEDESTRIAN_MODELS:
+        raise ValueError(f"pedestrian_model = {pedestrian_model!r}: allowed are "
+                         f"{', '.join(map(repr, PEDESTRIAN_MODELS))}")
     room = scenario == "room"
+    if room and pedestrian_model == "orca":
+        raise ValueError("pedestrian_model = 'orca' with scenario = 'room': ORCA pedestrians avoid agents only, "
+                         "not walls; use 'social_force' in the room, or 'orca' with 'circle_crossing' or "
+                         "'square_crossing'")
     num_pedestrians = (10 if room else 5) if num_pedestrians is None else int(num_pedestrians)
     time_limit_s = (100.0 if room else 25.0) if time_limit_s is None else float(time_limit_s)
     robot_speed_m_s = (0.2 if room else 1.0) if robot_speed_m_s is None else float(robot_speed_m_s)
@@ -111,7 +121,7 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
         num_angular=int(num_angular), slow_down=bool(slow_down), time_step_s=float(time_step_s),
         time_limit_s=time_limit_s, robot_speed_m_s=robot_speed_m_s, progress_reward=float(progress_reward),
         substeps=int(substeps), room_size_m=float(room_size_m), num_obstacles=int(num_obstacles),
-        lidar_history=int(lidar_history))
+        lidar_history=int(lidar_history), pedestrian_model=pedestrian_model)
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
@@ -178,9 +188,13 @@ class CrowdWorld:
         s = self.s
         if s.scenario == "room":
             self._reset_room(i, rng)
+        elif s.scenario == "square_crossing":
+            scenarios.reset_square(self, i, rng)
         else:
             self._reset_circle(i, rng)
         self.ped_v0[i] = np.maximum(rng.normal(1.34, 0.26, s.num_pedestrians), 0.3)
+        if s.pedestrian_model == "orca":  # drawn all the same, so that both models play the same starts
+            self.ped_v0[i] = orca.V_PREF_M_S
         self.ped_vel[i] = 0.0
         self.ped_walking[i] = True
         self.ped_goal_age[i] = 0.0
@@ -277,7 +291,11 @@ class CrowdWorld:
         p0 = self.robot.copy()
         q0 = self.ped.copy()
         walls = (self.seg_a, self.seg_d, self.seg_dd) if s.num_segments else None
-        if s.robot_visible:
+        if s.pedestrian_model == "orca":
+            robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
+            orca.step(self.ped, self.ped_vel, self.ped_goal, self.ped_walking, dt,
+                      *((p0, robot_vel) if s.robot_visible else ()))
+        elif s.robot_visible:
             robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
             social_force.integrate(self.ped, self.ped_vel, self.ped_goal, self.ped_v0, self.ped_walking, dt,
                                    s.substeps, walls, p0, robot_vel)
