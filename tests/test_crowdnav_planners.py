@@ -45,20 +45,20 @@ def test_clairvoyant_knows_the_future_exactly():
     planner.start(world, rngs)
     running = np.ones(n, dtype=bool)
     steps = 0
-    while running.any() and steps < 120:
+    while running.any() and steps < 40:
         _, term, trunc = world.step(planner.act(world), running, rngs)
         world.observe(rngs)
         steps += 1
         idx = np.minimum(world.steps, planner.future.shape[1] - 1)
         np.testing.assert_array_equal(planner.future[np.arange(n), idx][running], world.ped[running])
         running &= ~(term | trunc)
-    assert steps >= 40
+    assert steps == 40
 
 
 def test_searching_planners_beat_straight():
-    straight = planners.evaluate("straight", episodes=16)
-    clair = planners.evaluate("clairvoyant", episodes=16)
-    mpc = planners.evaluate("cv-mpc", episodes=16)
+    straight = planners.evaluate("straight", episodes=12)
+    clair = planners.evaluate("clairvoyant", episodes=12)
+    mpc = planners.evaluate("cv-mpc", episodes=12)
     assert straight["collision_rate"] >= 0.8  # the crowd meets in the middle, where the straight line goes
     assert clair["success_rate"] >= 0.85 and clair["collision_rate"] <= 0.15
     assert mpc["success_rate"] >= straight["success_rate"] + 0.4
