@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from dqnlab.envs.crowdnav.world import CrowdWorld
 
 SQUARE_WIDTH_M = 10.0  # CrowdNav's square_width
 ROBOT_START_M = 4.0  # the robot from (0, -4) to (0, 4), as in circle crossing
@@ -29,8 +26,9 @@ def _draw_side(rng: np.random.Generator, sign: float, taken: list[complex]) -> c
     return complex(cand[-1])
 
 
-def reset_square(world: CrowdWorld, i: int, rng: np.random.Generator) -> None:
-    """CrowdNav's square crossing: the robot from (0, -4) to (0, 4) facing its goal; each pedestrian picks a
+def reset_square(world: Any, i: int, rng: np.random.Generator) -> None:
+    """CrowdNav's square crossing in world ``i`` of a ``CrowdWorld`` (not imported: the world imports this
+    module): the robot from (0, -4) to (0, 4) facing its goal; each pedestrian picks a
     side at random (left or right, even odds), starts at a uniform point of that half of a 10 m square and has its
     goal at a uniform point of the other half. Every start and every goal is kept 0.8 m from all the starts and
     goals drawn before it (the robot's first), so no one starts on another's start or goal."""
