@@ -9,7 +9,11 @@ A unicycle robot of radius 0.3 m moves at a constant linear speed and chooses it
 1.3 v0, tau 0.5 s, V0 2.1 m^2/s^2, sigma 0.3 m, a 200 degree field of view with weight 0.5 outside it, walls
 U0 10 m^2/s^2, R 0.2 m; the ellipse's stride time is the paper's 2 s), integrated in ``substeps`` (2)
 semi-implicit Euler sub-steps of 0.125 s per time step. By default they do not see the robot (the literature's
-benchmark); with ``robot_visible=True`` it pushes them as a pedestrian would. Everything is NumPy over all
+benchmark); with ``robot_visible=True`` it pushes them as a pedestrian would. With ``pedestrian_model="orca"``
+they move instead by ORCA (van den Berg et al. 2011; ``dqnlab.envs.crowdnav.orca``) with the CrowdNav simulator's
+settings: 1 m/s preferred speed, radius 0.3 m (+0.01 m), 10 neighbours within 10 m, a 5 s time horizon, one ORCA
+step per time step; they then never overlap, and a visible robot is one more ORCA agent to them (not offered in
+the room: ORCA here avoids agents, not walls). Everything is NumPy over all
 beams, pedestrians and walls at once (``dqnlab.envs.crowdnav.world``); the vector env
 (``CrowdNavVectorEnv``) steps N worlds in the same arrays, and this env is that core with N = 1.
 
@@ -20,6 +24,10 @@ Scenarios:
   uniform +-0.5 m of noise in x and y, each bound for the opposite point, kept 0.8 m (two radii plus the 0.2 m
   discomfort distance) from every other start and goal. A pedestrian that reaches its goal stops there.
   No walls.
+* ``"square_crossing"`` (CrowdNav's): the robot as in circle crossing; each pedestrian picks a side (left or
+  right) at random, starts at a uniform point of that half of a 10 m square and walks to a uniform point of the
+  other half, every start and goal kept 0.8 m from all those drawn before (``scenarios.py``). A pedestrian that
+  reaches its goal stops there. No walls; the defaults of circle crossing.
 * ``"room"`` (study 003's setting): walls around a ``room_size_m`` (10 m) square, ``num_obstacles`` (3)
   axis-aligned boxes, 0.5 to 1.2 m a side, within 2.5 m of the centre (their edges are segments for the LIDAR,
   the pedestrians and the robot); ``num_pedestrians`` (10; 5 to 20 are the intended range) pedestrians start at
@@ -86,7 +94,7 @@ the same step. Truncated with ``timeout`` at ``time_limit_s`` (25 s in circle cr
 num_pedestrians=None, robot_visible=False, num_beams=100, lidar_range_m=3.5, lidar_noise_m=0.0,
 angular_velocity_max_rad_s=1.0, num_angular=21, slow_down=False, time_step_s=0.25, time_limit_s=None,
 robot_speed_m_s=None, progress_reward=0.1, substeps=2, room_size_m=10.0, num_obstacles=3, lidar_history=1,
-render_mode=None, render_size=400)``; ``lidar_history`` (1 to 16) is how many of the last scans the observation
+pedestrian_model="social_force", render_mode=None, render_size=400)``; ``lidar_history`` (1 to 16) is how many of the last scans the observation
 carries (above); ``None`` takes the scenario's default (circle crossing: 5 pedestrians, 25 s, 1 m/s; room:
 10 pedestrians, 100 s, 0.2 m/s). ``gymnasium.make_vec("dqnlab/CrowdNav-v0", num_envs=N, ...)`` gives
 ``CrowdNavVectorEnv``, the N worlds in one NumPy pass (world i seeded ``seed + i``; NEXT_STEP autoreset).
