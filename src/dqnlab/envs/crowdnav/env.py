@@ -40,8 +40,12 @@ Scenarios:
 ``Discrete(num_angular)`` (21): action ``i`` turns at angular velocity ``linspace(-max, max, 21)[i]`` rad/s,
 ``max`` = ``angular_velocity_max_rad_s`` (1.0; study 003 used 0.3), so action 10 goes straight. With
 ``slow_down=True`` the actions are ``Discrete(63)``: action ``j * 21 + i`` turns as ``i`` at speed level ``j``
-of (full, half, stop) of ``robot_speed_m_s``. Over a step the robot turns by ``w dt`` and moves ``v dt`` along
-the step's mean heading (the chord of the arc, to second order).
+of (full, half, stop) of ``robot_speed_m_s``. With ``kinematics="holonomic"`` (CrowdNav's holonomic robot,
+``dqnlab.envs.crowdnav.kinematics``) the actions are ``Discrete(81)``: 0 stops, ``1 + 5 d + i`` moves at speed
+``(e^((i + 1) / 5) - 1) / (e - 1) robot_speed_m_s`` (i = 0 .. 4) in direction ``d * 22.5`` degrees
+counter-clockwise from the heading, which then never turns (not with ``slow_down`` or the study3 reward).
+Otherwise, over a step the robot turns by ``w dt`` and moves ``v dt`` along the step's mean heading (the chord
+of the arc, to second order).
 
 ## Observation Space
 
@@ -60,8 +64,8 @@ the step's mean heading (the chord of the arc, to second order).
 * ``-4, -3``: cos and sin of the goal's bearing in the robot's frame (0 = straight ahead, counter-clockwise
   positive): continuous all the way round, unlike a normalised angle;
 * ``-2``: the robot's linear velocity / ``robot_speed_m_s`` (1; less with ``slow_down``), in [0, 1];
-* ``-1``: its angular velocity / ``angular_velocity_max_rad_s``, in [-1, 1]. Both are those of the last
-  action, 0 after a reset.
+* ``-1``: its angular velocity / ``angular_velocity_max_rad_s``, in [-1, 1] (holonomic: the direction of its
+  motion from its heading / pi). Both are those of the last action, 0 after a reset.
 
 ## Rewards
 
@@ -94,10 +98,11 @@ the same step. Truncated with ``timeout`` at ``time_limit_s`` (25 s in circle cr
 num_pedestrians=None, robot_visible=False, num_beams=100, lidar_range_m=3.5, lidar_noise_m=0.0,
 angular_velocity_max_rad_s=1.0, num_angular=21, slow_down=False, time_step_s=0.25, time_limit_s=None,
 robot_speed_m_s=None, progress_reward=0.1, substeps=2, room_size_m=10.0, num_obstacles=3, lidar_history=1,
-pedestrian_model="social_force", render_mode=None, render_size=400)``; ``lidar_history`` (1 to 16) is how many of the last scans the observation
-carries (above); ``None`` takes the scenario's default (circle crossing: 5 pedestrians, 25 s, 1 m/s; room:
-10 pedestrians, 100 s, 0.2 m/s). ``gymnasium.make_vec("dqnlab/CrowdNav-v0", num_envs=N, ...)`` gives
-``CrowdNavVectorEnv``, the N worlds in one NumPy pass (world i seeded ``seed + i``; NEXT_STEP autoreset).
+pedestrian_model="social_force", kinematics="unicycle", render_mode=None, render_size=400)``; ``lidar_history``
+(1 to 16) is how many of the last scans the observation carries (above); ``None`` takes the scenario's default
+(circle and square crossing: 5 pedestrians, 25 s, 1 m/s; room: 10 pedestrians, 100 s, 0.2 m/s).
+``gymnasium.make_vec("dqnlab/CrowdNav-v0", num_envs=N, ...)`` gives ``CrowdNavVectorEnv``, the N worlds in one
+NumPy pass (world i seeded ``seed + i``; NEXT_STEP autoreset).
 ``render_mode="rgb_array"``: a ``render_size`` square (H, W, 3) uint8 top-down frame (``render.py``).
 
 ``info`` at every step (and after reset): ``time`` (s), ``path_length`` (m), ``min_distance`` (the least gap

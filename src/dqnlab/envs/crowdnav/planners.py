@@ -14,7 +14,8 @@ metrics as ``dqnlab eval``.
   prediction of them (what a full-state reactive planner sees), clear meaning a gap of at least ``margin_m``
   (0.1 m) over the horizon (2 s).
 * ``"straight"``: turns toward the goal as fast as the actions allow, at full speed; ignores everyone.
-* ``"stand"``: the stop action where the kinematics have one (``slow_down=True``); at the preset's constant
+* ``"stand"``: the stop action where the kinematics have one (``slow_down=True``, ``kinematics="holonomic"``);
+  at the preset's constant
   speed, where there is none, the slowest it can do: its tightest circle (the largest turn rate, radius
   speed / turn rate).
 
@@ -35,6 +36,7 @@ from typing import Any
 import numpy as np
 from gymnasium.utils import seeding
 
+from dqnlab.envs.crowdnav import kinematics
 from dqnlab.envs.crowdnav.metrics import crowd_metrics
 from dqnlab.envs.crowdnav.world import RADIUS_M, CrowdWorld, Settings, _cross, _point_segment_distance, settings
 
@@ -49,25 +51,39 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 
 def _toward_goal(world: CrowdWorld, x: np.ndarray, y: np.ndarray, heading: np.ndarray,
                  goal: np.ndarray) -> np.ndarray:
-    """The turn-rate index that points the heading most nearly at the goal after one step (any leading shape;
-    ``goal`` broadcasts against ``x``'s shape plus 2)."""
-    want = _wrap(np.arctan2(goal[..., 1] - y, goal[..., 0] - x) - heading) / world.s.time_step_s
-    return np.abs(want[..., None] - world.angular).argmin(axis=-1)
+    """The full-speed action that heads most nearly for the goal (any leading shape; ``goal`` broadcasts against
+    ``x``'s shape plus 2): the turn rate that points the heading at it after one step (speed level 0 is full
+    speed), or for the holonomic robot the direction nearest it at the top speed."""
+    bearing = _wrap(np.arctan2(goal[..., 1] - y, goal[..., 0] - x) - heading)
+    if world.holonomic:
+        d = np.rint(bearing / (2 * np.pi / kinematics.NUM_DIRECTIONS)).astype(np.int64) % kinematics.NUM_DIRECTIONS
+        return 1 + kinematics.NUM_SPEEDS * d + (kinematics.NUM_SPEEDS - 1)
+    return np.abs((bearing / world.s.time_step_s)[..., None] - world.angular).argmin(axis=-1)
 
 
-def _full_speed(world: CrowdWorld, turn: np.ndarray) -> np.ndarray:
-    """The action of turn-rate index ``turn`` at full speed (speed level 0)."""
-    return turn
+def _motion(world: CrowdWorld, actions: np.ndarray, heading: np.ndarray):
+    """The world's kinematics for ``actions`` from ``heading`` (any shape): (move x, move y, new heading)."""
+    s = world.s
+    dt = s.time_step_s
+    if world.holonomic:
+        ang, v = heading + world.move_dir[actions], world.move_speed[actions]
+        return v * dt * np.cos(ang), v * dt * np.sin(ang), heading
+    w = world.angular[actions % s.num_angular]
+    v = world.speeds[actions // s.num_angular] if s.slow_down else world.speeds[0]
+    mid = heading + 0.5 * dt * w
+    return v * dt * np.cos(mid), v * dt * np.sin(mid), heading + dt * w
 
 
 def straight_actions(world: CrowdWorld) -> np.ndarray:
-    """``straight``: the action that turns most toward the goal, at full speed (N,)."""
-    return _full_speed(world, _toward_goal(world, world.robot[:, 0], world.robot[:, 1], world.heading, world.goal))
+    """``straight``: the action that heads most nearly for the goal, at full speed (N,)."""
+    return _toward_goal(world, world.robot[:, 0], world.robot[:, 1], world.heading, world.goal)
 
 
 def stand_actions(world: CrowdWorld) -> np.ndarray:
     """``stand``: stop where an action stops the robot; else its tightest circle (N,)."""
     s = world.s
+    if world.holonomic:
+        return np.zeros(world.n, dtype=np.int64)
     if s.slow_down:  # speed levels (full, half, stop): stop, going straight
         return np.full(world.n, (len(world.speeds) - 1) * s.num_angular + s.num_angular // 2)
     return np.full(world.n, int(np.abs(world.angular).argmax()))
@@ -120,12 +136,15 @@ class Search:
         self.cand_action = np.repeat(actions, 2 * len(holds))
         self.cand_hold = np.tile(np.repeat(holds, 2), len(actions))
         self.cand_to_goal = np.tile([True, False], len(actions) * len(holds))
-        self.straight_on = int(np.abs(np.linspace(-1, 1, s.num_angular)).argmin()) if s.num_angular > 1 else 0
+        if s.kinematics == "holonomic":  # straight on: the same action (a constant velocity)
+            self.straight_on = self.cand_action
+        else:  # the middle turn rate at full speed
+            self.straight_on = np.full(len(self.cand_action), s.num_angular // 2)
 
     def choose(self, world: CrowdWorld, peds: np.ndarray) -> np.ndarray:
         """The best first action (N,) given the pedestrians' positions ``peds (N, H + 1, P, 2)``."""
         s = world.s
-        n, c, dt, na = world.n, len(self.cand_action), s.time_step_s, s.num_angular
+        n, c = world.n, len(self.cand_action)
         x = np.repeat(world.robot[:, None, 0], c, axis=1)
         y = np.repeat(world.robot[:, None, 1], c, axis=1)
         heading = np.repeat(world.heading[:, None], c, axis=1)
@@ -138,11 +157,9 @@ class Search:
         for t in range(1, self.horizon + 1):
             held = t <= self.cand_hold
             after = np.where(self.cand_to_goal, _toward_goal(world, x, y, heading, goal), self.straight_on)
-            act = np.where(held, self.cand_action, _full_speed(world, after))
-            w = world.angular[act % na]
-            v = world.speeds[act // na] if s.slow_down else world.speeds[0]
-            mid = heading + 0.5 * dt * w
-            move = np.stack([v * dt * np.cos(mid), v * dt * np.sin(mid)], axis=-1)
+            act = np.where(held, self.cand_action, after)
+            mx, my, new_heading = _motion(world, act, heading)
+            move = np.stack([mx, my], axis=-1)
             p0 = np.stack([x, y], axis=-1)
             gap = _gap(p0, move, peds[:, None, t - 1], peds[:, None, t])
             bad = gap < self.margin
@@ -157,8 +174,7 @@ class Search:
             first_bad = np.where(live & bad, t, first_bad)
             reach_at = np.where(live & ~bad & reached, t, reach_at)
             done |= live & ~bad & reached
-            x, y = x + move[..., 0], y + move[..., 1]
-            heading = heading + dt * w
+            x, y, heading = x + mx, y + my, new_heading
         dist = np.hypot(world.goal[:, None, 0] - x, world.goal[:, None, 1] - y)
         cost = np.where(done, reach_at - 100.0, dist)  # reaching first, else ending nearest the goal
         cost = cost + self.clearance_cost * np.maximum(self.clearance_m - least, 0.0)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dqnlab.envs.crowdnav import lidar, orca, scenarios, social_force
+from dqnlab.envs.crowdnav import kinematics, lidar, orca, scenarios, social_force
 
 RADIUS_M = 0.3  # robot and pedestrians
 DISCOMFORT_M = 0.2  # a gap between bodies below this is uncomfortable (the literature's discomfort distance)
@@ -54,9 +54,12 @@ class Settings:
     num_obstacles: int = 3
     lidar_history: int = 1
     pedestrian_model: str = "social_force"
+    kinematics: str = "unicycle"
 
     @property
     def num_actions(self) -> int:
+        if self.kinematics == "holonomic":
+            return kinematics.NUM_ACTIONS
         return self.num_angular * (len(SPEED_LEVELS) if self.slow_down else 1)
 
     @property
@@ -78,7 +81,7 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
              slow_down: bool = False, time_step_s: float = 0.25, time_limit_s: float | None = None,
              robot_speed_m_s: float | None = None, progress_reward: float = 0.1, substeps: int = 2,
              room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1,
-             pedestrian_model: str = "social_force") -> Settings:
+             pedestrian_model: str = "social_force", kinematics: str = "unicycle") -> Settings:
     """Check the keyword options and fill the scenario's defaults (None: circle_crossing 5 pedestrians, 25 s,
     1 m/s; room 10 pedestrians, 100 s, 0.2 m/s)."""
     if scenario not in SCENARIOS:
@@ -88,6 +91,7 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
     if pedestrian_model not in PEDESTRIAN_MODELS:
         raise ValueError(f"pedestrian_model = {pedestrian_model!r}: allowed are "
                          f"{', '.join(map(repr, PEDESTRIAN_MODELS))}")
+    _check_kinematics(kinematics, slow_down, reward_type)
     room = scenario == "room"
     if room and pedestrian_model == "orca":
         raise ValueError("pedestrian_model = 'orca' with scenario = 'room': ORCA pedestrians avoid agents only, "
@@ -121,7 +125,18 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
         num_angular=int(num_angular), slow_down=bool(slow_down), time_step_s=float(time_step_s),
         time_limit_s=time_limit_s, robot_speed_m_s=robot_speed_m_s, progress_reward=float(progress_reward),
         substeps=int(substeps), room_size_m=float(room_size_m), num_obstacles=int(num_obstacles),
-        lidar_history=int(lidar_history), pedestrian_model=pedestrian_model)
+        lidar_history=int(lidar_history), pedestrian_model=pedestrian_model, kinematics=kinematics)
+
+
+def _check_kinematics(name: object, slow_down: object, reward_type: object) -> None:
+    if name not in kinematics.KINEMATICS:
+        raise ValueError(f"kinematics = {name!r}: allowed are {', '.join(map(repr, kinematics.KINEMATICS))}")
+    if name == "holonomic" and slow_down:
+        raise ValueError("kinematics = 'holonomic' with slow_down = True: the holonomic actions have their own "
+                         "5 speeds and a stop; leave slow_down False")
+    if name == "holonomic" and reward_type == "study3":
+        raise ValueError("kinematics = 'holonomic' with reward_type = 'study3': study 003's reward pays for turn "
+                         "rates, which a holonomic robot has none of; use reward_type 'crowdnav'")
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
@@ -148,6 +163,11 @@ class CrowdWorld:
         if s.num_angular == 1:
             self.angular = np.zeros(1)
         self.speeds = np.array(SPEED_LEVELS if s.slow_down else SPEED_LEVELS[:1]) * s.robot_speed_m_s
+        self.holonomic = s.kinematics == "holonomic"
+        if self.holonomic:  # each action's direction from the heading and speed
+            self.move_dir, self.move_speed = kinematics.holonomic_actions(s.robot_speed_m_s)
+        # the observation's last entry: the angular velocity / its maximum, or (holonomic) the direction / pi
+        self.ang_obs_div = np.pi if self.holonomic else s.angular_velocity_max_rad_s
         offsets = lidar.beam_offsets(nb)
         self.beam_offsets = offsets
         self.cos_off, self.sin_off = np.cos(offsets), np.sin(offsets)
@@ -284,32 +304,41 @@ class CrowdWorld:
         s = self.s
         dt = s.time_step_s
         na = s.num_angular
-        if s.slow_down:
+        if self.holonomic:  # w: the direction of motion from the heading (rad), which does not turn
+            w, v = self.move_dir[actions], self.move_speed[actions]
+        elif s.slow_down:
             w, v = self.angular[actions % na], self.speeds[actions // na]
         else:
             w, v = self.angular[actions], self.speeds[self._zeros]
         p0 = self.robot.copy()
         q0 = self.ped.copy()
         walls = (self.seg_a, self.seg_d, self.seg_dd) if s.num_segments else None
+        if self.holonomic:
+            robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading + self.ang_vel),
+                                                          np.sin(self.heading + self.ang_vel)], axis=1)
         if s.pedestrian_model == "orca":
-            robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
+            if not self.holonomic:
+                robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
             orca.step(self.ped, self.ped_vel, self.ped_goal, self.ped_walking, dt,
                       *((p0, robot_vel) if s.robot_visible else ()))
         elif s.robot_visible:
-            robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
+            if not self.holonomic:
+                robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
             social_force.integrate(self.ped, self.ped_vel, self.ped_goal, self.ped_v0, self.ped_walking, dt,
                                    s.substeps, walls, p0, robot_vel)
         else:
             social_force.integrate(self.ped, self.ped_vel, self.ped_goal, self.ped_v0, self.ped_walking, dt,
                                    s.substeps, walls)
         # unicycle: turn at w for dt; the chord of the arc is taken along the mean heading
-        mid = self.heading + (0.5 * dt) * w
+        # holonomic: along the action's direction from the heading, which stays
+        mid = self.heading + w if self.holonomic else self.heading + (0.5 * dt) * w
         vdt = v * dt
         move = self._move
         np.multiply(vdt, np.cos(mid), out=move[:, 0])
         np.multiply(vdt, np.sin(mid), out=move[:, 1])
         self.robot += move
-        self.heading = np.remainder(self.heading + dt * w + np.pi, 2 * np.pi) - np.pi
+        if not self.holonomic:
+            self.heading = np.remainder(self.heading + dt * w + np.pi, 2 * np.pi) - np.pi
         self.lin_vel, self.ang_vel = v, w
         if s.lidar_history > 1:  # the scans move back by one; observe() writes the new one in front
             self.history[:, 1:] = self.history[:, :-1]
@@ -427,7 +456,7 @@ class CrowdWorld:
         obs[:, -4] = (gx * ch + gy * sh) * inv  # the goal direction turned into the robot's frame
         obs[:, -3] = (gy * ch - gx * sh) * inv
         obs[:, -2] = self.lin_vel / s.robot_speed_m_s
-        obs[:, -1] = self.ang_vel / s.angular_velocity_max_rad_s
+        obs[:, -1] = self.ang_vel / self.ang_obs_div
         return obs
 
     def info_arrays(self) -> dict[str, np.ndarray]:
