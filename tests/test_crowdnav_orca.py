@@ -174,3 +174,30 @@ def test_square_crossing_passes_gymnasiums_checker_and_repeats():
     env.reset(seed=4)
     np.testing.assert_array_equal(env.world.ped, first)
     assert env.settings.max_steps == 100 and env.settings.num_pedestrians == 5
+
+
+@pytest.mark.parametrize("options", [
+    {"scenario": "square_crossing", "pedestrian_model": "orca"},
+    {"pedestrian_model": "orca", "robot_visible": True, "kinematics": "holonomic"},
+    {"scenario": "square_crossing", "robot_visible": True, "kinematics": "holonomic"},
+])
+def test_vector_env_equals_single_envs_with_the_new_options(options):
+    n, seed, steps = 3, 21, 120
+    venv = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", **options)
+    singles = [gym.make(ENV_ID, **options) for _ in range(n)]
+    actions = np.random.default_rng(1).integers(venv.single_action_space.n, size=(steps, n))
+    vobs, _ = venv.reset(seed=seed)
+    sobs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
+    np.testing.assert_allclose(vobs, np.array(sobs), atol=1e-6)
+    done = np.zeros(n, dtype=bool)
+    for t in range(steps):
+        vobs, vrew, vterm, vtrunc, _ = venv.step(actions[t])
+        for i, e in enumerate(singles):
+            if done[i]:
+                obs, _ = e.reset()
+                rew, term, trunc = 0.0, False, False
+            else:
+                obs, rew, term, trunc, _ = e.step(actions[t, i])
+            np.testing.assert_allclose(vobs[i], obs, atol=1e-5, err_msg=f"step {t} env {i}")
+            assert vrew[i] == pytest.approx(rew, abs=1e-5) and vterm[i] == term and vtrunc[i] == trunc
+            done[i] = term or trunc
