@@ -12,8 +12,9 @@ semi-implicit Euler sub-steps of 0.125 s per time step. By default they do not s
 benchmark); with ``robot_visible=True`` it pushes them as a pedestrian would. With ``pedestrian_model="orca"``
 they move instead by ORCA (van den Berg et al. 2011; ``dqnlab.envs.crowdnav.orca``) with the CrowdNav simulator's
 settings: 1 m/s preferred speed, radius 0.3 m (+0.01 m), 10 neighbours within 10 m, a 5 s time horizon, one ORCA
-step per time step; they then never overlap, and a visible robot is one more ORCA agent to them (not offered in
-the room: ORCA here avoids agents, not walls). Everything is NumPy over all
+step per time step; their bodies then stay apart (wherever the half-planes leave a velocity; in a crowd too
+dense for that ORCA takes the least violation), and a visible robot is one more ORCA agent to them (not offered
+in the room: ORCA here avoids agents, not walls). Everything is NumPy over all
 beams, pedestrians and walls at once (``dqnlab.envs.crowdnav.world``); the vector env
 (``CrowdNavVectorEnv``) steps N worlds in the same arrays, and this env is that core with N = 1.
 

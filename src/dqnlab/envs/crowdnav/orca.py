@@ -12,8 +12,7 @@ neighbour distance 10 m, 10 neighbours, time horizon 5 s (``time_horizon_obst`` 
 these worlds' ORCA pedestrians never meet: the room scenario refuses ``pedestrian_model="orca"``).
 
 Arrays carry a leading world dimension: positions ``(N, P, 2)``. The 2D program runs for all N P agents together,
-one neighbour (half-plane) at a time; the rare agents whose program is infeasible go through the 3D program one by
-one.
+one neighbour (half-plane) at a time; the agents whose program is infeasible go through the 3D program together.
 """
 
 from __future__ import annotations
@@ -144,34 +143,41 @@ def _lp2(point: np.ndarray, direction: np.ndarray, valid: np.ndarray, radius: fl
     return result, failed
 
 
-def _lp3_one(point: np.ndarray, direction: np.ndarray, begin: int, radius: float, result: np.ndarray) -> np.ndarray:
-    """RVO2's linearProgram3 for one agent's lines ``(K, 2)`` (all valid), from line ``begin`` on: the velocity
-    that minimises the largest violation of the half-planes."""
-    distance = 0.0
-    for i in range(begin, len(point)):
-        if _det(direction[i], point[i] - result) <= distance:
+def _lp3(point: np.ndarray, direction: np.ndarray, valid: np.ndarray, begin: np.ndarray, radius: float,
+         result: np.ndarray) -> np.ndarray:
+    """RVO2's linearProgram3 for M agents at once, each from its line ``begin (M,)`` on (where its 2D program
+    failed): the velocity that minimises the largest violation of the half-planes. Line i's subproblem projects
+    the lines before it onto i (a line of the same direction drops out) and asks the 2D program for the velocity
+    furthest along i's inward normal."""
+    m, k = valid.shape
+    result = result.copy()
+    distance = np.zeros(m)
+    for i in range(k):
+        pi, di = point[:, i], direction[:, i]
+        need = valid[:, i] & (i >= begin) & (_det(di, pi - result) > distance)
+        if not need.any():
             continue
-        proj_p, proj_d = [], []
-        for j in range(i):
-            determinant = _det(direction[i], direction[j])
-            if abs(determinant) <= RVO_EPSILON:
-                if _dot(direction[i], direction[j]) > 0.0:
-                    continue  # the same direction: line j is redundant
-                p = 0.5 * (point[i] + point[j])
-            else:
-                p = point[i] + (_det(direction[j], point[i] - point[j]) / determinant) * direction[i]
-            d = direction[j] - direction[i]
-            proj_p.append(p)
-            proj_d.append(d / max(float(np.sqrt(_dot(d, d))), 1e-300))
-        opt = np.array([[-direction[i, 1], direction[i, 0]]])
-        if proj_p:
-            res, failed = _lp2(np.array(proj_p)[None], np.array(proj_d)[None], np.ones((1, len(proj_p)), bool),
-                               radius, opt, True)
-            if failed[0] == len(proj_p):  # failure can only come of rounding; RVO2 keeps the last result then
-                result = res[0]
+        rows = np.flatnonzero(need)
+        pi, di = pi[rows], di[rows]
+        if i:
+            pj, dj = point[rows, :i], direction[rows, :i]
+            det = _det(di[:, None, :], dj)  # (R, i)
+            parallel = np.abs(det) <= RVO_EPSILON
+            with np.errstate(divide="ignore", invalid="ignore"):
+                along = _det(dj, pi[:, None, :] - pj) / np.where(parallel, 1.0, det)
+            proj_p = np.where(parallel[..., None], 0.5 * (pi[:, None, :] + pj), pi[:, None, :] + along[..., None]
+                              * di[:, None, :])
+            d = dj - di[:, None, :]
+            proj_d = d / np.maximum(np.sqrt(_dot(d, d)), 1e-300)[..., None]
+            proj_valid = valid[rows, :i] & ~(parallel & (_dot(di[:, None, :], dj) > 0.0))
         else:
-            result = opt[0] * radius
-        distance = float(_det(direction[i], point[i] - result))
+            proj_p = proj_d = np.zeros((len(rows), 0, 2))
+            proj_valid = np.zeros((len(rows), 0), dtype=bool)
+        opt = np.stack([-di[:, 1], di[:, 0]], axis=-1)
+        res, failed = _lp2(proj_p, proj_d, proj_valid, radius, opt, True)
+        ok = failed == proj_valid.shape[1]  # failure can only come of rounding; RVO2 keeps the last result then
+        result[rows[ok]] = res[ok]
+        distance[rows] = _det(di, pi - result[rows])
     return result
 
 
@@ -199,9 +205,10 @@ def new_velocities(pos: np.ndarray, vel: np.ndarray, pref_vel: np.ndarray, radiu
                                          radii[rep], not_self, radius, dt, time_horizon, neighbor_dist,
                                          max_neighbors)
     result, failed = _lp2(point, direction, valid, max_speed, pref_vel.reshape(m, 2), False)
-    for a in np.flatnonzero(failed < valid.shape[1]):
-        kv = int(valid[a].sum())  # valid lines come first (nearest first)
-        result[a] = _lp3_one(point[a, :kv], direction[a, :kv], int(failed[a]), max_speed, result[a])
+    infeasible = np.flatnonzero(failed < valid.shape[1])
+    if infeasible.size:
+        result[infeasible] = _lp3(point[infeasible], direction[infeasible], valid[infeasible], failed[infeasible],
+                                  max_speed, result[infeasible])
     return result.reshape(n, p, 2)
 
 
