@@ -58,3 +58,10 @@ def test_planners_with_the_holonomic_robot():
     assert r["mean_path_length_m"] == 0.0
     clair = planners.evaluate("clairvoyant", episodes=6, kinematics="holonomic", planner_options={"horizon_s": 2.0})
     assert clair["success_rate"] == 1.0  # with a stop and every direction, a clear path exists in these
+
+
+def test_pedestrians_that_see_a_holonomic_robot_take_its_velocity_along_its_motion():
+    env = gym.make(ENV_ID, kinematics="holonomic", robot_visible=True, pedestrian_model="orca")
+    env.reset(seed=0)
+    env.step(1 + 5 * 4 + 4)  # top speed, a quarter turn left of the heading (+y): toward -x
+    np.testing.assert_allclose(env.unwrapped.world._robot_velocity()[0], [-1.0, 0.0], atol=1e-12)

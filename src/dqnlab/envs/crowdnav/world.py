@@ -313,19 +313,12 @@ class CrowdWorld:
         p0 = self.robot.copy()
         q0 = self.ped.copy()
         walls = (self.seg_a, self.seg_d, self.seg_dd) if s.num_segments else None
-        if self.holonomic:
-            robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading + self.ang_vel),
-                                                          np.sin(self.heading + self.ang_vel)], axis=1)
         if s.pedestrian_model == "orca":
-            if not self.holonomic:
-                robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
             orca.step(self.ped, self.ped_vel, self.ped_goal, self.ped_walking, dt,
-                      *((p0, robot_vel) if s.robot_visible else ()))
+                      *((p0, self._robot_velocity()) if s.robot_visible else ()))
         elif s.robot_visible:
-            if not self.holonomic:
-                robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
             social_force.integrate(self.ped, self.ped_vel, self.ped_goal, self.ped_v0, self.ped_walking, dt,
-                                   s.substeps, walls, p0, robot_vel)
+                                   s.substeps, walls, p0, self._robot_velocity())
         else:
             social_force.integrate(self.ped, self.ped_vel, self.ped_goal, self.ped_v0, self.ped_walking, dt,
                                    s.substeps, walls)
@@ -376,6 +369,11 @@ class CrowdWorld:
                 reward = np.where(collision, COLLISION_REWARD, np.where(self.success, GOAL_REWARD, 0.0)) + reward
         self._new_pedestrian_goals(active, rngs)
         return reward.astype(np.float32), terminated, self.timeout.copy()
+
+    def _robot_velocity(self) -> np.ndarray:
+        """The velocity (N, 2) of the robot's last action, as pedestrians that see it take it."""
+        along = self.heading + self.ang_vel if self.holonomic else self.heading
+        return self.lin_vel[:, None] * np.stack([np.cos(along), np.sin(along)], axis=1)
 
     def _closest_gap(self, p0: np.ndarray, move: np.ndarray, q0: np.ndarray) -> np.ndarray:
         """The least gap between the robot's body and a pedestrian's over the step (N,): both move in straight
