@@ -6,18 +6,19 @@ metrics as ``dqnlab eval``.
   (``robot_visible=False``), so their future does not depend on what it does: at the start of an episode a copy
   of the world, with copies of its generators, is stepped to the time limit and its pedestrian positions kept.
   Every step the robot tries each action held for 1, 2, 4 or 8 steps and then either heading for its goal or
-  going straight on at full speed, over a
-  horizon of ``horizon_s`` (3 s), checks each rollout against the true future with the env's own continuous
-  collision test, and takes the clear rollout that reaches the goal first or ends nearest it (replanning every
-  step). The ceiling of what any policy with these actions can do.
-* ``"cv-mpc"``: the same search, with the pedestrians' true positions and velocities now and a constant-velocity
-  prediction of them (what a full-state reactive planner sees), clear meaning a gap of at least ``margin_m``
-  (0.1 m) over the horizon (2 s).
-* ``"straight"``: turns toward the goal as fast as the actions allow, at full speed; ignores everyone.
+  going straight on at full speed (holonomic: keeping that velocity), over a horizon of ``horizon_s`` (3 s),
+  checks each rollout against the true future with the env's own continuous collision test (and its wall test),
+  and takes the clear rollout that reaches the goal first or ends nearest it, replanning every step. With the
+  whole future known, the ceiling of what a policy with these actions can do (up to the horizon's reach).
+* ``"cv-mpc"``: the same search against the pedestrians' true positions and velocities now, predicted at
+  constant velocity (what a full-state reactive planner such as the literature's value networks sees); clear
+  means a gap of at least ``margin_m`` (0.1 m) over ``horizon_s`` (3 s), and a rollout pays
+  ``clearance_cost`` (3) per metre its least gap falls short of ``clearance_m`` (1 m), so that it keeps away
+  from predictions it cannot trust (without this cost: 0.2 success in circle crossing, with it 0.8).
+* ``"straight"``: heads for the goal as fast as the actions allow, at full speed; ignores everyone.
 * ``"stand"``: the stop action where the kinematics have one (``slow_down=True``, ``kinematics="holonomic"``);
-  at the preset's constant
-  speed, where there is none, the slowest it can do: its tightest circle (the largest turn rate, radius
-  speed / turn rate).
+  at the preset's constant speed, where there is none, the slowest it can do: its tightest circle (the largest
+  turn rate, radius speed / turn rate).
 
 Where no rollout is clear, both searching planners take the one whose first conflict comes latest.
 
