@@ -14,7 +14,8 @@ metrics as ``dqnlab eval``.
   constant velocity (what a full-state reactive planner such as the literature's value networks sees); clear
   means a gap of at least ``margin_m`` (0.1 m) over ``horizon_s`` (3 s), and a rollout pays
   ``clearance_cost`` (3) per metre its least gap falls short of ``clearance_m`` (1 m), so that it keeps away
-  from predictions it cannot trust (without this cost: 0.2 success in circle crossing, with it 0.8).
+  from predictions it cannot trust (over 50 circle-crossing test episodes: 0.2 success without it at a 2 s
+  horizon, 0.84 with it at 3 s).
 * ``"straight"``: heads for the goal as fast as the actions allow, at full speed; ignores everyone.
 * ``"stand"``: the stop action where the kinematics have one (``slow_down=True``, ``kinematics="holonomic"``);
   at the preset's constant speed, where there is none, the slowest it can do: its tightest circle (the largest
