@@ -63,6 +63,20 @@ def test_the_most_pedestrians_that_fit_are_placed_and_one_more_is_refused():
         settings(num_pedestrians=most + 1)
 
 
+def test_square_crossing_places_its_most_pedestrians_apart_and_refuses_one_more():
+    from dqnlab.envs.crowdnav.scenarios import max_square_pedestrians
+
+    most = max_square_pedestrians()
+    for seed in range(3):
+        w = _world(seed, scenario="square_crossing", num_pedestrians=most)
+        pts = np.concatenate([w.robot[:1], w.goal[:1], w.ped[0], w.ped_goal[0]])
+        d = np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1))
+        np.fill_diagonal(d, np.inf)
+        assert d.min() >= START_GAP_M - 1e-9, seed
+    with pytest.raises(ValueError, match=f"num_pedestrians = {most + 1}: at most {most} fit in square crossing"):
+        settings(scenario="square_crossing", num_pedestrians=most + 1)
+
+
 def test_room_starts_keep_0_8_m_apart_and_from_the_robot():
     for seed in range(20):
         w = _world(seed, scenario="room", num_pedestrians=20)

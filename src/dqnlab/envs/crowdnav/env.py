@@ -13,7 +13,12 @@ k = 1.2e5 kg/s^2 and sliding friction kappa = 2.4e5 kg/(m s) of Helbing, Farkas 
 between pedestrians and against walls, so they do not pass through each other: over 300 episodes the median
 least centre distance between two pedestrians is 0.59 m for bodies that touch at 0.6 m (0.24 m without it).
 By default they do not see the robot (the literature's benchmark); with ``robot_visible=True`` it pushes them
-as a pedestrian would. Everything is NumPy over all beams, pedestrians and walls at once
+as a pedestrian would. With ``pedestrian_model="orca"`` they move instead by ORCA (van den Berg et al. 2011;
+``dqnlab.envs.crowdnav.orca``) with the CrowdNav simulator's settings: 1 m/s preferred speed, radius 0.3 m
+(+0.01 m), 10 neighbours within 10 m, a 5 s time horizon, one ORCA step per time step; their bodies then stay
+apart (wherever the half-planes leave a velocity; in a crowd too dense for that ORCA takes the least violation),
+and a visible robot is one more ORCA agent to them (not offered in the room: ORCA here avoids agents, not
+walls). Everything is NumPy over all beams, pedestrians and walls at once
 (``dqnlab.envs.crowdnav.world``); the vector env (``CrowdNavVectorEnv``) steps N worlds in the same arrays, and
 this env is that core with N = 1.
 
@@ -26,6 +31,11 @@ Scenarios:
   candidates; a fixed grid of them when those fail; ``world.circle_starts``). At most
   ``world.max_circle_pedestrians()`` (26) fit so: a deterministic greedy placement on that grid finds them, and
   the env refuses more. A pedestrian that reaches its goal stops there. No walls.
+* ``"square_crossing"`` (CrowdNav's): the robot as in circle crossing; each pedestrian picks a side (left or
+  right) at random, starts at a uniform point of that half of a 10 m square and walks to a uniform point of the
+  other half, every start and goal kept 0.8 m from all those drawn before (``scenarios.py``; at most
+  ``scenarios.max_square_pedestrians()`` (38), 40% of each half's area). A pedestrian that reaches its goal stops
+  there. No walls; the defaults of circle crossing.
 * ``"room"`` (study 003's setting): walls around a ``room_size_m`` (10 m) square, ``num_obstacles`` (3)
   axis-aligned boxes, 0.5 to 1.2 m a side, within 2.5 m of the centre (their edges are segments for the LIDAR,
   the pedestrians and the robot); ``num_pedestrians`` (10; 5 to 20 are the intended range) pedestrians start at
@@ -39,8 +49,12 @@ Scenarios:
 ``Discrete(num_angular)`` (21): action ``i`` turns at angular velocity ``linspace(-max, max, 21)[i]`` rad/s,
 ``max`` = ``angular_velocity_max_rad_s`` (1.0; study 003 used 0.3), so action 10 goes straight. With
 ``slow_down=True`` the actions are ``Discrete(63)``: action ``j * 21 + i`` turns as ``i`` at speed level ``j``
-of (full, half, stop) of ``robot_speed_m_s``. Over a step the robot turns by ``w dt`` and moves ``v dt`` along
-the step's mean heading (the chord of the arc, to second order).
+of (full, half, stop) of ``robot_speed_m_s``. With ``kinematics="holonomic"`` (CrowdNav's holonomic robot,
+``dqnlab.envs.crowdnav.kinematics``) the actions are ``Discrete(81)``: 0 stops, ``1 + 5 d + i`` moves at speed
+``(e^((i + 1) / 5) - 1) / (e - 1) robot_speed_m_s`` (i = 0 .. 4) in direction ``d * 22.5`` degrees
+counter-clockwise from the heading, which then never turns (not with ``slow_down`` or the study3 reward).
+Otherwise, over a step the robot turns by ``w dt`` and moves ``v dt`` along the step's mean heading (the chord
+of the arc, to second order).
 
 ## Observation Space
 
@@ -59,8 +73,8 @@ the step's mean heading (the chord of the arc, to second order).
 * ``-4, -3``: cos and sin of the goal's bearing in the robot's frame (0 = straight ahead, counter-clockwise
   positive): continuous all the way round, unlike a normalised angle;
 * ``-2``: the robot's linear velocity / ``robot_speed_m_s`` (1; less with ``slow_down``), in [0, 1];
-* ``-1``: its angular velocity / ``angular_velocity_max_rad_s``, in [-1, 1]. Both are those of the last
-  action, 0 after a reset.
+* ``-1``: its angular velocity / ``angular_velocity_max_rad_s``, in [-1, 1] (holonomic: the direction of its
+  motion from its heading / pi). Both are those of the last action, 0 after a reset.
 
 ## Rewards
 
@@ -101,8 +115,9 @@ the same step. Truncated with ``timeout`` at ``time_limit_s`` (25 s in circle cr
 num_pedestrians=None, robot_visible=False, num_beams=100, lidar_range_m=3.5, lidar_noise_m=0.0,
 angular_velocity_max_rad_s=1.0, num_angular=21, slow_down=False, time_step_s=0.25, time_limit_s=None,
 robot_speed_m_s=None, progress_reward=0.1, substeps=2, room_size_m=10.0, num_obstacles=3, lidar_history=1,
-render_mode=None, render_size=400)``; ``lidar_history`` (1 to 16) is how many of the last scans the observation
-carries (above); ``None`` takes the scenario's default (circle crossing: 5 pedestrians, 25 s, 1 m/s; room:
+pedestrian_model="social_force", kinematics="unicycle", render_mode=None, render_size=400)``; ``lidar_history``
+(1 to 16) is how many of the last scans the observation carries (above); ``None`` takes the scenario's default
+(circle and square crossing: 5 pedestrians, 25 s, 1 m/s; room:
 10 pedestrians, 100 s, 0.2 m/s). Each argument is checked (``dqnlab.envs.checks``): integers must be ints (not
 bools, strings or floats, ``9.0`` included), numbers finite, flags bools; a bad one is a ValueError naming it,
 its value and what is allowed. ``step`` refuses an action its action space does not contain (a float, a string,

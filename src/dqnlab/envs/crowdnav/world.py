@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dqnlab.envs import checks
-from dqnlab.envs.crowdnav import lidar, social_force
+from dqnlab.envs.crowdnav import kinematics, lidar, orca, scenarios, social_force
 
 RADIUS_M = 0.3  # robot and pedestrians
 DISCOMFORT_M = 0.2  # a gap between bodies below this is uncomfortable (the literature's discomfort distance)
@@ -22,7 +22,8 @@ CIRCLE_RADIUS_M = 4.0
 CIRCLE_NOISE_M = 0.5  # start positions uniform within +-0.5 m of the circle point in x and y (CrowdNav's noise)
 GOAL_PATIENCE_S = 20.0  # room: a pedestrian that has not reached its goal in this time gets a new one
 SPEED_LEVELS = (1.0, 0.5, 0.0)  # the slow-down option: full, half, stop
-SCENARIOS = ("circle_crossing", "room")
+SCENARIOS = ("circle_crossing", "square_crossing", "room")
+PEDESTRIAN_MODELS = ("social_force", "orca")
 REWARD_TYPES = ("crowdnav", "study3")
 GOAL_REWARD, COLLISION_REWARD, DISCOMFORT_SCALE = 1.0, -0.25, 0.5  # reward_type="crowdnav"
 # reward_type="study3" (study 003): per step (turn reference - w) * scale, and the collision and goal rewards
@@ -53,9 +54,13 @@ class Settings:
     room_size_m: float = 10.0
     num_obstacles: int = 3
     lidar_history: int = 1
+    pedestrian_model: str = "social_force"
+    kinematics: str = "unicycle"
 
     @property
     def num_actions(self) -> int:
+        if self.kinematics == "holonomic":
+            return kinematics.NUM_ACTIONS
         return self.num_angular * (len(SPEED_LEVELS) if self.slow_down else 1)
 
     @property
@@ -76,14 +81,23 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
              lidar_noise_m: float = 0.0, angular_velocity_max_rad_s: float = 1.0, num_angular: int = 21,
              slow_down: bool = False, time_step_s: float = 0.25, time_limit_s: float | None = None,
              robot_speed_m_s: float | None = None, progress_reward: float = 0.1, substeps: int = 2,
-             room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1) -> Settings:
+             room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1,
+             pedestrian_model: str = "social_force", kinematics: str = "unicycle") -> Settings:
     """Check the keyword options and fill the scenario's defaults (None: circle_crossing 5 pedestrians, 25 s,
     1 m/s; room 10 pedestrians, 100 s, 0.2 m/s)."""
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario = {scenario!r}: allowed are {', '.join(map(repr, SCENARIOS))}")
     if reward_type not in REWARD_TYPES:
         raise ValueError(f"reward_type = {reward_type!r}: allowed are {', '.join(map(repr, REWARD_TYPES))}")
+    if pedestrian_model not in PEDESTRIAN_MODELS:
+        raise ValueError(f"pedestrian_model = {pedestrian_model!r}: allowed are "
+                         f"{', '.join(map(repr, PEDESTRIAN_MODELS))}")
+    _check_kinematics(kinematics, slow_down, reward_type)
     room = scenario == "room"
+    if room and pedestrian_model == "orca":
+        raise ValueError("pedestrian_model = 'orca' with scenario = 'room': ORCA pedestrians avoid agents only, "
+                         "not walls; use 'social_force' in the room, or 'orca' with 'circle_crossing' or "
+                         "'square_crossing'")
     robot_visible, slow_down = checks.flag("robot_visible", robot_visible), checks.flag("slow_down", slow_down)
     num_pedestrians = (10 if room else 5) if num_pedestrians is None else checks.integer(
         "num_pedestrians", num_pedestrians, 0, 100)
@@ -106,10 +120,14 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
     num_obstacles = checks.integer("num_obstacles", num_obstacles, 0, 10)
     lidar_history = checks.integer("lidar_history", lidar_history, 1, 16)
     # the starts: refuse what cannot be placed 0.8 m apart
-    fit = max_room_pedestrians(room_size_m, num_obstacles) if room else max_circle_pedestrians()
+    square = scenario == "square_crossing"
+    fit = (max_room_pedestrians(room_size_m, num_obstacles) if room else
+           scenarios.max_square_pedestrians() if square else max_circle_pedestrians())
     if num_pedestrians > fit:
         how = (f"a {room_size_m:g} m room with {num_obstacles} obstacles, each start {START_GAP_M:g} m from every "
                "other and the robot's (max_room_pedestrians: 40% of its free area)" if room else
+               f"square crossing, each start and goal {START_GAP_M:g} m from every other, the robot's included "
+               "(scenarios.max_square_pedestrians: 40% of each half square)" if square else
                f"circle crossing, each start and goal {START_GAP_M:g} m from every other start and goal, the "
                "robot's included (max_circle_pedestrians: a deterministic greedy placement)")
         raise ValueError(f"num_pedestrians = {num_pedestrians}: at most {fit} fit in {how}")
@@ -120,7 +138,18 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
         num_angular=num_angular, slow_down=slow_down, time_step_s=time_step_s,
         time_limit_s=time_limit_s, robot_speed_m_s=robot_speed_m_s, progress_reward=progress_reward,
         substeps=substeps, room_size_m=room_size_m, num_obstacles=num_obstacles,
-        lidar_history=lidar_history)
+        lidar_history=lidar_history, pedestrian_model=pedestrian_model, kinematics=kinematics)
+
+
+def _check_kinematics(name: object, slow_down: object, reward_type: object) -> None:
+    if name not in kinematics.KINEMATICS:
+        raise ValueError(f"kinematics = {name!r}: allowed are {', '.join(map(repr, kinematics.KINEMATICS))}")
+    if name == "holonomic" and slow_down:
+        raise ValueError("kinematics = 'holonomic' with slow_down = True: the holonomic actions have their own "
+                         "5 speeds and a stop; leave slow_down False")
+    if name == "holonomic" and reward_type == "study3":
+        raise ValueError("kinematics = 'holonomic' with reward_type = 'study3': study 003's reward pays for turn "
+                         "rates, which a holonomic robot has none of; use reward_type 'crowdnav'")
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
@@ -247,6 +276,11 @@ class CrowdWorld:
         if s.num_angular == 1:
             self.angular = np.zeros(1)
         self.speeds = np.array(SPEED_LEVELS if s.slow_down else SPEED_LEVELS[:1]) * s.robot_speed_m_s
+        self.holonomic = s.kinematics == "holonomic"
+        if self.holonomic:  # each action's direction from the heading and speed
+            self.move_dir, self.move_speed = kinematics.holonomic_actions(s.robot_speed_m_s)
+        # the observation's last entry: the angular velocity / its maximum, or (holonomic) the direction / pi
+        self.ang_obs_div = np.pi if self.holonomic else s.angular_velocity_max_rad_s
         offsets = lidar.beam_offsets(nb)
         self.beam_offsets = offsets
         self.cos_off, self.sin_off = np.cos(offsets), np.sin(offsets)
@@ -289,9 +323,13 @@ class CrowdWorld:
         s = self.s
         if s.scenario == "room":
             self._reset_room(i, rng)
+        elif s.scenario == "square_crossing":
+            scenarios.reset_square(self, i, rng)
         else:
             self._reset_circle(i, rng)
         self.ped_v0[i] = np.maximum(rng.normal(1.34, 0.26, s.num_pedestrians), 0.3)
+        if s.pedestrian_model == "orca":  # drawn all the same, so that both models play the same starts
+            self.ped_v0[i] = orca.V_PREF_M_S
         self.ped_vel[i] = 0.0
         self.ped_walking[i] = True
         self.ped_goal_age[i] = 0.0
@@ -381,28 +419,34 @@ class CrowdWorld:
         s = self.s
         dt = s.time_step_s
         na = s.num_angular
-        if s.slow_down:
+        if self.holonomic:  # w: the direction of motion from the heading (rad), which does not turn
+            w, v = self.move_dir[actions], self.move_speed[actions]
+        elif s.slow_down:
             w, v = self.angular[actions % na], self.speeds[actions // na]
         else:
             w, v = self.angular[actions], self.speeds[self._zeros]
         p0 = self.robot.copy()
         q0 = self.ped.copy()
         walls = (self.seg_a, self.seg_d, self.seg_dd) if s.num_segments else None
-        if s.robot_visible:
-            robot_vel = self.lin_vel[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
+        if s.pedestrian_model == "orca":
+            orca.step(self.ped, self.ped_vel, self.ped_goal, self.ped_walking, dt,
+                      *((p0, self._robot_velocity()) if s.robot_visible else ()))
+        elif s.robot_visible:
             social_force.integrate(self.ped, self.ped_vel, self.ped_goal, self.ped_v0, self.ped_walking, dt,
-                                   s.substeps, walls, p0, robot_vel)
+                                   s.substeps, walls, p0, self._robot_velocity())
         else:
             social_force.integrate(self.ped, self.ped_vel, self.ped_goal, self.ped_v0, self.ped_walking, dt,
                                    s.substeps, walls)
         # unicycle: turn at w for dt; the chord of the arc is taken along the mean heading
-        mid = self.heading + (0.5 * dt) * w
+        # holonomic: along the action's direction from the heading, which stays
+        mid = self.heading + w if self.holonomic else self.heading + (0.5 * dt) * w
         vdt = v * dt
         move = self._move
         np.multiply(vdt, np.cos(mid), out=move[:, 0])
         np.multiply(vdt, np.sin(mid), out=move[:, 1])
         self.robot += move
-        self.heading = np.remainder(self.heading + dt * w + np.pi, 2 * np.pi) - np.pi
+        if not self.holonomic:
+            self.heading = np.remainder(self.heading + dt * w + np.pi, 2 * np.pi) - np.pi
         self.lin_vel, self.ang_vel = v, w
         if s.lidar_history > 1:  # the scans move back by one; observe() writes the new one in front
             self.history[:, 1:] = self.history[:, :-1]
@@ -443,6 +487,11 @@ class CrowdWorld:
                 reward = reward - np.where(failed, s.progress_reward * (self.start_distance - goal_distance), 0.0)
         self._new_pedestrian_goals(active, rngs)
         return reward.astype(np.float32), terminated, self.timeout.copy()
+
+    def _robot_velocity(self) -> np.ndarray:
+        """The velocity (N, 2) of the robot's last action, as pedestrians that see it take it."""
+        along = self.heading + self.ang_vel if self.holonomic else self.heading
+        return self.lin_vel[:, None] * np.stack([np.cos(along), np.sin(along)], axis=1)
 
     def _closest_gap(self, p0: np.ndarray, move: np.ndarray, q0: np.ndarray) -> np.ndarray:
         """The least gap between the robot's body and a pedestrian's over the step (N,): both move in straight
@@ -523,7 +572,7 @@ class CrowdWorld:
         obs[:, -4] = (gx * ch + gy * sh) * inv  # the goal direction turned into the robot's frame
         obs[:, -3] = (gy * ch - gx * sh) * inv
         obs[:, -2] = self.lin_vel / s.robot_speed_m_s
-        obs[:, -1] = self.ang_vel / s.angular_velocity_max_rad_s
+        obs[:, -1] = self.ang_vel / self.ang_obs_div
         return obs
 
     def info_arrays(self) -> dict[str, np.ndarray]:
