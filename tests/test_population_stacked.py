@@ -252,7 +252,7 @@ def test_a_member_does_not_depend_on_the_others(net_name):
     for _ in range(4):
         b = _batch(rng, 3, 16, obs_shape)
         crowd.learn(b)
-        mine = Batch(**{f: getattr(b, f)[1:2] for f in b.__dataclass_fields__})
+        mine = Batch(**{f: None if (v := getattr(b, f)) is None else v[1:2] for f in b.__dataclass_fields__})
         alone.learn(mine)
     # equal here bit for bit; a little room for BLAS kernels that block a batch of K otherwise than one of 1
     torch.testing.assert_close(crowd.online[1:2], alone.online, atol=1e-7, rtol=1e-6)

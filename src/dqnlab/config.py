@@ -64,6 +64,10 @@ class EnvConfig(_Section):
     atari: AtariConfig | None = Field(
         None, description="Atari preprocessing for an ALE/... id (needs the atari extra: pip install "
         "'dqnlab[atari]')")
+    action_mask: Literal["auto", "off"] = Field(
+        "auto", description="legal actions: auto uses the environment's masks where it gives them "
+        "(info['action_mask'] or an action_masks() method): acting, evaluation and the targets' max and argmax "
+        "then consider legal actions only; off ignores them")
 
     @model_validator(mode="after")
     def _reward_fits_env(self) -> EnvConfig:

@@ -14,6 +14,7 @@ from torch import nn
 
 from dqnlab.agent import adam, mlp_grad, ops
 from dqnlab.agent.adam import FusedAdam
+from dqnlab.agent.masking import explore_actions, masked_argmax
 from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
@@ -183,26 +184,29 @@ class DQNAgent:
         finally:
             self.online.train()
 
-    def greedy(self, obs: np.ndarray) -> np.ndarray:
-        return self.q_values(obs).argmax(axis=1)
+    def greedy(self, obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """argmax_a Q(s, a), among the legal actions where ``mask`` (B, A) bool is given."""
+        return masked_argmax(self.q_values(obs), mask)
 
-    def act(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator) -> np.ndarray:
-        """Epsilon-greedy actions for a batch of observations; the network runs only when some copy exploits."""
+    def act(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator, mask: np.ndarray | None = None
+            ) -> np.ndarray:
+        """Epsilon-greedy actions for a batch of observations; the network runs only when some copy exploits.
+        With ``mask`` (B, A) bool, both the random and the greedy actions are legal ones."""
         n = len(obs)
         explore = rng.random(n) < epsilon
-        random_actions = rng.integers(0, self.n_actions, size=n)
+        random_actions = explore_actions(rng, n, self.n_actions, mask)
         if explore.all():
             return random_actions
-        return np.where(explore, random_actions, self.greedy(obs))
+        return np.where(explore, random_actions, self.greedy(obs, mask))
 
-    def act_with_values(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator
-                        ) -> tuple[np.ndarray, np.ndarray]:
+    def act_with_values(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator,
+                        mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Epsilon-greedy actions and the predicted Q of each action taken (the network always runs)."""
         n = len(obs)
         explore = rng.random(n) < epsilon
-        random_actions = rng.integers(0, self.n_actions, size=n)
+        random_actions = explore_actions(rng, n, self.n_actions, mask)
         q = self.q_values(obs)
-        actions = np.where(explore, random_actions, q.argmax(axis=1))
+        actions = np.where(explore, random_actions, masked_argmax(q, mask))
         return actions, q[np.arange(n), actions]
 
     # ------------------------------------------------------------------ learning
@@ -216,14 +220,17 @@ class DQNAgent:
         discount = t(batch.discount).float()
         terminated = t(batch.terminated).bool()
         weights = t(batch.weights).float()
+        next_mask = None if batch.next_mask is None else t(batch.next_mask).bool()
 
         kind, delta = self.cfg.loss, self.cfg.huber_delta
         if self._closed_form:  # the loss and TD errors are left to LearnInfo, computed only if read
             q_taken, y = mlp_grad.mlp_dqn_grads(self.online, self.target, obs, action, reward, discount,
-                                                terminated, next_obs, weights, self.cfg.double, kind, delta)
+                                                terminated, next_obs, weights, self.cfg.double, kind, delta,
+                                                next_mask)
             info = LearnInfo(q_taken, y, weights, kind, delta)
         else:
-            loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights)
+            loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights,
+                                                 next_mask)
             info = LearnInfo.known(loss.detach(), td_error)
         with torch.no_grad():  # one context for both: entering one costs as much as a small op
             self._optimizer_step()
@@ -231,8 +238,9 @@ class DQNAgent:
             self._update_target()
         return info
 
-    def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights):
-        """The loss by autograd, for any network; leaves the gradients in ``.grad``."""
+    def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights, next_mask=None):
+        """The loss by autograd, for any network; leaves the gradients in ``.grad``. ``next_mask``: the next
+        states' legal actions, or None."""
         with torch.no_grad():
             next_q_target = self.target(next_obs)
         if self.cfg.double and not self._has_modes:
@@ -247,7 +255,7 @@ class DQNAgent:
                     next_q_online = self.online(next_obs)
                     self.online.train()
         with torch.no_grad():
-            y = td_target(reward, discount, terminated, next_q_target, next_q_online)
+            y = td_target(reward, discount, terminated, next_q_target, next_q_online, next_mask)
         q = q_obs.gather(1, action.unsqueeze(1)).squeeze(1)
         loss = weighted_loss(elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta), weights)
         self.optimizer.zero_grad(set_to_none=True)

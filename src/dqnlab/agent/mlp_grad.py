@@ -109,10 +109,11 @@ def mlp_dqn_step(
     double: bool,
     loss: str,
     huber_delta: float,
+    next_mask: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The weighted mean DQN loss and TD errors (y - Q(s, a)); the gradients are left in online's ``.grad``."""
     q_taken, y = mlp_dqn_grads(online, target, obs, action, reward, discount, terminated, next_obs, weights,
-                               double, loss, huber_delta)
+                               double, loss, huber_delta, next_mask)
     return weighted_loss(elementwise_loss(q_taken, y, loss, huber_delta), weights), y - q_taken
 
 
@@ -130,9 +131,11 @@ def mlp_dqn_grads(
     double: bool,
     loss: str,
     huber_delta: float,
+    next_mask: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The gradients of the weighted mean DQN loss, left in online's ``.grad``; returns Q(s, a) and the target y,
-    from which the loss and the TD errors follow (``mlp_dqn_step``; the agent computes them only when read)."""
+    from which the loss and the TD errors follow (``mlp_dqn_step``; the agent computes them only when read).
+    ``next_mask``: the next states' legal actions (``td_target``), or None."""
     n = obs.shape[0]
     obs = obs.float().flatten(1)
     next_obs_f = next_obs.float().flatten(1)
@@ -142,7 +145,7 @@ def mlp_dqn_grads(
     else:
         q, inputs = _forward_keep(online, obs)
         next_q_online = None
-    y = td_target(reward, discount, terminated, target(next_obs), next_q_online)
+    y = td_target(reward, discount, terminated, target(next_obs), next_q_online, next_mask)
     idx = action.unsqueeze(1)
     q_taken = q.gather(1, idx).squeeze(1)
     dlast = loss_grad(q_taken, y, loss, huber_delta)  # d elementwise_loss / d q_taken

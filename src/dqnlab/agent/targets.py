@@ -20,15 +20,20 @@ def td_target(
     terminated: torch.Tensor,
     next_q_target: torch.Tensor,
     next_q_online: torch.Tensor | None = None,
+    next_mask: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """The Bellman target y = r + discount * (1 - terminated) * Q_target(s', a*).
 
     a* = argmax_a Q_target(s', a) for DQN, or argmax_a Q_online(s', a) when ``next_q_online`` is given (Double
     DQN: the online net picks, the target net rates, which curbs the max operator's overestimation). Only
-    termination stops bootstrapping; a truncated episode keeps its ``terminated`` False.
-    Shapes: reward, discount, terminated (..., B); next_q_* (..., B, A). Returns (..., B).
+    termination stops bootstrapping; a truncated episode keeps its ``terminated`` False. With ``next_mask``
+    (bool, True where the action is legal in s'), a* ranges over the legal actions only: the others' values are
+    -inf before the argmax (a row with none legal, a terminal state's, picks action 0 and is not bootstrapped).
+    Shapes: reward, discount, terminated (..., B); next_q_*, next_mask (..., B, A). Returns (..., B).
     """
     picker = next_q_target if next_q_online is None else next_q_online
+    if next_mask is not None:
+        picker = picker.masked_fill(~next_mask, float("-inf"))
     best = picker.argmax(dim=-1, keepdim=True)
     next_value = next_q_target.gather(-1, best).squeeze(-1)
     return reward + torch.where(terminated, 0.0, discount * next_value)

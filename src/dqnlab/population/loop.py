@@ -145,8 +145,10 @@ class PopulationLoop:
         epsilons = [epsilon_at(m.parts.cfg.explore, m.parts.c.env_steps, m.parts.c.episodes,
                                int(self.agent.updates[j])) for j, m in enumerate(self.active)]
         obs = np.stack([m.parts.collector.obs for m in self.active])
+        masked = self.active[0].parts.collector.mask is not None  # members share env, so masks or none
+        mask = np.stack([m.parts.collector.mask for m in self.active]) if masked else None
         actions, q_taken = self.agent.act(obs, np.asarray(epsilons), [m.parts.rng for m in self.active],
-                                          with_values=self.with_values)
+                                          with_values=self.with_values, mask=mask)
         lead = self.active[0]
         for j, m in enumerate(list(self.active)):
             run = m.parts
@@ -217,7 +219,7 @@ class PopulationLoop:
             slots = [self.active.index(m) for m in members]
             try:
                 results = self.evaluate_many(
-                    [m.parts.evaluator for m in members], lambda obs: self._greedy(slots, obs),
+                    [m.parts.evaluator for m in members], lambda obs, mask=None: self._greedy(slots, obs, mask),
                     [eval_seed(m.parts.cfg.seed, m.parts.c.evals) for m in members],
                     [m.parts.cfg.explore.eval_epsilon for m in members], members[0].parts.n_actions)
             except Exception as err:  # noqa: BLE001 - any error of the user's environment
@@ -239,11 +241,13 @@ class PopulationLoop:
             self.progress.message(f"eval at population step {self.clock.steps}: {len(done)} members, mean return "
                                   f"median {np.median(means):.1f} (min {min(means):.1f}, max {max(means):.1f})")
 
-    def _greedy(self, slots: list[int], obs: np.ndarray) -> np.ndarray:
-        """Greedy actions [M, copies] of the stack's members at ``slots`` for obs [M, copies, ...]."""
+    def _greedy(self, slots: list[int], obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Greedy actions [M, copies] of the stack's members at ``slots`` for obs [M, copies, ...], among the
+        legal actions where ``mask`` [M, copies, A] is given."""
         full = np.zeros((self.agent.K, *obs.shape[1:]), dtype=obs.dtype)
         full[slots] = obs
-        return self.agent.q_values(full)[slots].argmax(axis=-1)
+        q = self.agent.q_values(full)[slots]
+        return q.argmax(axis=-1) if mask is None else np.where(mask, q, -np.inf).argmax(axis=-1)
 
     def _finish_stopped(self) -> None:
         stopped = [m for m in self.active if m.parts.judge.stop_reason is not None
@@ -325,5 +329,7 @@ def stack_batches(batches: list[Any]) -> Any:
     """Member batches (replay.Batch each) as one with a member axis."""
     from dqnlab.replay import Batch
 
+    masks = None if batches[0].next_mask is None else np.stack([b.next_mask for b in batches])
     return Batch(**{f: np.stack([getattr(b, f) for b in batches]) for f in
-                    ("obs", "action", "reward", "discount", "terminated", "next_obs", "weights", "indices")})
+                    ("obs", "action", "reward", "discount", "terminated", "next_obs", "weights", "indices")},
+                 next_mask=masks)

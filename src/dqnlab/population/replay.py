@@ -63,4 +63,5 @@ class SharedReplays:
             weights = self._ones[key] = np.ones(key, dtype=np.float32)
         return Batch(obs=s["obs"][rows, idx], action=s["action"][rows, idx], reward=s["reward"][rows, idx],
                      discount=np.ascontiguousarray(discount), terminated=s["terminated"][rows, idx],
-                     next_obs=s["next_obs"][rows, idx], weights=weights, indices=idx)
+                     next_obs=s["next_obs"][rows, idx], weights=weights, indices=idx,
+                     next_mask=s["next_mask"][rows, idx] if "next_mask" in self.fields else None)

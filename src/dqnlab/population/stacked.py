@@ -23,6 +23,7 @@ import torch
 from torch import nn
 
 from dqnlab.agent import mlp_grad, ops
+from dqnlab.agent.masking import explore_actions, masked_argmax
 from dqnlab.agent.dqn import DQNAgent
 from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighted_loss
 from dqnlab.config import ConfigError
@@ -283,10 +284,11 @@ class PopulationAgent:
             self._net.train()
 
     def act(self, obs: np.ndarray, epsilons: np.ndarray, rngs: list[np.random.Generator],
-            with_values: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+            with_values: bool = False, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """Epsilon-greedy actions [K, N] for obs [K, N, ...]; member k draws from ``rngs[k]`` exactly what
         ``DQNAgent.act`` draws, in the same order. One forward pass for all members. With ``with_values``, also
-        the predicted Q of each action taken [K, N]."""
+        the predicted Q of each action taken [K, N]. ``mask`` [K, N, A] bool: the legal actions (random and
+        greedy actions among them), where the environment gives masks."""
         K, n = obs.shape[0], obs.shape[1]
         if K != self.K or len(rngs) != K or len(epsilons) != K:
             raise ValueError(f"act: obs has {K} members, epsilons {len(epsilons)}, rngs {len(rngs)}; the "
@@ -295,9 +297,9 @@ class PopulationAgent:
         random_actions = np.empty((K, n), dtype=np.int64)
         for k, rng in enumerate(rngs):
             explore[k] = rng.random(n) < epsilons[k]
-            random_actions[k] = rng.integers(0, self.n_actions, size=n)
+            random_actions[k] = explore_actions(rng, n, self.n_actions, None if mask is None else mask[k])
         q = self.q_values(obs)
-        actions = np.where(explore, random_actions, q.argmax(axis=2))
+        actions = np.where(explore, random_actions, masked_argmax(q, mask))
         if not with_values:
             return actions, None
         return actions, np.take_along_axis(q, actions[..., None], axis=2)[..., 0]
@@ -307,7 +309,8 @@ class PopulationAgent:
     def learn(self, batch: Batch) -> PopLearnInfo:
         """One gradient step of every member on its own batch; each member's target update when it is due.
         ``batch``: the replays' Batch with a member axis in front (``obs[K, B, ...]``, ``action[K, B]``, ...;
-        NumPy arrays or tensors), as ``SharedReplays.sample`` gathers it; its ``indices`` are not read."""
+        NumPy arrays or tensors), as ``SharedReplays.sample`` gathers it; its ``indices`` are not read; its
+        ``next_mask`` [K, B, A], where present, restricts the targets' max and argmax to legal actions."""
         t = self.device
         obs, next_obs = _to_tensor(batch.obs, t), _to_tensor(batch.next_obs, t)
         action = _to_tensor(batch.action, t).long()
@@ -315,14 +318,15 @@ class PopulationAgent:
         discount = _to_tensor(batch.discount, t).float()
         terminated = _to_tensor(batch.terminated, t).bool()
         weights = _to_tensor(batch.weights, t).float()
+        next_mask = None if batch.next_mask is None else _to_tensor(batch.next_mask, t).bool()
         if obs.shape[0] != self.K:
             raise ValueError(f"learn: the batch has {obs.shape[0]} members, the population {self.K}")
         if self._closed_form:
             loss, td_error, grad = self._closed_form_step(obs, action, reward, discount, terminated, next_obs,
-                                                          weights)
+                                                          weights, next_mask)
         else:
             loss, td_error, grad = self._autograd_step(obs, action, reward, discount, terminated, next_obs,
-                                                       weights)
+                                                       weights, next_mask)
         with torch.no_grad():
             self._optimizer_step(grad)
             self.updates += 1
@@ -346,7 +350,7 @@ class PopulationAgent:
         return torch.where(self._is_mse, loss_grad(q, y, "mse"), loss_grad(q, y, "huber", self._delta))
 
     @torch.no_grad()
-    def _closed_form_step(self, obs, action, reward, discount, terminated, next_obs, weights):
+    def _closed_form_step(self, obs, action, reward, discount, terminated, next_obs, weights, next_mask=None):
         """mlp_grad.mlp_dqn_step on stacked weights: (loss [K], td [K, B], gradient [K, P])."""
         K, n = action.shape
         x, nx = obs.float().flatten(2), next_obs.float().flatten(2)
@@ -358,7 +362,8 @@ class PopulationAgent:
             q, inputs = mlp_grad.forward_keep(layers, act, x)
             next_q_online = None
         next_q_target = mlp_grad.forward_keep(self._target_layers, act, nx)[0]
-        y = td_target(reward, discount, terminated, next_q_target, self._picker(next_q_online, next_q_target))
+        y = td_target(reward, discount, terminated, next_q_target, self._picker(next_q_online, next_q_target),
+                      next_mask)
         idx = action.unsqueeze(-1)
         q_taken = q.gather(-1, idx).squeeze(-1)
         per = self._per_sample_loss(q_taken, y)
@@ -368,7 +373,7 @@ class PopulationAgent:
         grad = torch.cat([g.reshape(K, -1) for pair in grads for g in pair], dim=1)
         return weighted_loss(per, weights), y - q_taken, grad
 
-    def _autograd_step(self, obs, action, reward, discount, terminated, next_obs, weights):
+    def _autograd_step(self, obs, action, reward, discount, terminated, next_obs, weights, next_mask=None):
         """The loss by autograd through vmap over the members: (loss [K], td [K, B], gradient [K, P])."""
         n = action.shape[1]
         flat = self.online.detach().requires_grad_(True)
@@ -384,7 +389,8 @@ class PopulationAgent:
                 with torch.no_grad():
                     next_q_online = self._q_eval(next_obs)
         with torch.no_grad():
-            y = td_target(reward, discount, terminated, next_q_target, self._picker(next_q_online, next_q_target))
+            y = td_target(reward, discount, terminated, next_q_target, self._picker(next_q_online, next_q_target),
+                          next_mask)
         q = q_obs.gather(-1, action.unsqueeze(-1)).squeeze(-1)
         loss = weighted_loss(self._per_sample_loss(q, y), weights)
         (grad,) = torch.autograd.grad(loss.sum(), flat)

@@ -32,10 +32,14 @@ class NStepFolder:
         self.n, self.gamma = n, float(gamma)
         self.pending: list[list[tuple[np.ndarray, int, float]]] = [[] for _ in range(num_envs)]
 
-    def push(self, obs, action, reward, next_obs, terminated, truncated, valid) -> dict[str, np.ndarray] | None:
+    def push(self, obs, action, reward, next_obs, terminated, truncated, valid, next_mask=None
+             ) -> dict[str, np.ndarray] | None:
         """One vector step (arrays over the copies; ``valid`` False for NEXT_STEP reset steps). Returns the
-        closed transitions as arrays for ``replay.add(**out)``, or None."""
+        closed transitions as arrays for ``replay.add(**out)``, or None. ``next_mask`` (copies, A): the legal
+        actions of ``next_obs``, where the environment gives masks: each closed transition keeps that of the
+        state it bootstraps from, the window's last (out["next_mask"])."""
         rows: list[tuple] = []
+        masks: list[int] = []  # the copy whose next_mask each row takes
         for i in np.flatnonzero(valid):
             window = self.pending[i]
             window.append((obs[i], int(action[i]), float(reward[i])))
@@ -45,17 +49,22 @@ class NStepFolder:
                 for j, (o, a, _) in enumerate(window):
                     rows.append((o, a, g[j], next_obs[i], self.gamma ** (m - j), bool(terminated[i]),
                                  bool(truncated[i])))
+                masks += [i] * m
                 window.clear()
             elif self.n is not None and len(window) == self.n:
                 g = discounted_sums(np.array([r for _, _, r in window]), self.gamma)[0]
                 o, a, _ = window.pop(0)
                 rows.append((o, a, g, next_obs[i], self.gamma**self.n, False, False))
+                masks.append(i)
         if not rows:
             return None
         o, a, g, nxt, disc, term, trunc = zip(*rows, strict=True)
-        return {"obs": np.stack(o), "action": np.array(a, dtype=np.int64), "reward": np.array(g, dtype=np.float32),
-                "next_obs": np.stack(nxt), "terminated": np.array(term), "truncated": np.array(trunc),
-                "discount": np.array(disc, dtype=np.float32)}
+        out = {"obs": np.stack(o), "action": np.array(a, dtype=np.int64), "reward": np.array(g, dtype=np.float32),
+               "next_obs": np.stack(nxt), "terminated": np.array(term), "truncated": np.array(trunc),
+               "discount": np.array(disc, dtype=np.float32)}
+        if next_mask is not None:
+            out["next_mask"] = next_mask[np.array(masks, dtype=np.int64)]
+        return out
 
     # -- checkpointing: the open windows, flattened with their copy index
 

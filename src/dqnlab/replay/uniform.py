@@ -18,7 +18,8 @@ from dqnlab.replay.frames import FrameStore
 class Batch:
     """What every replay returns, whatever its kind: the learner's one contract with replay. ``discount`` is
     gamma^k for a k-step transition; ``weights`` are importance weights (1 for uniform replay); ``indices`` are
-    the slots sampled."""
+    the slots sampled; ``next_mask`` the next states' legal actions (B, A) bool, only where the environment gives
+    action masks (None otherwise)."""
 
     obs: np.ndarray
     action: np.ndarray
@@ -28,6 +29,7 @@ class Batch:
     next_obs: np.ndarray
     weights: np.ndarray
     indices: np.ndarray
+    next_mask: np.ndarray | None = None
 
 
 _FIELDS = ("obs", "next_obs", "action", "reward", "terminated", "truncated")
@@ -37,11 +39,13 @@ class UniformReplay:
     """A ring of ``capacity`` transitions; ``add`` takes a batch of them (one per env copy) at once."""
 
     def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype: np.dtype, gamma: float,
-                 variable_discount: bool = False, frames: bool = False, frame_window: int = 64):
+                 variable_discount: bool = False, frames: bool = False, frame_window: int = 64,
+                 mask_actions: int = 0):
         """``variable_discount``: store a discount per transition (n-step and Monte-Carlo folding give gamma^m);
         otherwise every transition's is gamma. ``frames``: observations are stacks (k, H, W) kept as single
         frames (``dqnlab.replay.frames.FrameStore``; ``frame_window`` recent frames are compared with each new
-        one)."""
+        one). ``mask_actions``: the number of actions A of an environment that gives action masks, whose next
+        state's mask (A bools) each transition keeps for the target; 0: no masks, nothing stored."""
         self.capacity = int(capacity)
         self.gamma = float(gamma)
         self.obs_dtype = np.dtype(obs_dtype)
@@ -54,6 +58,10 @@ class UniformReplay:
             self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
             self.next_obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
         self._fields = obs_fields + _FIELDS[2:] + (("discount",) if variable_discount else ())
+        self.mask_actions = int(mask_actions)
+        if self.mask_actions:
+            self._fields += ("next_mask",)
+            self.next_mask = np.ones((self.capacity, self.mask_actions), dtype=np.bool_)
         if variable_discount:
             self.discount = np.zeros(self.capacity, dtype=np.float32)
         self.action = np.zeros(self.capacity, dtype=np.int64)
@@ -82,8 +90,11 @@ class UniformReplay:
         terminated: np.ndarray,
         truncated: np.ndarray,
         discount: np.ndarray | None = None,
+        next_mask: np.ndarray | None = None,
     ) -> None:
-        """Store n transitions (arrays with a leading dimension n), wrapping around the ring."""
+        """Store n transitions (arrays with a leading dimension n), wrapping around the ring. ``next_mask``
+        (n, A) bool: the next states' legal actions, for a replay made with ``mask_actions`` (all legal if
+        None)."""
         n = len(action)
         if n == 0:
             return
@@ -92,6 +103,7 @@ class UniformReplay:
             obs, action, reward, next_obs = obs[sl], action[sl], reward[sl], next_obs[sl]
             terminated, truncated = terminated[sl], truncated[sl]
             discount = None if discount is None else discount[sl]
+            next_mask = None if next_mask is None else next_mask[sl]
             n = self.capacity
         idx = (self.pos + np.arange(n)) % self.capacity
         if self.frames is not None:
@@ -107,6 +119,10 @@ class UniformReplay:
             self.discount[idx] = self.gamma if discount is None else discount
         elif discount is not None:
             raise ValueError("this replay stores no per-transition discount (made without variable_discount)")
+        if self.mask_actions:
+            self.next_mask[idx] = True if next_mask is None else next_mask
+        elif next_mask is not None:
+            raise ValueError("this replay stores no action masks (made without mask_actions)")
         self.pos = int((self.pos + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
 
@@ -134,7 +150,11 @@ class UniformReplay:
             next_obs=next_obs,
             weights=weights,
             indices=idx,
+            next_mask=self._next_mask_at(idx),
         )
+
+    def _next_mask_at(self, idx: np.ndarray) -> np.ndarray | None:
+        return self.next_mask[idx] if self.mask_actions else None
 
     def _obs_at(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.frames is not None:
@@ -174,6 +194,9 @@ class UniformReplay:
             raise ValueError(f"saved replay holds {size} transitions, more than replay.capacity {self.capacity}")
         for f in self._fields:
             target = getattr(self, f)
+            if f == "next_mask" and f not in arrays:  # saved before the environment gave masks: all legal
+                target[:size] = True
+                continue
             saved = arrays[f]
             if saved.shape[1:] != target.shape[1:] or len(saved) != size:
                 raise ValueError(f"saved replay field '{f}' has shape {saved.shape}, expected ({size}, "

@@ -5,6 +5,10 @@ Gymnasium 1.x vector environments reset a copy on the step after its episode end
 step's "transition" runs from the last observation of one episode to the first of the next, so it is masked out
 (``Step.valid``) and never stored. With n-step or Monte-Carlo targets the transitions go through an
 ``NStepFolder`` first, which stores what each window closes.
+
+Where the environment gives action masks (``dqnlab.envs.masks``), the Collector reads them after every reset and
+step: the current observations' masks restrict acting, and each stored transition keeps its next state's mask
+for the target.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ class Step:
     infos: dict[str, Any]
     valid: np.ndarray  # False where the step was an autoreset, not a transition
     q_taken: np.ndarray | None = None  # the predicted Q of each action, where asked for (values.csv)
+    next_mask: np.ndarray | None = None  # (copies, A) bool: the legal actions of next_obs, with action masks
 
     @property
     def done(self) -> np.ndarray:
@@ -41,37 +46,54 @@ class Collector:
     """The vector environment's current observations, acting in it, and storing what it gives."""
 
     def __init__(self, envs: Any, agent: Any, replay: UniformReplay, folder: NStepFolder | None,
-                 rng: np.random.Generator, obs_shape: tuple[int, ...], with_values: bool = False):
+                 rng: np.random.Generator, obs_shape: tuple[int, ...], with_values: bool = False,
+                 masks: Any = None):
+        """``masks``: a ``dqnlab.envs.masks.MaskReader`` where the environment gives action masks, else None."""
         self.envs, self.agent, self.replay, self.folder, self.rng = envs, agent, replay, folder, rng
         self.obs_shape = obs_shape
         self.num_envs = envs.num_envs
         self.with_values = with_values
+        self.masks = masks
         self.obs: np.ndarray | None = None
+        self.mask: np.ndarray | None = None  # (copies, A) bool: the legal actions of obs, with action masks
         self.prev_done: np.ndarray | None = None
 
     def reset(self, seed: int) -> None:
-        self.obs, _ = self.envs.reset(seed=seed)
+        self.obs, infos = self.envs.reset(seed=seed)
+        if self.masks is not None:
+            self.mask = self.masks.read(infos)
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
 
     def act(self, epsilon: float) -> tuple[np.ndarray, np.ndarray | None]:
         """Epsilon-greedy actions, and with ``with_values`` the predicted Q of each action taken."""
+        if self.mask is None:  # the calls of an unmasked run, unchanged
+            if not self.with_values:
+                return self.agent.act(self.obs, epsilon, self.rng), None
+            return self.agent.act_with_values(self.obs, epsilon, self.rng)
         if not self.with_values:
-            return self.agent.act(self.obs, epsilon, self.rng), None
-        return self.agent.act_with_values(self.obs, epsilon, self.rng)
+            return self.agent.act(self.obs, epsilon, self.rng, self.mask), None
+        return self.agent.act_with_values(self.obs, epsilon, self.rng, self.mask)
 
     def step(self, actions: np.ndarray, q_taken: np.ndarray | None = None) -> Step:
         """One step of every copy (an environment's error propagates; nothing is stored yet)."""
         next_obs, reward, terminated, truncated, infos = self.envs.step(actions)
-        return Step(self.obs, actions, next_obs, reward, terminated, truncated, infos, ~self.prev_done, q_taken)
+        next_mask = None if self.masks is None else self.masks.read(infos, terminated)
+        return Step(self.obs, actions, next_obs, reward, terminated, truncated, infos, ~self.prev_done, q_taken,
+                    next_mask)
 
     def store(self, step: Step, reward: np.ndarray, terminated: np.ndarray) -> int:
         """Store the valid transitions with the reward and terminal learned; returns how many env steps count."""
         valid, replay = step.valid, self.replay
         if self.folder is not None:  # n-step / Monte Carlo: store what the windows close
             closed = self.folder.push(step.obs, step.actions, reward, step.next_obs, terminated, step.truncated,
-                                      valid)
+                                      valid, step.next_mask)
             if closed is not None:
                 replay.add(**closed)
+            return int(valid.sum())
+        next_mask = step.next_mask
+        if next_mask is not None:  # masked: the next states' legal actions go with the transitions
+            replay.add(step.obs[valid], step.actions[valid], reward[valid], step.next_obs[valid], terminated[valid],
+                       step.truncated[valid], next_mask=next_mask[valid])
             return int(valid.sum())
         if valid.all():
             replay.add(step.obs, step.actions, reward, step.next_obs, terminated, step.truncated)
@@ -82,10 +104,15 @@ class Collector:
 
     def advance(self, step: Step) -> None:
         self.obs, self.prev_done = step.next_obs, step.done
+        if self.masks is not None:
+            self.mask = step.next_mask
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        """The observations and the autoreset mask, and the n-step windows in flight, for a checkpoint."""
+        """The observations and the autoreset mask, the n-step windows in flight and, with action masks, the
+        observations' masks, for a checkpoint."""
         arrays = {"obs": self.obs, "prev_done": self.prev_done}
+        if self.mask is not None:
+            arrays["mask"] = self.mask
         if self.folder is not None:
             arrays.update({f"nstep.{k}": v for k, v in
                            self.folder.state_arrays(self.obs_shape, self.replay.obs_dtype).items()})
@@ -93,6 +120,8 @@ class Collector:
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         self.obs, self.prev_done = arrays["obs"].copy(), arrays["prev_done"].copy()
+        if self.masks is not None and "mask" in arrays:
+            self.mask = arrays["mask"].astype(bool)
         if self.folder is not None:
             self.folder.load_state_arrays({k[len("nstep."):]: v for k, v in arrays.items()
                                            if k.startswith("nstep.")})

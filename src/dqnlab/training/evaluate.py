@@ -15,8 +15,10 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from dqnlab.agent.masking import explore_actions, masked_argmax
 from dqnlab.config import ConfigError, EnvConfig, RunConfig, from_yaml_text
 from dqnlab.envs import EpisodeStats, families_for, make_vec_env, require_next_step_autoreset
+from dqnlab.envs.masks import MaskReader, probe
 from dqnlab.envs.crowdnav.metrics import ENDS, crowd_metrics
 from dqnlab.envs.metrics import eval_info_keys, summarize
 from dqnlab.population.folder import is_population, not_a_run_folder
@@ -83,15 +85,22 @@ class EvalResult:
 
 
 class Evaluator:
-    """Holds a vector env for evaluation so repeated evaluations during training do not rebuild it."""
+    """Holds a vector env for evaluation so repeated evaluations during training do not rebuild it.
 
-    def __init__(self, env_cfg: EnvConfig, episodes: int):
+    Where the environment gives action masks (``masks``: ``dqnlab.envs.masks.probe``'s answer, or "probe" to ask
+    it here), the policy is called as ``act(obs, mask)`` with the copies' legal actions (B, A) bool, and the
+    ``epsilon`` random actions are drawn among the legal ones; otherwise as ``act(obs)``."""
+
+    def __init__(self, env_cfg: EnvConfig, episodes: int, masks: str | None = "probe"):
         self.episodes = episodes
         self.families = families_for(env_cfg)
         self.copies = min(episodes, MAX_PARALLEL)
         self.info_keys = eval_info_keys(self.families)
         self.envs: gym.vector.VectorEnv = make_vec_env(env_cfg, self.copies)
         require_next_step_autoreset(self.envs)
+        source = probe(env_cfg, self.envs) if masks == "probe" else masks
+        self.masks = None if source is None else MaskReader(self.envs, source,
+                                                            self.envs.single_action_space.n)
 
     def close(self) -> None:
         self.envs.close()
@@ -107,7 +116,7 @@ class Evaluator:
         evaluation = _Evaluation(self, seed, epsilon, n_actions)
         while (round_ := evaluation.next_round()) is not None:
             while round_.running.any():
-                round_.step(act(round_.obs))
+                round_.step(act(round_.obs) if round_.mask is None else act(round_.obs, round_.mask))
             evaluation.add(round_)
         return evaluation.result()
 
@@ -119,7 +128,9 @@ class _Round:
     def __init__(self, evaluator: Evaluator, seed: int, epsilon: float, n_actions: int | None,
                  rng: np.random.Generator):
         self.envs, self.epsilon, self.n_actions, self.rng = evaluator.envs, epsilon, n_actions, rng
-        self.obs, _ = self.envs.reset(seed=seed)
+        self.masks = evaluator.masks
+        self.obs, infos = self.envs.reset(seed=seed)
+        self.mask = None if self.masks is None else self.masks.read(infos)  # (copies, A): legal actions of obs
         k = self.k = evaluator.copies
         self.stats = EpisodeStats(k, evaluator.families, info_keys=evaluator.info_keys)
         self.out = np.zeros((3, k))
@@ -133,8 +144,10 @@ class _Round:
         k = self.k
         if self.epsilon > 0.0:
             explore = self.rng.random(k) < self.epsilon
-            actions = np.where(explore, self.rng.integers(0, self.n_actions, size=k), actions)
+            actions = np.where(explore, explore_actions(self.rng, k, self.n_actions, self.mask), actions)
         self.obs, reward, terminated, truncated, infos = self.envs.step(actions.astype(np.int64))
+        if self.masks is not None:
+            self.mask = self.masks.read(infos, terminated)
         done = terminated | truncated
         ended = self.stats.update(reward, done, self.running, next_obs=self.obs, terminated=terminated,
                                   infos=infos)
@@ -195,7 +208,8 @@ def evaluate_many(evaluators: list[Evaluator], act: Callable[[np.ndarray], np.nd
     called once per step for all members together (a population's stacked network); a member whose copies have
     all ended passes its last observations, its actions are ignored and its env is not stepped. The rounds run in
     lockstep. Result m equals ``evaluators[m].run(act_m, seeds[m], epsilons[m], n_actions)`` exactly: the same
-    returns, lengths, scores and infos, from the same draws of member m's generator ``default_rng(seeds[m])``."""
+    returns, lengths, scores and infos, from the same draws of member m's generator ``default_rng(seeds[m])``.
+    Where the environment gives action masks, ``act(obs, mask[M, copies, A])`` gets the legal actions too."""
     m_count = len(evaluators)
     if len(seeds) != m_count or len(epsilons) != m_count:
         raise ValueError(f"evaluate_many: {m_count} evaluators but {len(seeds)} seeds and {len(epsilons)} "
@@ -213,17 +227,23 @@ def evaluate_many(evaluators: list[Evaluator], act: Callable[[np.ndarray], np.nd
     evaluations = [_Evaluation(e, s, eps, n_actions) for e, s, eps in zip(evaluators, seeds, epsilons, strict=True)]
     while (rounds := [ev.next_round() for ev in evaluations])[0] is not None:
         obs = np.empty((m_count, first.copies, *rounds[0].obs.shape[1:]), dtype=rounds[0].obs.dtype)
+        masked = rounds[0].mask is not None
+        mask = np.ones((m_count, first.copies, n_actions), dtype=bool) if masked else None
         for m, round_ in enumerate(rounds):
             obs[m] = round_.obs
+            if masked:
+                mask[m] = round_.mask
         live = list(range(m_count))
         while live:
-            actions = np.asarray(act(obs))
+            actions = np.asarray(act(obs) if mask is None else act(obs, mask))
             if actions.shape[:2] != (m_count, first.copies):
                 raise ValueError(f"evaluate_many: act returned actions of shape {actions.shape}; allowed is "
                                  f"[members, copies] = ({m_count}, {first.copies})")
             for m in live:
                 rounds[m].step(actions[m])
                 obs[m] = rounds[m].obs
+                if mask is not None:
+                    mask[m] = rounds[m].mask
             live = [m for m in live if rounds[m].running.any()]
         for evaluation, round_ in zip(evaluations, rounds, strict=True):
             evaluation.add(round_)
@@ -259,9 +279,11 @@ class Policy:
             return self.qnet(torch.as_tensor(obs[None])).numpy()[0]
         return self.qnet(torch.as_tensor(obs)).numpy()
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray | int:
+    def __call__(self, obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray | int:
+        """The greedy action(s); with ``mask`` ((A,) or (B, A) bool, True where legal) among legal ones."""
         q = self.q_values(obs)
-        return int(q.argmax()) if q.ndim == 1 else q.argmax(axis=1)
+        best = masked_argmax(q, None if mask is None else np.asarray(mask, dtype=bool))
+        return int(best) if q.ndim == 1 else best
 
 
 def read_run_config(run_dir: Path) -> RunConfig:

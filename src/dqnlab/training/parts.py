@@ -13,6 +13,7 @@ import torch
 from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.config import ConfigError, RunConfig, dump_yaml
 from dqnlab.envs import EpisodeStats, check_env, families_for, make_vec_env, require_next_step_autoreset
+from dqnlab.envs.masks import MaskReader, probe
 from dqnlab.io import atomic_write_text
 from dqnlab.replay import PrioritizedReplay, UniformReplay
 from dqnlab.replay.nstep import NStepFolder
@@ -38,8 +39,11 @@ def stores_frames(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtyp
     return np.dtype(obs_dtype) == np.uint8 and len(obs_shape) == 3 and obs_shape[0] <= 16
 
 
-def make_replay(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype, num_envs: int = 1) -> UniformReplay:
-    """The configured replay; prioritized replay anneals beta to 1 over the run's expected gradient steps."""
+def make_replay(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype, num_envs: int = 1,
+                mask_actions: int = 0) -> UniformReplay:
+    """The configured replay; prioritized replay anneals beta to 1 over the run's expected gradient steps.
+    ``mask_actions``: the number of actions where the environment gives action masks (each transition keeps its
+    next state's), else 0."""
     r, tc = cfg.replay, cfg.train
     folded = cfg.agent.target != "td"  # n-step and Monte-Carlo transitions carry discounts of their own
     frames = stores_frames(cfg, obs_shape, obs_dtype)
@@ -49,11 +53,11 @@ def make_replay(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype,
     window = 2 * (2 * obs_shape[0] + horizon) * num_envs if frames else 0
     if r.kind == "uniform":
         return UniformReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, variable_discount=folded,
-                             frames=frames, frame_window=window)
+                             frames=frames, frame_window=window, mask_actions=mask_actions)
     updates = max(1, (tc.total_steps - tc.learning_starts) // tc.train_freq * tc.gradient_steps)
     return PrioritizedReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, alpha=r.alpha, beta=r.beta,
                              eps=r.priority_eps, beta_steps=updates, variable_discount=folded, frames=frames,
-                             frame_window=window)
+                             frame_window=window, mask_actions=mask_actions)
 
 
 @dataclass
@@ -131,17 +135,19 @@ def assemble(cfg: RunConfig, run_dir: Path, progress: bool = True) -> Parts:
     require_next_step_autoreset(envs)
     num_envs = envs.num_envs
     obs_dtype = np.uint8 if obs_space.dtype == np.uint8 else np.float32
-    replay = make_replay(cfg, obs_shape, obs_dtype, num_envs)
+    mask_source = probe(cfg.env, envs)  # env.action_mask: where the environment gives masks, if it does
+    replay = make_replay(cfg, obs_shape, obs_dtype, num_envs, n_actions if mask_source else 0)
     a = cfg.agent
     folder = None if a.target == "td" else NStepFolder(num_envs, a.n_step if a.target == "nstep" else None, a.gamma)
     agent = DQNAgent(cfg.agent, cfg.net, obs_shape, n_actions, resolve_device(cfg.train.device))
-    evaluator = Evaluator(cfg.env, cfg.train.eval_episodes)
+    evaluator = Evaluator(cfg.env, cfg.train.eval_episodes, masks=mask_source)
     c = state.Counters(next_eval_at=cfg.train.eval_every)
     bar = Progress(cfg.train.total_steps, enabled=progress)
     save_replay = decide_save_replay(cfg, replay, bar)
     return Parts(
         cfg=cfg, run_dir=run_dir, rng=rng, envs=envs, n_actions=n_actions, replay=replay, agent=agent,
         evaluator=evaluator, c=c, progress=bar, stats=EpisodeStats(num_envs, families_for(cfg.env), n_actions),
-        collector=Collector(envs, agent, replay, folder, rng, obs_shape, with_values=cfg.train.record_values),
+        collector=Collector(envs, agent, replay, folder, rng, obs_shape, with_values=cfg.train.record_values,
+                            masks=None if mask_source is None else MaskReader(envs, mask_source, n_actions)),
         learner=Learner(cfg, agent, replay, rng, c), judge=Judge(cfg.train, c), transform=make_transform(cfg.env),
         save_replay=save_replay)
