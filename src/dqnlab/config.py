@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 
 class ConfigError(ValueError):
@@ -68,6 +68,14 @@ class EnvConfig(_Section):
         "auto", description="legal actions: auto uses the environment's masks where it gives them "
         "(info['action_mask'] or an action_masks() method): acting, evaluation and the targets' max and argmax "
         "then consider legal actions only; off ignores them")
+
+    @field_validator("action_mask", mode="before")
+    @classmethod
+    def _mask_words(cls, value: Any) -> Any:
+        """YAML reads a bare off / on as a bool: off is 'off', on is 'auto'."""
+        if isinstance(value, bool):
+            return "auto" if value else "off"
+        return value
 
     @model_validator(mode="after")
     def _reward_fits_env(self) -> EnvConfig:
