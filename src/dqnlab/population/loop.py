@@ -145,10 +145,13 @@ class PopulationLoop:
         epsilons = [epsilon_at(m.parts.cfg.explore, m.parts.c.env_steps, m.parts.c.episodes,
                                int(self.agent.updates[j])) for j, m in enumerate(self.active)]
         obs = np.stack([m.parts.collector.obs for m in self.active])
-        masked = self.active[0].parts.collector.mask is not None  # members share env, so masks or none
-        mask = np.stack([m.parts.collector.mask for m in self.active]) if masked else None
-        actions, q_taken = self.agent.act(obs, np.asarray(epsilons), [m.parts.rng for m in self.active],
-                                          with_values=self.with_values, mask=mask)
+        rngs = [m.parts.rng for m in self.active]
+        if self.active[0].parts.collector.mask is None:  # members share env: all masked or none
+            actions, q_taken = self.agent.act(obs, np.asarray(epsilons), rngs, with_values=self.with_values)
+        else:
+            mask = np.stack([m.parts.collector.mask for m in self.active])
+            actions, q_taken = self.agent.act(obs, np.asarray(epsilons), rngs, with_values=self.with_values,
+                                              mask=mask)
         lead = self.active[0]
         for j, m in enumerate(list(self.active)):
             run = m.parts

@@ -92,6 +92,11 @@ carries (above); ``None`` takes the scenario's default (circle crossing: 5 pedes
 ``CrowdNavVectorEnv``, the N worlds in one NumPy pass (world i seeded ``seed + i``; NEXT_STEP autoreset).
 ``render_mode="rgb_array"``: a ``render_size`` square (H, W, 3) uint8 top-down frame (``render.py``).
 
+``mask_wall_turns=True`` (looking ``mask_horizon_steps`` ahead: by default a full circle at the
+highest turn rate) makes the turn rates that would drive the robot into a
+wall or obstacle within that many steps illegal, given as ``info["action_mask"]`` and by ``action_masks()``
+(``dqnlab.envs.crowdnav.masks``).
+
 ``info`` at every step (and after reset): ``time`` (s), ``path_length`` (m), ``min_distance`` (the least gap
 between the robot's and a pedestrian's bodies so far, m; inf without pedestrians), ``discomfort_steps`` (steps
 so far with a gap under 0.2 m and no collision: discomfort frequency = discomfort_steps / steps), ``success``,
@@ -106,6 +111,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from dqnlab.envs.crowdnav.masks import horizon_steps, mask_options, wall_turn_mask
 from dqnlab.envs.crowdnav.world import CrowdWorld, Settings, settings
 
 
@@ -131,7 +137,9 @@ class CrowdNavEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, render_mode: str | None = None, render_size: int | tuple[int, int] = 400, **options: Any):
+        options, masked, horizon = mask_options(options)
         self.settings = settings(**options)
+        self._mask_horizon = horizon_steps(self.settings, horizon) if masked else None  # mask_wall_turns
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode = {render_mode!r}: allowed are None, 'rgb_array'")
         self.render_mode = render_mode
@@ -142,6 +150,12 @@ class CrowdNavEnv(gym.Env):
         self.world = CrowdWorld(self.settings, 1)
         self._active = np.ones(1, dtype=bool)
         self._started = self._ended = False
+        if self._mask_horizon is not None:  # only then: without the option the env gives no masks
+            self.action_masks = self._action_masks
+
+    def _action_masks(self) -> np.ndarray:
+        """(A,) bool: the legal actions now (``mask_wall_turns``)."""
+        return wall_turn_mask(self.world, self._mask_horizon)[0]
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -163,7 +177,10 @@ class CrowdNavEnv(gym.Env):
         return obs, float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info()
 
     def _info(self) -> dict[str, Any]:
-        return {k: v[0].item() for k, v in self.world.info_arrays().items()}
+        info = {k: v[0].item() for k, v in self.world.info_arrays().items()}
+        if self._mask_horizon is not None:
+            info["action_mask"] = self._action_masks()
+        return info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

@@ -2,7 +2,9 @@
 num_envs=N)``), with Gymnasium 1.x NEXT_STEP autoreset: the step after an episode's end resets that world and
 returns its first observation with reward 0, terminated and truncated False (its action is ignored). World i
 seeded ``seed + i`` plays the episodes of ``CrowdNavEnv`` seeded ``seed + i``. Infos follow Gymnasium's vector
-convention: a dict of arrays, each key with its ``_key`` mask (all True: every world reports every key)."""
+convention: a dict of arrays, each key with its ``_key`` mask (all True: every world reports every key). With
+``mask_wall_turns=True`` the infos carry ``action_mask`` (N, A) and ``action_masks()`` gives it too
+(``dqnlab.envs.crowdnav.masks``)."""
 
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dqnlab.envs.crowdnav.env import _render_size, observation_space
+from dqnlab.envs.crowdnav.masks import horizon_steps, mask_options, wall_turn_mask
 from dqnlab.envs.crowdnav.world import CrowdWorld, settings
 
 
@@ -27,7 +30,9 @@ class CrowdNavVectorEnv(VectorEnv):
                  **options: Any):
         if int(num_envs) < 1:
             raise ValueError(f"num_envs = {num_envs!r}: must be at least 1")
+        options, masked, horizon = mask_options(options)
         self.settings = s = settings(**options)
+        self._mask_horizon = horizon_steps(s, horizon) if masked else None  # mask_wall_turns
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode = {render_mode!r}: allowed are None, 'rgb_array'")
         self.num_envs = int(num_envs)
@@ -42,6 +47,12 @@ class CrowdNavVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator] | None = None
         self._prev_done = np.zeros(self.num_envs, dtype=bool)
         self._masks = np.ones(self.num_envs, dtype=bool)
+        if self._mask_horizon is not None:  # only then: without the option the env gives no masks
+            self.action_masks = self._action_masks
+
+    def _action_masks(self) -> np.ndarray:
+        """(N, A) bool: each world's legal actions now (``mask_wall_turns``)."""
+        return wall_turn_mask(self.world, self._mask_horizon)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         if isinstance(seed, int | np.integer):
@@ -82,6 +93,8 @@ class CrowdNavVectorEnv(VectorEnv):
 
     def _infos(self) -> dict[str, Any]:
         infos: dict[str, Any] = self.world.info_arrays()
+        if self._mask_horizon is not None:
+            infos["action_mask"] = self._action_masks()
         for key in list(infos):
             infos[f"_{key}"] = self._masks
         return infos
