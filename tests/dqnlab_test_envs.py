@@ -66,14 +66,15 @@ class MaskedChain(gym.Env):
     them it is a random walk that reaches it in about length^2 steps, so masking decides whether DQN ever sees
     the goal's reward early on."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, length: int = 6, illegal: str = "raise", via: str = "info"):
+    def __init__(self, length: int = 6, illegal: str = "raise", via: str = "info", render_mode=None):
         if illegal not in ("raise", "catastrophe"):
             raise ValueError(f"illegal = {illegal!r}: allowed are 'raise', 'catastrophe'")
         if via not in ("info", "method"):
             raise ValueError(f"via = {via!r}: allowed are 'info', 'method'")
         self.length, self.illegal, self.via = int(length), illegal, via
+        self.render_mode = render_mode
         self.observation_space = spaces.Box(0.0, 1.0, shape=(self.length,), dtype=np.float32)
         self.action_space = spaces.Discrete(3)
         self.cell = 0
@@ -89,6 +90,12 @@ class MaskedChain(gym.Env):
 
     def _current_mask(self) -> np.ndarray:
         return self.mask_of(self.cell)
+
+    def render(self) -> np.ndarray:
+        """The corridor, 8 pixels a cell, the robot's cell white."""
+        frame = np.zeros((8, 8 * self.length, 3), dtype=np.uint8)
+        frame[:, 8 * self.cell:8 * self.cell + 8] = 255
+        return frame
 
     def _obs(self) -> np.ndarray:
         obs = np.zeros(self.length, dtype=np.float32)

@@ -142,3 +142,4 @@ def test_a_run_on_the_masked_room_stores_masks(tmp_path):
     finally:
         parts.envs.close()
         parts.evaluator.close()
+

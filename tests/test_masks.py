@@ -335,3 +335,18 @@ def test_masking_lets_dqn_reach_the_goal_far_more_often(tmp_path):
             assert summary["final_eval_mean"] == pytest.approx(1.0), summary
             assert goals[mode] > len(rows) / 2
     assert goals["auto"] > 2 * goals["off"], goals
+
+
+def test_record_keeps_to_legal_actions(tmp_path):
+    """dqnlab record of a masked MaskedChain run (which raises on an illegal action), half its actions random."""
+    from dqnlab.envs.masks import single_mask
+    from dqnlab.record import record_run
+
+    run(_cfg("train.total_steps=300"), tmp_path / "r", progress=False)
+    rec = record_run(tmp_path / "r", episodes=3, epsilon=0.5, out=tmp_path / "r" / "rec.gif")
+    assert len(rec.returns) == 3 and rec.frames > 3
+    assert single_mask(gym.make(MASKED), {"action_mask": np.zeros(3, bool)}).all()  # terminal: none legal
+    env = gym.make(MASKED, via="method")
+    env.reset()
+    np.testing.assert_array_equal(single_mask(env, {}), MaskedChain.mask_of(0))
+    assert single_mask(gym.make("CartPole-v1"), {}) is None

@@ -53,7 +53,9 @@ def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int
     training's) into ``out`` (default ``run_dir/recording.gif``), and write ``<out>.json`` beside it. The policy
     acts as in its evaluations: greedy, or with ``explore.eval_epsilon`` (``epsilon`` overrides it).
     ``checkpoint``: "last" (default), "best" (also ``best``) or the env step of a checkpoint kept."""
+    from dqnlab.agent.masking import random_legal
     from dqnlab.envs import make_env
+    from dqnlab.envs.masks import single_mask
     from dqnlab.training.evaluate import eval_seed, load_policy
 
     # rgb_array needs no display; keeps SDL (pygame, which classic-control envs draw with) from looking for one
@@ -84,15 +86,21 @@ def record_run(run_dir: str | Path, out: str | Path | None = None, episodes: int
         rec.fps = _fps(env, fps, skip)
         if path.suffix.lower() == ".gif":
             rec.fps = min(rec.fps, GIF_MAX_FPS)
+        masked = cfg.env.action_mask != "off"  # the env's legal actions, where it gives them
         for i in range(episodes):
-            obs, _ = env.reset(seed=first + i)
+            obs, info = env.reset(seed=first + i)
             frames.append(_frame(env))
             total, steps, done = 0.0, 0, False
             while not done and (max_steps is None or steps < max_steps):
-                action = int(policy(np.asarray(obs)[None])[0])
+                mask = single_mask(env, info) if masked else None
+                if mask is None:
+                    action = int(policy(np.asarray(obs)[None])[0])
+                else:
+                    action = int(policy(np.asarray(obs)[None], mask[None])[0])
                 if eps > 0 and rng.random() < eps:
-                    action = int(rng.integers(policy.n_actions))
-                obs, reward, terminated, truncated, _ = env.step(action)
+                    action = (int(rng.integers(policy.n_actions)) if mask is None
+                              else int(random_legal(mask[None], rng.random(1))[0]))
+                obs, reward, terminated, truncated, info = env.step(action)
                 frames.append(_frame(env))
                 total += float(reward)
                 steps += 1

@@ -108,3 +108,15 @@ class MaskReader:
                                 "bootstraps from needs at least one legal action")
             mask[empty] = True
         return mask
+
+
+def single_mask(env: Any, info: dict[str, Any]) -> np.ndarray | None:
+    """One (not vector) env's legal actions now, (A,) bool: its info["action_mask"], else its ``action_masks()``,
+    else None (no masks). A state with none legal counts as all legal (a terminal one: nothing is chosen)."""
+    if INFO_KEY in info:
+        mask = np.asarray(info[INFO_KEY]).astype(bool)
+    elif _has_method(env):
+        mask = np.asarray(env.get_wrapper_attr(METHOD)()).astype(bool)
+    else:
+        return None
+    return mask if mask.any() else np.ones_like(mask)
