@@ -8,7 +8,6 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from dqnlab_test_envs import MASKED, MaskedChain
 
 from dqnlab.agent.dqn import DQNAgent
 from dqnlab.agent.masking import masked_argmax, random_legal
@@ -21,6 +20,7 @@ from dqnlab.training.evaluate import Evaluator
 from dqnlab.training.log import read_csv
 from dqnlab.training.parts import assemble
 from dqnlab.training.run import resume, run
+from dqnlab_test_envs import MASKED, MaskedChain
 
 # ---------------------------------------------------------------- the target, by hand
 

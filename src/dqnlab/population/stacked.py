@@ -23,8 +23,8 @@ import torch
 from torch import nn
 
 from dqnlab.agent import mlp_grad, ops
-from dqnlab.agent.masking import explore_actions, masked_argmax
 from dqnlab.agent.dqn import DQNAgent
+from dqnlab.agent.masking import explore_actions, masked_argmax
 from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighted_loss
 from dqnlab.config import ConfigError
 from dqnlab.replay import Batch

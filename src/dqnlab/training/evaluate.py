@@ -18,8 +18,8 @@ import torch
 from dqnlab.agent.masking import explore_actions, masked_argmax
 from dqnlab.config import ConfigError, EnvConfig, RunConfig, from_yaml_text
 from dqnlab.envs import EpisodeStats, families_for, make_vec_env, require_next_step_autoreset
-from dqnlab.envs.masks import MaskReader, probe
 from dqnlab.envs.crowdnav.metrics import ENDS, crowd_metrics
+from dqnlab.envs.masks import MaskReader, probe
 from dqnlab.envs.metrics import eval_info_keys, summarize
 from dqnlab.population.folder import is_population, not_a_run_folder
 from dqnlab.training.checkpoint import CheckpointError, _read_tensors, load_latest, load_module_tensors, load_step
