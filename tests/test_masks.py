@@ -249,19 +249,23 @@ def test_a_masked_run_pauses_and_resumes(tmp_path):
     assert second.summary["status"] == "finished" and second.summary["env_steps"] >= 1200
 
 
-def test_masked_population_trains_and_matches_its_members_step(tmp_path):
+def test_masked_population_trains(tmp_path):
     """Two seeds in one population on MaskedChain: both finish without an illegal action (stacked acting, the
-    batched evaluation), and the stacked learner's masked target is each single agent's."""
+    shared replays' next masks, the batched evaluation)."""
     from dqnlab.population.run import train_population
-    from dqnlab.population.stacked import PopulationAgent
 
     cfgs = [_cfg(f"seed={s}", "train.total_steps=600") for s in (0, 1)]
-    result = train_population(cfgs, tmp_path / "pop", progress=False)
+    train_population(cfgs, tmp_path / "pop", progress=False)
     for s in (0, 1):
         summary = json.loads((tmp_path / "pop" / f"seed_{s}" / "summary.json").read_text())
         assert summary["status"] == "finished", summary
 
-    net = NetConfig(hidden=[16])
+
+@pytest.mark.parametrize("head", ["shared", "dueling"])  # the closed-form and the vmap + autograd paths
+def test_the_stacked_learners_masked_target_is_each_members(head):
+    from dqnlab.population.stacked import PopulationAgent
+
+    net = NetConfig(hidden=[16], head=head)
     singles = [DQNAgent(AgentConfig(lr=1e-2), net, (4,), 3) for _ in range(2)]
     twins = [DQNAgent(AgentConfig(lr=1e-2), net, (4,), 3) for _ in range(2)]
     for a, b in zip(singles, twins, strict=True):
@@ -281,7 +285,8 @@ def test_masked_population_trains_and_matches_its_members_step(tmp_path):
         mine = Batch(**{f: None if (v := getattr(batch, f)) is None else v[k] for f in batch.__dataclass_fields__})
         info = agent.learn(mine)
         torch.testing.assert_close(td[k], info.td_error, atol=1e-6, rtol=1e-5)
-    del result
+    unmasked = Batch(**{**{f: getattr(batch, f) for f in batch.__dataclass_fields__}, "next_mask": None})
+    assert not torch.allclose(PopulationAgent(twins).learn(unmasked).td_error, td), "the masks must matter here"
 
 
 def test_an_env_whose_state_allows_nothing_stops_the_run_naming_the_step(tmp_path):
