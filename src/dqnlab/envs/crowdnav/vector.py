@@ -7,7 +7,8 @@ convention: a dict of arrays, each key with its ``_key`` mask (all True: every w
 As Gymnasium's vector envs do: ``max_episode_steps`` (``gymnasium.make_vec(..., max_episode_steps=k)``) truncates
 every world after k steps (or at ``time_limit_s``, whichever comes first; the info's ``timeout`` is then set as
 for the time limit); ``np_random_seed`` and ``np_random`` are the worlds' seeds and generators as tuples, as
-``SyncVectorEnv`` reports them (``(7, 8, 9)`` for 3 worlds after ``reset(seed=7)``)."""
+``SyncVectorEnv`` reports them (``(7, 8, 9)`` for 3 worlds after ``reset(seed=7)``). With ``mask_wall_turns=True`` the infos carry
+``action_mask`` (N, A) and ``action_masks()`` gives it too (``dqnlab.envs.crowdnav.masks``)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from gymnasium.vector.utils import batch_space
 
 from dqnlab.envs import checks
 from dqnlab.envs.crowdnav.env import _render_size, observation_space
+from dqnlab.envs.crowdnav.masks import horizon_steps, mask_options, wall_turn_mask
 from dqnlab.envs.crowdnav.world import CrowdWorld, settings
 
 
@@ -34,7 +36,9 @@ class CrowdNavVectorEnv(VectorEnv):
         checks.integer("num_envs", num_envs, 1)
         if max_episode_steps is not None:
             checks.integer("max_episode_steps", max_episode_steps, 1)
+        options, masked, horizon = mask_options(options)
         self.settings = s = settings(**options)
+        self._mask_horizon = horizon_steps(s, horizon) if masked else None  # mask_wall_turns
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode = {render_mode!r}: allowed are None, 'rgb_array'")
         self.num_envs = int(num_envs)
@@ -53,6 +57,12 @@ class CrowdNavVectorEnv(VectorEnv):
         self._seeds: list[int] = []
         self._prev_done = np.zeros(self.num_envs, dtype=bool)
         self._masks = np.ones(self.num_envs, dtype=bool)
+        if self._mask_horizon is not None:  # only then: without the option the env gives no masks
+            self.action_masks = self._action_masks
+
+    def _action_masks(self) -> np.ndarray:
+        """(N, A) bool: each world's legal actions now (``mask_wall_turns``)."""
+        return wall_turn_mask(self.world, self._mask_horizon)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         if isinstance(seed, int | np.integer):
@@ -116,6 +126,8 @@ class CrowdNavVectorEnv(VectorEnv):
 
     def _infos(self) -> dict[str, Any]:
         infos: dict[str, Any] = self.world.info_arrays()
+        if self._mask_horizon is not None:
+            infos["action_mask"] = self._action_masks()
         for key in list(infos):
             infos[f"_{key}"] = self._masks
         return infos
