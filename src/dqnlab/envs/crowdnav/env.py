@@ -46,8 +46,12 @@ the step's mean heading (the chord of the arc, to second order).
 * ``[j * num_beams, (j + 1) * num_beams)`` for j = 1 .. ``lidar_history`` - 1 (only with ``lidar_history`` > 1;
   default 1): the scan of j steps ago, the same way, so the policy can see which way the pedestrians move (one
   scan shows where they are, not where they go). After a reset every slot holds the first scan; each step moves
-  the scans back by one and puts the new one first (the oldest drops out). Each scan is in the robot's frame of
-  its own time.
+  the scans back by one and puts the new one first (the oldest drops out). With ``lidar_history_frame="robot_then"``
+  (default) each scan is in the robot's frame of its own time; with ``"current"`` the earlier scans are
+  re-expressed in the robot's current frame, so the robot's own motion is taken out and what still moves is the
+  pedestrians: each past hit point goes to the world with the pose of its time, then into the current frame, and
+  each current beam keeps the nearest point whose angle is nearest to it (max range where none:
+  ``dqnlab.envs.crowdnav.history``).
 * ``-5``: the goal's distance / 10 m, in [0, 4] (clipped at 40 m, which no episode reaches);
 * ``-4, -3``: cos and sin of the goal's bearing in the robot's frame (0 = straight ahead, counter-clockwise
   positive): continuous all the way round, unlike a normalised angle;

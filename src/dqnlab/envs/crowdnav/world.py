@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dqnlab.envs.crowdnav import lidar, social_force
+from dqnlab.envs.crowdnav import history, lidar, social_force
 
 RADIUS_M = 0.3  # robot and pedestrians
 DISCOMFORT_M = 0.2  # a gap between bodies below this is uncomfortable (the literature's discomfort distance)
@@ -52,6 +52,7 @@ class Settings:
     room_size_m: float = 10.0
     num_obstacles: int = 3
     lidar_history: int = 1
+    lidar_history_frame: str = "robot_then"  # or "current": earlier scans in the robot's frame now
 
     @property
     def num_actions(self) -> int:
@@ -75,13 +76,17 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
              lidar_noise_m: float = 0.0, angular_velocity_max_rad_s: float = 1.0, num_angular: int = 21,
              slow_down: bool = False, time_step_s: float = 0.25, time_limit_s: float | None = None,
              robot_speed_m_s: float | None = None, progress_reward: float = 0.1, substeps: int = 2,
-             room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1) -> Settings:
+             room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1,
+             lidar_history_frame: str = "robot_then") -> Settings:
     """Check the keyword options and fill the scenario's defaults (None: circle_crossing 5 pedestrians, 25 s,
     1 m/s; room 10 pedestrians, 100 s, 0.2 m/s)."""
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario = {scenario!r}: allowed are {', '.join(map(repr, SCENARIOS))}")
     if reward_type not in REWARD_TYPES:
         raise ValueError(f"reward_type = {reward_type!r}: allowed are {', '.join(map(repr, REWARD_TYPES))}")
+    if lidar_history_frame not in history.FRAMES:
+        raise ValueError(f"lidar_history_frame = {lidar_history_frame!r}: allowed are "
+                         f"{', '.join(map(repr, history.FRAMES))}")
     room = scenario == "room"
     num_pedestrians = (10 if room else 5) if num_pedestrians is None else int(num_pedestrians)
     time_limit_s = (100.0 if room else 25.0) if time_limit_s is None else float(time_limit_s)
@@ -111,7 +116,7 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
         num_angular=int(num_angular), slow_down=bool(slow_down), time_step_s=float(time_step_s),
         time_limit_s=time_limit_s, robot_speed_m_s=robot_speed_m_s, progress_reward=float(progress_reward),
         substeps=int(substeps), room_size_m=float(room_size_m), num_obstacles=int(num_obstacles),
-        lidar_history=int(lidar_history))
+        lidar_history=int(lidar_history), lidar_history_frame=lidar_history_frame)
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
@@ -168,6 +173,9 @@ class CrowdWorld:
         # the last lidar_history scans / range, current first; a world just reset fills it with its first scan
         self.history = np.ones((n, s.lidar_history, nb), dtype=np.float32)
         self._fresh = np.ones(n, dtype=bool)
+        # lidar_history_frame="current": the scans as (pose, ranges), re-expressed in the current frame on observe
+        self._past = (history.PoseScans(n, s.lidar_history, offsets, s.lidar_range_m)
+                      if s.lidar_history > 1 and s.lidar_history_frame == "current" else None)
         self._move = np.zeros((n, 2))
         self._zeros = np.zeros(n, dtype=np.int64)
 
@@ -293,7 +301,9 @@ class CrowdWorld:
         self.robot += move
         self.heading = np.remainder(self.heading + dt * w + np.pi, 2 * np.pi) - np.pi
         self.lin_vel, self.ang_vel = v, w
-        if s.lidar_history > 1:  # the scans move back by one; observe() writes the new one in front
+        if self._past is not None:
+            self._past.shift()
+        elif s.lidar_history > 1:  # the scans move back by one; observe() writes the new one in front
             self.history[:, 1:] = self.history[:, :-1]
 
         gap = self._closest_gap(p0, move, q0)
@@ -381,8 +391,9 @@ class CrowdWorld:
 
     def observe(self, rngs) -> np.ndarray:
         """Observations (N, B k + 5) float32: the last k = lidar_history scans' ranges / range (current first;
-        observing again without a step rewrites the current one), goal distance / 10 m (clipped to 4), cos and
-        sin of the goal bearing, linear velocity / robot speed, angular velocity / its maximum."""
+        observing again without a step rewrites the current one; with lidar_history_frame "current" the
+        earlier ones are re-expressed in the current robot frame, ``history.py``), goal distance / 10 m (clipped
+        to 4), cos and sin of the goal bearing, linear velocity / robot speed, angular velocity / its maximum."""
         s = self.s
         rng_m = s.lidar_range_m
         r = lidar.scan(self.robot, self.heading, self.cos_off, self.sin_off, rng_m, self.ped, RADIUS_M,
@@ -401,6 +412,9 @@ class CrowdWorld:
         else:
             h = self.history
             np.multiply(r, 1.0 / rng_m, out=h[:, 0])
+            if self._past is not None:
+                self._past.record(self.robot, self.heading, r, self._fresh)
+                np.multiply(self._past.earlier(), 1.0 / rng_m, out=h[:, 1:], casting="same_kind")
             if self._fresh.any():
                 h[self._fresh] = h[self._fresh, :1]
             obs[:, :nb * k] = h.reshape(self.n, nb * k)
