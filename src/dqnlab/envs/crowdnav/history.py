@@ -31,17 +31,20 @@ def to_current_frame(robot: np.ndarray, heading: np.ndarray, past_xy: np.ndarray
     ch, sh = np.cos(heading)[:, None], np.sin(heading)[:, None]
     dx, dy = past_xy[..., 0] - robot[:, None, 0], past_xy[..., 1] - robot[:, None, 1]  # (N, M)
     ox, oy = ch * dx + sh * dy, ch * dy - sh * dx  # the old scan's origin in the current frame
-    turn = past_heading - heading[:, None]  # (N, M)
-    cos_b = np.cos(turn[..., None] + beam_offsets)  # (N, M, B): the old beams' directions in the current frame
-    sin_b = np.sin(turn[..., None] + beam_offsets)
-    r = past_ranges.astype(np.float64)
-    px = ox[..., None] + r * cos_b
-    py = oy[..., None] + r * sin_b
-    dist = np.hypot(px, py)
+    turn = past_heading - heading[:, None]  # (N, M): how far the robot has turned since, negated
+    hit = past_ranges < max_range
+    world, scan, beam = np.nonzero(hit)  # only the beams that hit something become points
+    r = past_ranges[hit].astype(np.float64)
+    t = turn[world, scan]
+    ct, st = np.cos(t), np.sin(t)
+    co, so = np.cos(beam_offsets)[beam], np.sin(beam_offsets)[beam]
+    px = ox[world, scan] + r * (ct * co - st * so)  # the old beam's direction turned into the current frame
+    py = oy[world, scan] + r * (st * co + ct * so)
+    dist = np.sqrt(px * px + py * py)
     step = 2.0 * np.pi / b
-    beam = np.rint(np.arctan2(py, px) * (1.0 / step)).astype(np.int64) % b  # nearest current beam
-    keep = (r < max_range) & (dist < max_range)
-    flat = beam + (np.arange(n * m, dtype=np.int64) * b).reshape(n, m, 1)
+    nearest = np.rint(np.arctan2(py, px) * (1.0 / step)).astype(np.int64) % b  # the nearest current beam
+    keep = dist < max_range
+    flat = (world * m + scan) * b + nearest
     out = np.full(n * m * b, max_range, dtype=np.float64)
     np.minimum.at(out, flat[keep], dist[keep])
     return out.reshape(n, m, b)
