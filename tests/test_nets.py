@@ -34,7 +34,7 @@ def test_cnn_heads_on_uint8_pixels(head, kind, shape):
 @pytest.mark.parametrize("name", list(NET_PRESETS))
 def test_named_networks(name):
     cfg = NetConfig(name=name)
-    shape = (4, 84, 84) if cfg.family == "cnn" else (4,)
+    shape = {"cnn": (4, 84, 84), "conv1d": (3 * 100 + 5,)}.get(cfg.family, (4,))
     q = build_qnet(cfg, shape, 2)(torch.zeros(3, *shape))
     assert q.shape == (3, 2)
 

@@ -28,6 +28,8 @@ NETS = {
     "dueling": (dict(hidden=[16], head="dueling", head_hidden=[8]), (4,)),
     "action-in-input": (dict(hidden=[16, 8], head="action-in-input"), (4,)),
     "cnn": (dict(name="cnn", cnn="small"), (2, 12, 12)),
+    "conv1d": (dict(name="conv1d", conv1d_beams=8, conv1d_scans=2, conv1d_extra=3, conv1d_layers=[(4, 3, 2)],
+                    hidden=[8]), (19,)),  # circular padding under vmap
 }
 
 

@@ -73,7 +73,7 @@ class EnvConfig(_Section):
         return self
 
 
-NET_FAMILIES = ("mlp", "cnn")
+NET_FAMILIES = ("mlp", "cnn", "conv1d")
 # The source studies' networks, by name (net.name); any field given beside the name overrides the preset's.
 NET_PRESETS: dict[str, dict[str, Any]] = {
     # study 000: a trunk of 10-10 relu, then per action a hidden layer of 10 relu -> 1
@@ -90,15 +90,21 @@ NET_PRESETS: dict[str, dict[str, Any]] = {
     "study3-lidar": {"family": "mlp", "hidden": [300, 300], "head": "shared", "weight_decay": 1e-4},
     # Mnih et al. 2015 (Nature): 32 8x8/4, 64 4x4/2, 64 3x3/1, 512
     "nature-cnn": {"family": "cnn", "cnn": "nature", "head": "shared"},
+    # Long et al. 2018's scan stack: scans as channels of a 1D conv over 100 beams (32 k5 s2, 32 k3 s2, circular),
+    # the goal and velocity features joined after it, 256 relu -> one output per action
+    "lidar-conv1d": {"family": "conv1d", "conv1d_beams": 100, "conv1d_layers": [[32, 5, 2], [32, 3, 2]],
+                     "hidden": [256], "head": "shared"},
 }
 
 
 class NetConfig(_Section):
     """The Q-network. Every network maps obs[B, ...] -> q[B, A]."""
 
-    name: str = Field("mlp", description="a family (mlp, cnn) or a named network (study2-b, nature-cnn, ...)")
-    family: Literal["mlp", "cnn"] = Field("mlp", description="set by net.name")
-    hidden: list[int] = Field(default_factory=lambda: [64, 64], description="hidden layer widths (mlp trunk)")
+    name: str = Field("mlp", description="a family (mlp, cnn, conv1d) or a named network (study2-b, nature-cnn, "
+                      "lidar-conv1d, ...)")
+    family: Literal["mlp", "cnn", "conv1d"] = Field("mlp", description="set by net.name")
+    hidden: list[int] = Field(default_factory=lambda: [64, 64], description="hidden layer widths (mlp trunk; "
+                              "conv1d: the dense layers after the convolutions)")
     activation: Literal["relu", "tanh", "elu", "gelu", "silu"] = "relu"
     head: Literal["shared", "per-action", "action-in-input", "dueling"] = Field(
         "shared", description="shared: one output per action; per-action: a hidden layer of its own per action "
@@ -107,6 +113,15 @@ class NetConfig(_Section):
     dropout: float = Field(0.0, ge=0.0, lt=1.0, description="after each hidden layer while learning; off when "
                            "acting and computing targets")
     cnn: Literal["nature", "small"] = Field("nature", description="cnn: the Nature DQN, or a small one for crops")
+    conv1d_beams: int | None = Field(None, ge=1, description="conv1d: beams per scan (CrowdNav: env num_beams); "
+                                     "null: from the observation size and conv1d_scans")
+    conv1d_scans: int | None = Field(None, ge=1, description="conv1d: scans stacked (CrowdNav: env lidar_history); "
+                                     "null: from the observation size and conv1d_beams")
+    conv1d_extra: int = Field(5, ge=0, description="conv1d: features after the scans, joined after the convolutions "
+                              "(CrowdNav: 5, the goal and the robot's velocity)")
+    conv1d_layers: list[tuple[int, int, int]] = Field(
+        default_factory=lambda: [(32, 5, 2), (32, 3, 2)], description="conv1d: (channels, odd kernel, stride) "
+        "per layer, circular padding over the beams (a 360-degree scan has no edge)")
     weight_decay: float = Field(0.0, ge=0.0, description="L2 weight regularisation (003), by the optimizer")
 
     @model_validator(mode="before")
@@ -133,6 +148,14 @@ class NetConfig(_Section):
         if self.family == "cnn" and self.head == "action-in-input":
             raise ValueError("net.head = 'action-in-input' is for vector observations; with a cnn use "
                              "'shared', 'per-action' or 'dueling'")
+        if self.family == "conv1d" and self.head == "action-in-input":
+            raise ValueError("net.head = 'action-in-input' is not built on a conv1d trunk; use 'shared', "
+                             "'per-action' or 'dueling'")
+        for layer in self.conv1d_layers:
+            channels, kernel, stride = layer
+            if channels < 1 or stride < 1 or kernel < 1 or kernel % 2 == 0:
+                raise ValueError(f"net.conv1d_layers: {list(layer)} must be (channels >= 1, an odd kernel >= 1, "
+                                 f"stride >= 1); got {[list(x) for x in self.conv1d_layers]}")
         return self
 
 

@@ -1,8 +1,8 @@
 """Q-networks by name. ``build_qnet(cfg, obs_shape, n_actions)`` returns a module mapping obs[B, ...] -> q[B, A].
 
 A plain MLP with one output per action (no dropout) is ``MLPQNet``, whose gradients the agent computes in
-closed form; every other combination of trunk (mlp, cnn) and head (shared, per-action, dueling) is composed
-from ``heads.py``, and ``action-in-input`` is a network of its own.
+closed form; every other combination of trunk (mlp, cnn, conv1d over LIDAR beams) and head (shared, per-action,
+dueling) is composed from ``heads.py``, and ``action-in-input`` is a network of its own.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from torch import nn
 
 from dqnlab.config import NetConfig
 from dqnlab.nets.cnn import CNNTrunk
+from dqnlab.nets.conv1d import Conv1dTrunk
 from dqnlab.nets.heads import (
     ActionInInputQNet,
     DuelingHead,
@@ -36,6 +37,9 @@ def build_qnet(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn
     obs_shape, n_actions = tuple(obs_shape), int(n_actions)
     if cfg.family == "cnn":
         trunk: nn.Module = CNNTrunk(obs_shape, cfg.cnn)
+        return TrunkHeadQNet(trunk, _head(cfg, trunk.out_features, n_actions))
+    if cfg.family == "conv1d":
+        trunk = Conv1dTrunk(cfg, obs_shape)
         return TrunkHeadQNet(trunk, _head(cfg, trunk.out_features, n_actions))
     in_features = math.prod(obs_shape)
     if cfg.head == "action-in-input":

@@ -64,12 +64,37 @@ def check_config(cfg: RunConfig) -> None:
         build_qnet(cfg.net, obs_space.shape, n_actions)
     except ValueError as err:
         raise ConfigError(f"net: {err}") from None
+    if cfg.net.family == "conv1d":
+        check_scan_layout(cfg, obs_space.shape)
     if cfg.train.device == "cuda":
         resolve_device("cuda")
     if cfg.train.tensorboard:
         from dqnlab.training.tensorboard import require_tensorboard
 
         require_tensorboard()
+
+
+def check_scan_layout(cfg: RunConfig, obs_shape: tuple[int, ...]) -> None:
+    """A conv1d network on CrowdNav must read the env's scans as they are: its beams and scans (net.conv1d_beams,
+    net.conv1d_scans, or what the observation's size gives) must be the env's num_beams and lidar_history (the
+    product alone could agree with the wrong pair)."""
+    from dqnlab.envs.crowdnav import ENV_ID
+    from dqnlab.envs.crowdnav.world import settings
+    from dqnlab.nets.conv1d import layout
+
+    if cfg.env.id != ENV_ID:
+        return
+    kwargs = {k: v for k, v in cfg.env.kwargs.items() if k not in ("render_mode", "render_size")}
+    try:
+        s = settings(**kwargs)
+    except (TypeError, ValueError):  # check_env has made this env, so only options it takes elsewhere remain
+        return
+    beams, scans, _ = layout(cfg.net, obs_shape)
+    if (beams, scans) != (s.num_beams, s.lidar_history):
+        raise ConfigError(
+            f"net: the conv1d network reads {scans} scans of {beams} beams (net.conv1d_scans, net.conv1d_beams) "
+            f"but the env gives lidar_history = {s.lidar_history} scans of num_beams = {s.num_beams}; set "
+            f"net.conv1d_beams={s.num_beams} net.conv1d_scans={s.lidar_history}")
 
 
 def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, progress: bool = True,

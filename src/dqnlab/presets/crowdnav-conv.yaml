@@ -1,0 +1,29 @@
+description: a draft for dqnlab/CrowdNav-v0 circle crossing from the LIDAR alone - the crowdnav preset with the last 3 scans re-expressed in the robot's current frame and a 1D convolution over the beams (lidar-conv1d); not yet measured
+# A draft of the motion-aware input (Long et al. 2018 stack the last 3 scans into a 1D convolution):
+# - lidar_history 3 with lidar_history_frame "current": the two earlier scans are moved into the robot's current
+#   frame (each hit point to the world with the pose of its time, then into the current frame, the nearest point
+#   per nearest beam), so a static wall reads the same in all three and what differs between them is the
+#   pedestrians' own motion, not the robot's turn and advance. The 0.25 s step puts the oldest scan 0.5 s back.
+# - net lidar-conv1d: the 3 scans as the channels of a 1D convolution over the 100 beams (32 kernel 5 stride 2,
+#   32 kernel 3 stride 2, relu, circular padding: the scan goes all the way round), flattened (32 x 25), joined
+#   with the 5 goal and velocity features, 256 relu, 21 outputs.
+# - everything else is the crowdnav preset's (Double DQN, 3-step returns, Adam 5e-4, 16 copies, the same budget,
+#   evaluations and stop rule), so a comparison with it changes the input and the network only.
+extends: crowdnav
+name: crowdnav-conv
+env:
+  kwargs:  # env.kwargs replace the parent's whole: the crowdnav preset's, then the history
+    scenario: circle_crossing
+    num_pedestrians: 5
+    robot_visible: false
+    reward_type: crowdnav
+    slow_down: false
+    angular_velocity_max_rad_s: 1.0
+    lidar_range_m: 3.5
+    lidar_history: 3
+    lidar_history_frame: current
+net:
+  name: lidar-conv1d
+  conv1d_beams: 100
+  conv1d_scans: 3
+  conv1d_extra: 5
