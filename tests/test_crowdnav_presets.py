@@ -1,5 +1,6 @@
-"""The CrowdNav presets (``crowdnav``, ``study3-crowdnav``): each validates with the settings it is documented to
-have, trains a few hundred env steps end to end, and ``dqnlab eval`` on the result prints the crowd metrics."""
+"""The CrowdNav presets (``crowdnav``, ``study3-crowdnav``, ``crowdnav-conv``): each validates with the settings it
+is documented to have, trains a few hundred env steps end to end, and ``dqnlab eval`` on the result prints the crowd
+metrics; ``crowdnav-conv`` also trains as a population."""
 
 from __future__ import annotations
 
@@ -38,10 +39,19 @@ def test_crowdnav_preset_is_the_literature_benchmark():
     assert cfg.env.num_envs > 1 and cfg.env.vectorization == "auto"  # the NumPy vector env
 
 
-@pytest.mark.parametrize("preset", ["crowdnav", "study3-crowdnav"])
+def test_crowdnav_conv_is_crowdnav_with_the_motion_aware_input():
+    cfg, base = load_config("crowdnav-conv"), load_config("crowdnav")
+    kw = cfg.env.kwargs
+    assert kw["lidar_history"] == 3 and kw["lidar_history_frame"] == "current"
+    assert {k: v for k, v in kw.items() if not k.startswith("lidar_history")} == base.env.kwargs
+    assert cfg.net.family == "conv1d" and (cfg.net.conv1d_beams, cfg.net.conv1d_scans) == (100, 3)
+    assert cfg.agent == base.agent and cfg.replay == base.replay and cfg.train == base.train
+
+
+@pytest.mark.parametrize("preset", ["crowdnav", "study3-crowdnav", "crowdnav-conv"])
 def test_preset_trains_and_eval_prints_crowd_metrics(preset, tmp_path):
     out = tmp_path / preset
-    overrides = TINY + (["env.num_envs=4"] if preset == "crowdnav" else [])
+    overrides = TINY + (["env.num_envs=4"] if preset.startswith("crowdnav") else [])
     result = run(load_config(preset, overrides), out, progress=False)
     assert result.summary["status"] == "finished" and result.summary["env_steps"] >= 300
     assert result.summary["gradient_steps"] > 0
@@ -53,3 +63,17 @@ def test_preset_trains_and_eval_prints_crowd_metrics(preset, tmp_path):
     crowd = json.loads(js.output)["crowd"]
     assert crowd["episodes"] == 3
     assert crowd["success_rate"] + crowd["collision_rate"] + crowd["timeout_rate"] == pytest.approx(1.0)
+
+
+def test_crowdnav_conv_trains_as_a_population(tmp_path):
+    out = tmp_path / "pop"
+    args = ["train", "crowdnav-conv", "--seeds", "0-1", "--out", str(out)]
+    for o in [*TINY, "env.num_envs=4", "replay.batch_size=32", "train.eval_episodes=4"]:
+        args += ["--set", o]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    pop = json.loads((out / "population.json").read_text())
+    assert len(pop["members"]) == 2
+    for seed in (0, 1):
+        summary = json.loads((out / f"seed_{seed}" / "summary.json").read_text())
+        assert summary["status"] == "finished" and summary["gradient_steps"] > 0
