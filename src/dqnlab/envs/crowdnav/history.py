@@ -26,7 +26,8 @@ def to_current_frame(robot: np.ndarray, heading: np.ndarray, past_xy: np.ndarray
                      past_ranges: np.ndarray, beam_offsets: np.ndarray, max_range: float) -> np.ndarray:
     """Ranges (N, M, B) in metres that M earlier scans give seen from the current pose ``robot (N, 2)``,
     ``heading (N,)``: ``past_xy (N, M, 2)``, ``past_heading (N, M)`` the poses they were taken from,
-    ``past_ranges (N, M, B)`` their ranges in metres, ``beam_offsets (B,)`` evenly over 360 degrees."""
+    ``past_ranges (N, M, B)`` their ranges in metres, ``beam_offsets (B,)`` evenly over 360 degrees, the first
+    straight ahead (``lidar.beam_offsets``: beam b at b * 2 pi / B)."""
     n, m, b = past_ranges.shape
     ch, sh = np.cos(heading)[:, None], np.sin(heading)[:, None]
     dx, dy = past_xy[..., 0] - robot[:, None, 0], past_xy[..., 1] - robot[:, None, 1]  # (N, M)
