@@ -9,6 +9,9 @@ description: a draft for dqnlab/CrowdNav-v0 circle crossing from the LIDAR alone
 #   with the 5 goal and velocity features, 256 relu, 21 outputs.
 # - everything else is the crowdnav preset's (Double DQN, 3-step returns, Adam 5e-4, 16 copies, the same budget,
 #   evaluations and stop rule), so a comparison with it changes the input and the network only.
+# - cost: a gradient step of this network (autograd) takes about 9x the crowdnav MLP's closed-form step on one CPU
+#   thread (37 vs 4.3 ms at batch 128, shared machine), so training runs at about 100-200 env steps/s here against
+#   the MLP's 1,200-1,600; a GPU (train.device=cuda) or net.conv1d_layers=[[16,5,2],[16,3,2]] (half) cut it.
 extends: crowdnav
 name: crowdnav-conv
 env:
