@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dqnlab.envs import checks
-from dqnlab.envs.crowdnav import kinematics, lidar, orca, scenarios, social_force
+from dqnlab.envs.crowdnav import history, kinematics, lidar, orca, scenarios, social_force
 
 RADIUS_M = 0.3  # robot and pedestrians
 DISCOMFORT_M = 0.2  # a gap between bodies below this is uncomfortable (the literature's discomfort distance)
@@ -56,6 +56,7 @@ class Settings:
     lidar_history: int = 1
     pedestrian_model: str = "social_force"
     kinematics: str = "unicycle"
+    lidar_history_frame: str = "robot_then"  # or "current": earlier scans in the robot's frame now
 
     @property
     def num_actions(self) -> int:
@@ -82,7 +83,8 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
              slow_down: bool = False, time_step_s: float = 0.25, time_limit_s: float | None = None,
              robot_speed_m_s: float | None = None, progress_reward: float = 0.1, substeps: int = 2,
              room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1,
-             pedestrian_model: str = "social_force", kinematics: str = "unicycle") -> Settings:
+             pedestrian_model: str = "social_force", kinematics: str = "unicycle",
+             lidar_history_frame: str = "robot_then") -> Settings:
     """Check the keyword options and fill the scenario's defaults (None: circle_crossing 5 pedestrians, 25 s,
     1 m/s; room 10 pedestrians, 100 s, 0.2 m/s)."""
     if scenario not in SCENARIOS:
@@ -93,6 +95,9 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
         raise ValueError(f"pedestrian_model = {pedestrian_model!r}: allowed are "
                          f"{', '.join(map(repr, PEDESTRIAN_MODELS))}")
     _check_kinematics(kinematics, slow_down, reward_type)
+    if lidar_history_frame not in history.FRAMES:
+        raise ValueError(f"lidar_history_frame = {lidar_history_frame!r}: allowed are "
+                         f"{', '.join(map(repr, history.FRAMES))}")
     room = scenario == "room"
     if room and pedestrian_model == "orca":
         raise ValueError("pedestrian_model = 'orca' with scenario = 'room': ORCA pedestrians avoid agents only, "
@@ -138,7 +143,8 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
         num_angular=num_angular, slow_down=slow_down, time_step_s=time_step_s,
         time_limit_s=time_limit_s, robot_speed_m_s=robot_speed_m_s, progress_reward=progress_reward,
         substeps=substeps, room_size_m=room_size_m, num_obstacles=num_obstacles,
-        lidar_history=lidar_history, pedestrian_model=pedestrian_model, kinematics=kinematics)
+        lidar_history=lidar_history, pedestrian_model=pedestrian_model, kinematics=kinematics,
+        lidar_history_frame=lidar_history_frame)
 
 
 def _check_kinematics(name: object, slow_down: object, reward_type: object) -> None:
@@ -313,6 +319,9 @@ class CrowdWorld:
         # the last lidar_history scans / range, current first; a world just reset fills it with its first scan
         self.history = np.ones((n, s.lidar_history, nb), dtype=np.float32)
         self._fresh = np.ones(n, dtype=bool)
+        # lidar_history_frame="current": the scans as (pose, ranges), re-expressed in the current frame on observe
+        self._past = (history.PoseScans(n, s.lidar_history, offsets, s.lidar_range_m)
+                      if s.lidar_history > 1 and s.lidar_history_frame == "current" else None)
         self._move = np.zeros((n, 2))
         self._zeros = np.zeros(n, dtype=np.int64)
 
@@ -448,7 +457,9 @@ class CrowdWorld:
         if not self.holonomic:
             self.heading = np.remainder(self.heading + dt * w + np.pi, 2 * np.pi) - np.pi
         self.lin_vel, self.ang_vel = v, w
-        if s.lidar_history > 1:  # the scans move back by one; observe() writes the new one in front
+        if self._past is not None:
+            self._past.shift()
+        elif s.lidar_history > 1:  # the scans move back by one; observe() writes the new one in front
             self.history[:, 1:] = self.history[:, :-1]
 
         gap = self._closest_gap(p0, move, q0)
@@ -544,8 +555,9 @@ class CrowdWorld:
 
     def observe(self, rngs) -> np.ndarray:
         """Observations (N, B k + 5) float32: the last k = lidar_history scans' ranges / range (current first;
-        observing again without a step rewrites the current one), goal distance / 10 m (clipped to 4), cos and
-        sin of the goal bearing, linear velocity / robot speed, angular velocity / its maximum."""
+        observing again without a step rewrites the current one; with lidar_history_frame "current" the
+        earlier ones are re-expressed in the current robot frame, ``history.py``), goal distance / 10 m (clipped
+        to 4), cos and sin of the goal bearing, linear velocity / robot speed, angular velocity / its maximum."""
         s = self.s
         rng_m = s.lidar_range_m
         r = lidar.scan(self.robot, self.heading, self.cos_off, self.sin_off, rng_m, self.ped, RADIUS_M,
@@ -564,6 +576,9 @@ class CrowdWorld:
         else:
             h = self.history
             np.multiply(r, 1.0 / rng_m, out=h[:, 0])
+            if self._past is not None:
+                self._past.record(self.robot, self.heading, r, self._fresh)
+                np.multiply(self._past.earlier(), 1.0 / rng_m, out=h[:, 1:], casting="same_kind")
             if self._fresh.any():
                 h[self._fresh] = h[self._fresh, :1]
             obs[:, :nb * k] = h.reshape(self.n, nb * k)
