@@ -108,6 +108,11 @@ class NetConfig(_Section):
                            "acting and computing targets")
     cnn: Literal["nature", "small"] = Field("nature", description="cnn: the Nature DQN, or a small one for crops")
     weight_decay: float = Field(0.0, ge=0.0, description="L2 weight regularisation (003), by the optimizer")
+    noisy: bool = Field(False, description="noisy networks (Fortunato et al. 2018): the head's linear layers "
+                        "(and a cnn's dense layer) get learned factorised Gaussian noise, resampled every act and "
+                        "every batch, off in evaluation; exploration then needs no epsilon (explore.start=end=0)")
+    noisy_sigma0: float = Field(0.5, gt=0.0, le=10.0, description="noisy: the initial noise scale sigma0 (the "
+                                "paper's 0.5; sigma starts at sigma0 / sqrt(inputs))")
 
     @model_validator(mode="before")
     @classmethod
@@ -133,6 +138,9 @@ class NetConfig(_Section):
         if self.family == "cnn" and self.head == "action-in-input":
             raise ValueError("net.head = 'action-in-input' is for vector observations; with a cnn use "
                              "'shared', 'per-action' or 'dueling'")
+        if self.noisy and self.head not in ("shared", "dueling"):
+            raise ValueError(f"net.noisy = true needs a head of linear layers: net.head = {self.head!r}; allowed "
+                             "with noisy: 'shared', 'dueling'")
         return self
 
 
@@ -156,6 +164,26 @@ class AgentConfig(_Section):
     )
     tau: float = Field(0.005, gt=0.0, le=1.0, description="polyak: target <- tau * online + (1 - tau) * target")
     max_grad_norm: float | None = Field(10.0, gt=0.0, description="clip the gradient norm; null: no clipping")
+    munchausen: bool = Field(False, description="Munchausen DQN (Vieillard et al. 2020): the soft target of "
+                             "pi = softmax(q_target / tau) plus the scaled, clipped log-policy of the action taken; "
+                             "one-step (agent.target = 'td') and without agent.double (the soft target has no "
+                             "argmax)")
+    munchausen_alpha: float = Field(0.9, ge=0.0, le=1.0, description="munchausen: the scale of the log-policy "
+                                    "bonus (the paper's 0.9)")
+    munchausen_tau: float = Field(0.03, gt=0.0, description="munchausen: the entropy temperature (the paper's "
+                                  "0.03)")
+    munchausen_clip: float = Field(-1.0, lt=0.0, description="munchausen: l0, the lower clip of tau log pi "
+                                   "(the paper's -1)")
+
+    @model_validator(mode="after")
+    def _munchausen_fits(self) -> AgentConfig:
+        if self.munchausen and self.target != "td":
+            raise ValueError(f"agent.munchausen = true is the paper's one-step target; agent.target = "
+                             f"{self.target!r} (allowed with munchausen: 'td')")
+        if self.munchausen and self.double:
+            raise ValueError("agent.munchausen = true replaces the max (and Double DQN's argmax) by the soft "
+                             "target: set agent.double = false (agent.double = true is not allowed with munchausen)")
+        return self
 
 
 class ReplayConfig(_Section):

@@ -14,9 +14,11 @@ from torch import nn
 
 from dqnlab.agent import adam, mlp_grad, ops
 from dqnlab.agent.adam import FusedAdam
+from dqnlab.agent.munchausen import munchausen_target
 from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
+from dqnlab.nets.noisy import clear_noise, noisy_layers, sample_noise
 from dqnlab.replay import Batch
 
 
@@ -149,6 +151,12 @@ class DQNAgent:
         self._closed_form = mlp_grad.supports(self.online) and not self._has_modes
         self._adam_fast: tuple | None = None
         self.updates = 0  # gradient steps taken
+        # Noisy networks draw their noise from a generator of their own (its state goes into checkpoints), seeded
+        # from torch's global generator, so a run's seed fixes it; networks without noisy layers draw nothing.
+        self.noise_generator: torch.Generator | None = None
+        if noisy_layers(self.online):
+            self.noise_generator = torch.Generator(device=self.device)
+            self.noise_generator.manual_seed(int(torch.randint(0, 2**62, (1,))))
         self._readonly: dict[int, tuple[np.ndarray, torch.Tensor]] = {}
 
     # ------------------------------------------------------------------ acting
@@ -184,7 +192,33 @@ class DQNAgent:
             self.online.train()
 
     def greedy(self, obs: np.ndarray) -> np.ndarray:
+        """The greedy actions of the mean network (noise off): what evaluations play."""
         return self.q_values(obs).argmax(axis=1)
+
+    def _forward(self, net: nn.Module, x: torch.Tensor, rows: int = 1) -> torch.Tensor:
+        """``net(x)``; for a noisy network with fresh noise (``rows`` 1: one draw for the batch; the batch size:
+        one per sample), cleared after, so the mean network is what every other caller sees."""
+        if self.noise_generator is None:
+            return net(x)
+        sample_noise(net, self.noise_generator, rows)
+        try:
+            return net(x)
+        finally:
+            clear_noise(net)
+
+    @torch.inference_mode()
+    def _acting_greedy(self, obs: np.ndarray) -> np.ndarray:
+        """The actions the behaviour policy picks: greedy, and for a noisy network with fresh noise per copy
+        (each copy of a vector env acts with its own sample of the network, as independent actors would)."""
+        if self.noise_generator is None:
+            return self.greedy(obs)
+        if self._has_modes:
+            self.online.eval()
+        try:
+            return self._forward(self.online, self._tensor(obs), rows=len(obs)).argmax(dim=1).cpu().numpy()
+        finally:
+            if self._has_modes:
+                self.online.train()
 
     def act(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator) -> np.ndarray:
         """Epsilon-greedy actions for a batch of observations; the network runs only when some copy exploits."""
@@ -193,16 +227,18 @@ class DQNAgent:
         random_actions = rng.integers(0, self.n_actions, size=n)
         if explore.all():
             return random_actions
-        return np.where(explore, random_actions, self.greedy(obs))
+        return np.where(explore, random_actions, self._acting_greedy(obs))
 
     def act_with_values(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator
                         ) -> tuple[np.ndarray, np.ndarray]:
-        """Epsilon-greedy actions and the predicted Q of each action taken (the network always runs)."""
+        """Epsilon-greedy actions and the predicted Q of each action taken (the network always runs; a noisy
+        network picks with its noise, and the Q reported is the mean network's)."""
         n = len(obs)
         explore = rng.random(n) < epsilon
         random_actions = rng.integers(0, self.n_actions, size=n)
         q = self.q_values(obs)
-        actions = np.where(explore, random_actions, q.argmax(axis=1))
+        picked = q.argmax(axis=1) if self.noise_generator is None else self._acting_greedy(obs)
+        actions = np.where(explore, random_actions, picked)
         return actions, q[np.arange(n), actions]
 
     # ------------------------------------------------------------------ learning
@@ -219,8 +255,12 @@ class DQNAgent:
 
         kind, delta = self.cfg.loss, self.cfg.huber_delta
         if self._closed_form:  # the loss and TD errors are left to LearnInfo, computed only if read
+            y = None
+            if self.cfg.munchausen:
+                with torch.no_grad():
+                    y = self._munchausen_y(obs, action, reward, discount, terminated, next_obs)
             q_taken, y = mlp_grad.mlp_dqn_grads(self.online, self.target, obs, action, reward, discount,
-                                                terminated, next_obs, weights, self.cfg.double, kind, delta)
+                                                terminated, next_obs, weights, self.cfg.double, kind, delta, y=y)
             info = LearnInfo(q_taken, y, weights, kind, delta)
         else:
             loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights)
@@ -231,23 +271,38 @@ class DQNAgent:
             self._update_target()
         return info
 
+    def _munchausen_y(self, obs, action, reward, discount, terminated, next_obs) -> torch.Tensor:
+        """(Under no_grad.) Munchausen's target from one target pass over obs and next_obs together (one noise
+        draw for both, for a noisy network: one sample of the target network rates s and s')."""
+        q_both = self._forward(self.target, torch.cat([obs, next_obs]))
+        c = self.cfg
+        return munchausen_target(reward, discount, terminated, action, q_both[: len(obs)], q_both[len(obs):],
+                                 c.munchausen_alpha, c.munchausen_tau, c.munchausen_clip)
+
     def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights):
-        """The loss by autograd, for any network; leaves the gradients in ``.grad``."""
+        """The loss by autograd, for any network; leaves the gradients in ``.grad``. A noisy network draws
+        independent noise for each pass, in this order: the target net on next_obs (or, with Munchausen, on obs
+        and next_obs), the online net on obs, the online net on next_obs for Double DQN (Fortunato et al. 2018's
+        epsilon', epsilon and epsilon'')."""
         with torch.no_grad():
-            next_q_target = self.target(next_obs)
-        if self.cfg.double and not self._has_modes:
+            if self.cfg.munchausen:
+                y = self._munchausen_y(obs, action, reward, discount, terminated, next_obs)
+            else:
+                next_q_target = self._forward(self.target, next_obs)
+        if self.cfg.double and not self._has_modes and self.noise_generator is None:
             # One online pass over obs and next_obs together: half the dispatch cost of two.
             q_all = self.online(torch.cat([obs, next_obs]))
             q_obs, next_q_online = q_all[: len(obs)], q_all[len(obs):].detach()
         else:
-            q_obs, next_q_online = self.online(obs), None
+            q_obs, next_q_online = self._forward(self.online, obs), None
             if self.cfg.double:  # dropout: targets come from the network in eval mode
                 with torch.no_grad():
                     self.online.eval()
-                    next_q_online = self.online(next_obs)
+                    next_q_online = self._forward(self.online, next_obs)
                     self.online.train()
-        with torch.no_grad():
-            y = td_target(reward, discount, terminated, next_q_target, next_q_online)
+        if not self.cfg.munchausen:
+            with torch.no_grad():
+                y = td_target(reward, discount, terminated, next_q_target, next_q_online)
         q = q_obs.gather(1, action.unsqueeze(1)).squeeze(1)
         loss = weighted_loss(elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta), weights)
         self.optimizer.zero_grad(set_to_none=True)

@@ -130,9 +130,11 @@ def mlp_dqn_grads(
     double: bool,
     loss: str,
     huber_delta: float,
+    y: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The gradients of the weighted mean DQN loss, left in online's ``.grad``; returns Q(s, a) and the target y,
-    from which the loss and the TD errors follow (``mlp_dqn_step``; the agent computes them only when read)."""
+    from which the loss and the TD errors follow (``mlp_dqn_step``; the agent computes them only when read).
+    ``y`` given (a target the caller computed, Munchausen's) replaces the Bellman target."""
     n = obs.shape[0]
     obs = obs.float().flatten(1)
     next_obs_f = next_obs.float().flatten(1)
@@ -142,7 +144,8 @@ def mlp_dqn_grads(
     else:
         q, inputs = _forward_keep(online, obs)
         next_q_online = None
-    y = td_target(reward, discount, terminated, target(next_obs), next_q_online)
+    if y is None:
+        y = td_target(reward, discount, terminated, target(next_obs), next_q_online)
     idx = action.unsqueeze(1)
     q_taken = q.gather(1, idx).squeeze(1)
     dlast = loss_grad(q_taken, y, loss, huber_delta)  # d elementwise_loss / d q_taken

@@ -2,7 +2,8 @@
 
 A plain MLP with one output per action (no dropout) is ``MLPQNet``, whose gradients the agent computes in
 closed form; every other combination of trunk (mlp, cnn) and head (shared, per-action, dueling) is composed
-from ``heads.py``, and ``action-in-input`` is a network of its own.
+from ``heads.py``, and ``action-in-input`` is a network of its own. With ``net.noisy`` the head's linear layers
+become noisy ones (``nets/noisy.py``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from dqnlab.nets.heads import (
     TrunkHeadQNet,
 )
 from dqnlab.nets.mlp import MLPQNet
+from dqnlab.nets.noisy import make_head_noisy
 
 
 def _head(cfg: NetConfig, in_features: int, n_actions: int) -> nn.Module:
@@ -33,6 +35,11 @@ def _head(cfg: NetConfig, in_features: int, n_actions: int) -> nn.Module:
 
 
 def build_qnet(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn.Module:
+    net = _build(cfg, obs_shape, n_actions)
+    return make_head_noisy(net, cfg.noisy_sigma0) if cfg.noisy else net
+
+
+def _build(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn.Module:
     obs_shape, n_actions = tuple(obs_shape), int(n_actions)
     if cfg.family == "cnn":
         trunk: nn.Module = CNNTrunk(obs_shape, cfg.cnn)
@@ -40,7 +47,7 @@ def build_qnet(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn
     in_features = math.prod(obs_shape)
     if cfg.head == "action-in-input":
         return ActionInInputQNet(in_features, n_actions, list(cfg.hidden), cfg.activation, cfg.dropout)
-    if cfg.head == "shared" and cfg.dropout == 0:
+    if cfg.head == "shared" and cfg.dropout == 0 and not cfg.noisy:
         return MLPQNet(in_features, list(cfg.hidden), n_actions, cfg.activation)
     trunk = MLPTrunk(in_features, list(cfg.hidden), cfg.activation, cfg.dropout)
     return TrunkHeadQNet(trunk, _head(cfg, trunk.out_features, n_actions))

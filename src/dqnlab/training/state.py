@@ -1,7 +1,7 @@
 """A run's state between steps: its counters, and saving and restoring all of it in checkpoints.
 
 A checkpoint (``checkpoint.py`` writes the files) holds the online and target weights, the optimizer, both
-random generators, the Counters, the replay buffer where ``train.save_replay`` says so, and the loop's own state
+random generators (and a noisy network's own), the Counters, the replay buffer where ``train.save_replay`` says so, and the loop's own state
 (observations, autoreset mask, episode tallies, n-step windows) with the environments' snapshot where one can be
 taken. With all of them back a resumed run is bit for bit the uninterrupted one.
 """
@@ -64,6 +64,8 @@ def save(run: Any, status: str) -> Path:
     weights = {**ckpt.module_tensors(agent.online, "online"), **ckpt.module_tensors(agent.target, "target")}
     opt_tensors, opt_meta = ckpt.optimizer_to_files(agent.optimizer)
     state_tensors = {**opt_tensors, "rng.torch": torch.get_rng_state()}
+    if agent.noise_generator is not None:  # noisy networks' own generator
+        state_tensors["rng.noise"] = agent.noise_generator.get_state()
     c.recent_returns = c.recent_returns[-100:]
     state = {
         "counters": c.__dict__,
@@ -101,6 +103,8 @@ def restore(run: Any, checkpoint: ckpt.Checkpoint) -> Restored:
     try:
         ckpt.optimizer_from_files(agent.optimizer, checkpoint.state_tensors, meta["optimizer"])
         torch.set_rng_state(checkpoint.state_tensors["rng.torch"])
+        if agent.noise_generator is not None:
+            agent.noise_generator.set_state(checkpoint.state_tensors["rng.noise"])
         run.rng.bit_generator.state = meta["rng"]["numpy"]
         agent.updates = int(meta["updates"])
         counters = Counters(**meta["counters"])
