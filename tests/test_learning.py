@@ -25,6 +25,9 @@ VARIANTS = {
     "dqn-no-double": ["agent.double=false"],
     "nstep-3": ["agent.target=nstep", "agent.n_step=3"],
     "prioritized": ["replay.kind=prioritized"],
+    # exploration by the noisy head alone: epsilon 0 from the first step (Fortunato et al. 2018)
+    "noisy": ["net.noisy=true", "explore.start=0", "explore.end=0"],
+    "munchausen": ["agent.munchausen=true", "agent.double=false"],  # Vieillard et al. 2020's defaults
 }
 
 
