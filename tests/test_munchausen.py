@@ -71,8 +71,7 @@ def test_config_rules_in_words():
         load_config("cartpole", ["agent.munchausen=true", "agent.double=false", "agent.target=nstep"])
     with pytest.raises(ConfigError, match="munchausen_clip"):
         load_config("cartpole", ["agent.munchausen_clip=0.5"])
-    with pytest.raises(ConfigError, match="agent.munchausen = True, which populations do not train yet"):
-        check_members(with_seeds(cfg, [0, 1]))
+    check_members(with_seeds(cfg, [0, 1]))  # the stacked learner has it (tests/test_population_stacked.py)
 
 
 @pytest.mark.parametrize("loss", ["mse", "huber"])

@@ -99,9 +99,9 @@ def _scrambled_copy(agent: DQNAgent) -> DQNAgent:
     return other
 
 
-def _run_side_by_side(net_name, optimizer="adam", steps=6, B=16):
-    singles = _members(net_name, optimizer)
-    pop = PopulationAgent(_members(net_name, optimizer))
+def _run_side_by_side(net_name, optimizer="adam", steps=6, B=16, settings=SETTINGS):
+    singles = _members(net_name, optimizer, settings)
+    pop = PopulationAgent(_members(net_name, optimizer, settings))
     rng = np.random.default_rng(7)
     obs_shape = NETS[net_name][1]
     for _ in range(steps):
@@ -126,6 +126,23 @@ def test_members_learn_as_their_single_agents(net_name):
     for k in (0, 1):
         for p, t in zip(singles[k].online.parameters(), singles[k].target.parameters(), strict=True):
             assert torch.equal(p, t)
+
+
+# Munchausen members beside a plain one, each with its own alpha, tau and clip (Vieillard et al. 2020)
+MUNCHAUSEN = [
+    dict(lr=1e-3, double=False, loss="mse", munchausen=True, target_update_interval=2),
+    dict(lr=5e-4, double=True, loss="huber", huber_delta=0.7, target_update_interval=3),
+    dict(lr=2e-3, double=False, loss="huber", munchausen=True, munchausen_alpha=0.5, munchausen_tau=0.3,
+         munchausen_clip=-0.2, target_update="polyak", tau=0.1),
+]
+
+
+@pytest.mark.parametrize("net_name", ["mlp", "dueling"])
+@pytest.mark.parametrize("which", ["some", "all"])
+def test_munchausen_members_learn_as_their_single_agents(net_name, which):
+    settings = MUNCHAUSEN if which == "some" else [MUNCHAUSEN[0], MUNCHAUSEN[2], MUNCHAUSEN[0]]
+    _, pop = _run_side_by_side(net_name, settings=settings)
+    assert pop._munchausen == which
 
 
 def test_rmsprop_members_learn_as_their_single_agents():

@@ -34,9 +34,11 @@ def munchausen_target(
 ) -> torch.Tensor:
     """The Munchausen target y (B,) from the target network's Q-values of the states (``q_target`` (B, A)) and of
     the next states (``next_q_target`` (B, A)); ``action`` (B,) int64 the actions taken, ``clip`` l0 (< 0).
-    Only termination stops bootstrapping (the bonus of the last action is still paid)."""
+    Only termination stops bootstrapping (the bonus of the last action is still paid). With a leading member
+    axis (a population's stacked learner: Q (K, B, A), the rest (K, B)), ``alpha`` and ``clip`` may be (K, 1)
+    tensors and ``tau`` a (K, 1, 1) tensor, one setting per member."""
     log_pi = scaled_log_policy(q_target, tau)  # tau log pi(. | s)
-    bonus = log_pi.gather(-1, action.unsqueeze(-1)).squeeze(-1).clamp(min=clip, max=0.0)
+    bonus = log_pi.gather(-1, action.unsqueeze(-1)).squeeze(-1).clamp(max=0.0).clamp(min=clip)
     next_log_pi = scaled_log_policy(next_q_target, tau)  # tau log pi(. | s')
     next_pi = torch.softmax(next_q_target / tau, dim=-1)
     soft_value = (next_pi * (next_q_target - next_log_pi)).sum(dim=-1)

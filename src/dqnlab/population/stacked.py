@@ -4,7 +4,8 @@ Every member's parameters live in one ``[K, P]`` tensor (``P`` the parameter cou
 the target net each, and the optimizer's moments beside them, so that acting, a gradient step, clipping, the
 optimizer and the target update are each a handful of batched operations for all members at once. Member ``k``
 is exactly a ``DQNAgent``: the same maths (``agent/targets.py``, ``agent/mlp_grad.py``), with its own learning
-rate, Adam epsilon, loss, Huber delta, Double DQN or not, gradient clipping, weight decay and target update;
+rate, Adam epsilon, loss, Huber delta, Double DQN or not, Munchausen's target or not (with its alpha, tau and
+clip), gradient clipping, weight decay and target update;
 ``export_member`` / ``import_member`` move a member's whole state to and from a single agent (checkpoints, resume).
 
 Two gradient paths, like the single agent: closed form for plain MLPs (batched matrix products), and autograd for
@@ -24,6 +25,7 @@ from torch import nn
 
 from dqnlab.agent import mlp_grad, ops
 from dqnlab.agent.dqn import DQNAgent
+from dqnlab.agent.munchausen import munchausen_target
 from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighted_loss
 from dqnlab.config import ConfigError
 from dqnlab.replay import Batch
@@ -172,6 +174,12 @@ class PopulationAgent:
         double = [c.double for c in cfgs]
         self._double = "all" if all(double) else "none" if not any(double) else "some"
         self._double_mask = torch.tensor(double, device=dev).view(-1, 1, 1)
+        munchausen = [c.munchausen for c in cfgs]
+        self._munchausen = "all" if all(munchausen) else "none" if not any(munchausen) else "some"
+        self._munchausen_mask = torch.tensor(munchausen, device=dev).unsqueeze(1)
+        self._m_alpha = col([c.munchausen_alpha for c in cfgs])
+        self._m_tau = col([c.munchausen_tau for c in cfgs]).unsqueeze(2)
+        self._m_clip = col([c.munchausen_clip for c in cfgs])
         kinds = {c.loss for c in cfgs}
         self._loss_kind = kinds.pop() if len(kinds) == 1 else "mixed"
         self._is_mse = torch.tensor([c.loss == "mse" for c in cfgs], device=dev).unsqueeze(1)
@@ -335,6 +343,18 @@ class PopulationAgent:
             return torch.where(self._double_mask, next_q_online, next_q_target)
         return next_q_online
 
+    def _target(self, reward, discount, terminated, action, q_target, next_q_target, next_q_online):
+        """Each member's target y [K, B]: the Bellman target, or Munchausen's for its members (``q_target``, the
+        target nets' Q of obs, is None when no member needs it)."""
+        if self._munchausen == "none":
+            return td_target(reward, discount, terminated, next_q_target, self._picker(next_q_online, next_q_target))
+        y_m = munchausen_target(reward, discount, terminated, action, q_target, next_q_target, self._m_alpha,
+                                self._m_tau, self._m_clip)
+        if self._munchausen == "all":
+            return y_m
+        y = td_target(reward, discount, terminated, next_q_target, self._picker(next_q_online, next_q_target))
+        return torch.where(self._munchausen_mask, y_m, y)
+
     def _per_sample_loss(self, q: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         if self._loss_kind != "mixed":
             return elementwise_loss(q, y, self._loss_kind, self._delta)
@@ -357,8 +377,13 @@ class PopulationAgent:
         else:
             q, inputs = mlp_grad.forward_keep(layers, act, x)
             next_q_online = None
-        next_q_target = mlp_grad.forward_keep(self._target_layers, act, nx)[0]
-        y = td_target(reward, discount, terminated, next_q_target, self._picker(next_q_online, next_q_target))
+        q_target = None
+        if self._munchausen != "none":  # the target nets on obs and next_obs in one pass
+            q_t = mlp_grad.forward_keep(self._target_layers, act, torch.cat([x, nx], dim=1))[0]
+            q_target, next_q_target = q_t[:, :n], q_t[:, n:]
+        else:
+            next_q_target = mlp_grad.forward_keep(self._target_layers, act, nx)[0]
+        y = self._target(reward, discount, terminated, action, q_target, next_q_target, next_q_online)
         idx = action.unsqueeze(-1)
         q_taken = q.gather(-1, idx).squeeze(-1)
         per = self._per_sample_loss(q_taken, y)
@@ -374,7 +399,12 @@ class PopulationAgent:
         flat = self.online.detach().requires_grad_(True)
         views = self._views(flat)
         with torch.no_grad():
-            next_q_target = self._q_eval(next_obs, target=True)
+            q_target = None
+            if self._munchausen != "none":
+                q_t = self._q_eval(torch.cat([obs, next_obs], dim=1), target=True)
+                q_target, next_q_target = q_t[:, :n], q_t[:, n:]
+            else:
+                next_q_target = self._q_eval(next_obs, target=True)
         if self._double != "none" and not self._has_modes:
             q_all = self._forward(views, torch.cat([obs, next_obs], dim=1))
             q_obs, next_q_online = q_all[:, :n], q_all[:, n:].detach()
@@ -384,7 +414,7 @@ class PopulationAgent:
                 with torch.no_grad():
                     next_q_online = self._q_eval(next_obs)
         with torch.no_grad():
-            y = td_target(reward, discount, terminated, next_q_target, self._picker(next_q_online, next_q_target))
+            y = self._target(reward, discount, terminated, action, q_target, next_q_target, next_q_online)
         q = q_obs.gather(-1, action.unsqueeze(-1)).squeeze(-1)
         loss = weighted_loss(self._per_sample_loss(q, y), weights)
         (grad,) = torch.autograd.grad(loss.sum(), flat)
