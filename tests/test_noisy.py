@@ -217,3 +217,13 @@ def test_paused_and_resumed_noisy_run_is_bit_for_bit_the_uninterrupted_one(tmp_p
     obs = np.random.default_rng(0).normal(size=(32, 4)).astype(np.float32)
     policy = load_policy(whole)
     np.testing.assert_array_equal(policy.q_values(obs), policy.q_values(obs))
+
+
+def test_noisy_combines_with_munchausen_prioritized_dueling_and_nstep(tmp_path, tiny_overrides):
+    for name, extra in {"munchausen-prioritized": ["agent.munchausen=true", "agent.double=false",
+                                                   "replay.kind=prioritized", "net.head=dueling",
+                                                   "net.head_hidden=[32]"],
+                        "nstep-double": ["agent.target=nstep", "agent.n_step=3"]}.items():
+        cfg = load_config("cartpole", [*tiny_overrides, *NOISY, *extra, "train.total_steps=1000"])
+        s = run(cfg, tmp_path / name, progress=False).summary
+        assert s["status"] == "finished" and s["gradient_steps"] > 0, s  # a non-finite loss ends it "diverged"
