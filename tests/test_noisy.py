@@ -12,6 +12,7 @@ from torch import nn
 
 from dqnlab.agent import mlp_grad
 from dqnlab.agent.dqn import DQNAgent
+from dqnlab.agent.targets import td_target
 from dqnlab.config import AgentConfig, ConfigError, NetConfig, load_config
 from dqnlab.nets import build_qnet
 from dqnlab.nets.noisy import NoisyLinear, clear_noise, noisy_layers, sample_noise, scale_noise
@@ -165,15 +166,35 @@ def test_learning_is_a_function_of_the_noise_generators_state():
     c = _agent()
     c.noise_generator.manual_seed(12345)
     assert c.learn(batch).loss != la
-    # Double DQN: three independent draws per batch (target on s', online on s, online on s'), shared by the batch
-    d = _agent()
-    layers = len(noisy_layers(d.online))
-    before = d.noise_generator.get_state()
-    d.learn(batch)
+    # Double DQN: three independent draws per batch (target on s', online on s, online on s'), each shared by the
+    # batch: the online pass over s and s' together computes what two passes with those draws compute
+    d, ref = _agent(), _agent()
+    assert len(noisy_layers(d.online)) == 1
+    with torch.no_grad():
+        for p in ref.target.parameters():  # a target unlike the online net, so the pick matters
+            p.add_(0.5)
+        for p, q in zip(ref.target.parameters(), d.target.parameters(), strict=True):
+            q.copy_(p)
     g = torch.Generator()
-    g.set_state(before)
-    for _ in range(3 * layers):
-        torch.randn(1, 16, generator=g), torch.randn(1, 3, generator=g)
+    g.set_state(d.noise_generator.get_state())
+    t = {k: torch.as_tensor(v) for k, v in vars(batch).items() if k != "indices"}
+    draws = [[scale_noise(torch.randn(1, n, generator=g)) for n in (16, 3)] for _ in range(3)]
+    with torch.no_grad():
+
+        def q(net, x, noise):
+            layer = net.head.out
+            layer.noise_in, layer.noise_out = noise
+            try:
+                return net(x)
+            finally:
+                clear_noise(net)
+
+        next_target = q(ref.target, t["next_obs"], draws[0])
+        next_online = q(ref.online, t["next_obs"], draws[2])
+        y = td_target(t["reward"], t["discount"], t["terminated"], next_target, next_online)
+    q_obs = q(ref.online, t["obs"], draws[1]).gather(1, t["action"].long().unsqueeze(1)).squeeze(1)
+    info = d.learn(batch)
+    torch.testing.assert_close(info.td_error, y - q_obs.detach(), rtol=1e-5, atol=1e-5)
     assert torch.equal(g.get_state(), d.noise_generator.get_state())
 
 

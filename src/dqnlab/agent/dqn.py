@@ -18,7 +18,7 @@ from dqnlab.agent.munchausen import munchausen_target
 from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
-from dqnlab.nets.noisy import clear_noise, noisy_layers, sample_noise
+from dqnlab.nets.noisy import clear_noise, noisy_layers, sample_block_noise, sample_noise
 from dqnlab.replay import Batch
 
 
@@ -281,17 +281,25 @@ class DQNAgent:
 
     def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights):
         """The loss by autograd, for any network; leaves the gradients in ``.grad``. A noisy network draws
-        independent noise for each pass, in this order: the target net on next_obs (or, with Munchausen, on obs
-        and next_obs), the online net on obs, the online net on next_obs for Double DQN (Fortunato et al. 2018's
-        epsilon', epsilon and epsilon'')."""
+        independent noise for each pass (Fortunato et al. 2018's epsilon', epsilon and epsilon''): first the
+        target net's on next_obs (with Munchausen, on obs and next_obs), then, layer by layer, the online net's on
+        obs and, for Double DQN, on next_obs (one online pass over both, each half with its own noise)."""
         with torch.no_grad():
             if self.cfg.munchausen:
                 y = self._munchausen_y(obs, action, reward, discount, terminated, next_obs)
             else:
                 next_q_target = self._forward(self.target, next_obs)
-        if self.cfg.double and not self._has_modes and self.noise_generator is None:
+        if self.cfg.double and not self._has_modes:
             # One online pass over obs and next_obs together: half the dispatch cost of two.
-            q_all = self.online(torch.cat([obs, next_obs]))
+            both = torch.cat([obs, next_obs])
+            if self.noise_generator is None:
+                q_all = self.online(both)
+            else:
+                sample_block_noise(self.online, self.noise_generator, [len(obs), len(next_obs)])
+                try:
+                    q_all = self.online(both)
+                finally:
+                    clear_noise(self.online)
             q_obs, next_q_online = q_all[: len(obs)], q_all[len(obs):].detach()
         else:
             q_obs, next_q_online = self._forward(self.online, obs), None

@@ -68,6 +68,20 @@ def sample_noise(net: nn.Module, generator: torch.Generator, rows: int = 1) -> N
         layer.noise_in, layer.noise_out = scale_noise(e_in), scale_noise(e_out)
 
 
+def sample_block_noise(net: nn.Module, generator: torch.Generator, block_rows: list[int]) -> None:
+    """Independent noise per block of rows: block i's ``block_rows[i]`` rows share one draw (a batch that stacks
+    several passes, each with noise of its own). For each layer, in module order, per block: eps_in, eps_out."""
+    for layer in noisy_layers(net):
+        device = layer.weight_mu.device
+        ins, outs = [], []
+        for rows in block_rows:
+            e_in = torch.randn(1, layer.in_features, generator=generator, device=device)
+            e_out = torch.randn(1, layer.out_features, generator=generator, device=device)
+            ins.append(scale_noise(e_in).expand(rows, -1))
+            outs.append(scale_noise(e_out).expand(rows, -1))
+        layer.noise_in, layer.noise_out = torch.cat(ins), torch.cat(outs)
+
+
 def clear_noise(net: nn.Module) -> None:
     """Back to the mean weights."""
     for layer in noisy_layers(net):
