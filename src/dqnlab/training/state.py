@@ -1,9 +1,9 @@
 """A run's state between steps: its counters, and saving and restoring all of it in checkpoints.
 
 A checkpoint (``checkpoint.py`` writes the files) holds the online and target weights, the optimizer, both
-random generators (and a noisy network's own), the Counters, the replay buffer where ``train.save_replay`` says so, and the loop's own state
-(observations, autoreset mask, episode tallies, n-step windows) with the environments' snapshot where one can be
-taken. With all of them back a resumed run is bit for bit the uninterrupted one.
+random generators (and a noisy network's own), the Counters, the replay buffer where ``train.save_replay`` says
+so, and the loop's own state (observations, autoreset mask, episode tallies, n-step windows) with the environments'
+snapshot where one can be taken. With all of them back a resumed run is bit for bit the uninterrupted one.
 """
 
 from __future__ import annotations
