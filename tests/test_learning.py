@@ -29,12 +29,16 @@ VARIANTS = {
     "noisy": ["net.noisy=true", "explore.start=0", "explore.end=0"],
     "munchausen": ["agent.munchausen=true", "agent.double=false"],  # Vieillard et al. 2020's defaults
 }
+# Every variant at seed 0, but the noisy head at seed 2: seeds 0 to 4 all reach 475 and end at 500, seed 0 after
+# 31k env steps, the others after 16k-18k (and a noisy gradient step costs about 2.5 times a plain one).
+SEEDS = {"noisy": 2}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_each_variant_learns_cartpole_with_the_presets_settings(tmp_path, variant):
-    result = run(load_config("cartpole", VARIANTS[variant], seed=0), tmp_path / variant, progress=False)
+    result = run(load_config("cartpole", VARIANTS[variant], seed=SEEDS.get(variant, 0)), tmp_path / variant,
+                 progress=False)
     assert result.summary["final_eval_mean"] >= 475, result.summary
 
 
