@@ -15,9 +15,11 @@ from torch import nn
 from dqnlab.agent import adam, mlp_grad, ops
 from dqnlab.agent.adam import FusedAdam
 from dqnlab.agent.masking import explore_actions, masked_argmax
+from dqnlab.agent.munchausen import munchausen_target
 from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
+from dqnlab.nets.noisy import clear_noise, noisy_layers, sample_block_noise, sample_noise
 from dqnlab.replay import Batch
 
 
@@ -150,6 +152,12 @@ class DQNAgent:
         self._closed_form = mlp_grad.supports(self.online) and not self._has_modes
         self._adam_fast: tuple | None = None
         self.updates = 0  # gradient steps taken
+        # Noisy networks draw their noise from a generator of their own (its state goes into checkpoints), seeded
+        # from torch's global generator, so a run's seed fixes it; networks without noisy layers draw nothing.
+        self.noise_generator: torch.Generator | None = None
+        if noisy_layers(self.online):
+            self.noise_generator = torch.Generator(device=self.device)
+            self.noise_generator.manual_seed(int(torch.randint(0, 2**62, (1,))))
         self._readonly: dict[int, tuple[np.ndarray, torch.Tensor]] = {}
 
     # ------------------------------------------------------------------ acting
@@ -185,8 +193,34 @@ class DQNAgent:
             self.online.train()
 
     def greedy(self, obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-        """argmax_a Q(s, a), among the legal actions where ``mask`` (B, A) bool is given."""
+        """The greedy actions of the mean network (noise off): what evaluations play; among the legal actions
+        where ``mask`` (B, A) bool is given."""
         return masked_argmax(self.q_values(obs), mask)
+
+    def _forward(self, net: nn.Module, x: torch.Tensor, rows: int = 1) -> torch.Tensor:
+        """``net(x)``; for a noisy network with fresh noise (``rows`` 1: one draw for the batch; the batch size:
+        one per sample), cleared after, so the mean network is what every other caller sees."""
+        if self.noise_generator is None:
+            return net(x)
+        sample_noise(net, self.noise_generator, rows)
+        try:
+            return net(x)
+        finally:
+            clear_noise(net)
+
+    @torch.inference_mode()
+    def _acting_greedy(self, obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """The actions the behaviour policy picks: greedy, and for a noisy network with fresh noise per copy
+        (each copy of a vector env acts with its own sample of the network, as independent actors would)."""
+        if self.noise_generator is None:
+            return self.greedy(obs, mask)
+        if self._has_modes:
+            self.online.eval()
+        try:
+            return masked_argmax(self._forward(self.online, self._tensor(obs), rows=len(obs)).cpu().numpy(), mask)
+        finally:
+            if self._has_modes:
+                self.online.train()
 
     def act(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator, mask: np.ndarray | None = None
             ) -> np.ndarray:
@@ -197,16 +231,18 @@ class DQNAgent:
         random_actions = explore_actions(rng, n, self.n_actions, mask)
         if explore.all():
             return random_actions
-        return np.where(explore, random_actions, self.greedy(obs, mask))
+        return np.where(explore, random_actions, self._acting_greedy(obs, mask))
 
     def act_with_values(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator,
                         mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Epsilon-greedy actions and the predicted Q of each action taken (the network always runs)."""
+        """Epsilon-greedy actions and the predicted Q of each action taken (the network always runs; a noisy
+        network picks with its noise, and the Q reported is the mean network's)."""
         n = len(obs)
         explore = rng.random(n) < epsilon
         random_actions = explore_actions(rng, n, self.n_actions, mask)
         q = self.q_values(obs)
-        actions = np.where(explore, random_actions, masked_argmax(q, mask))
+        picked = masked_argmax(q, mask) if self.noise_generator is None else self._acting_greedy(obs, mask)
+        actions = np.where(explore, random_actions, picked)
         return actions, q[np.arange(n), actions]
 
     # ------------------------------------------------------------------ learning
@@ -221,12 +257,20 @@ class DQNAgent:
         terminated = t(batch.terminated).bool()
         weights = t(batch.weights).float()
         next_mask = None if batch.next_mask is None else t(batch.next_mask).bool()
+        if next_mask is not None and self.cfg.munchausen:
+            raise ConfigError("agent.munchausen = true with an environment that gives action masks: Munchausen's "
+                              "soft target over legal actions only is not implemented; set env.action_mask = 'off' "
+                              "or agent.munchausen = false")
 
         kind, delta = self.cfg.loss, self.cfg.huber_delta
         if self._closed_form:  # the loss and TD errors are left to LearnInfo, computed only if read
+            y = None
+            if self.cfg.munchausen:
+                with torch.no_grad():
+                    y = self._munchausen_y(obs, action, reward, discount, terminated, next_obs)
             q_taken, y = mlp_grad.mlp_dqn_grads(self.online, self.target, obs, action, reward, discount,
                                                 terminated, next_obs, weights, self.cfg.double, kind, delta,
-                                                next_mask)
+                                                next_mask, y=y)
             info = LearnInfo(q_taken, y, weights, kind, delta)
         else:
             loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights,
@@ -238,24 +282,47 @@ class DQNAgent:
             self._update_target()
         return info
 
+    def _munchausen_y(self, obs, action, reward, discount, terminated, next_obs) -> torch.Tensor:
+        """(Under no_grad.) Munchausen's target from one target pass over obs and next_obs together (one noise
+        draw for both, for a noisy network: one sample of the target network rates s and s')."""
+        q_both = self._forward(self.target, torch.cat([obs, next_obs]))
+        c = self.cfg
+        return munchausen_target(reward, discount, terminated, action, q_both[: len(obs)], q_both[len(obs):],
+                                 c.munchausen_alpha, c.munchausen_tau, c.munchausen_clip)
+
     def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights, next_mask=None):
-        """The loss by autograd, for any network; leaves the gradients in ``.grad``. ``next_mask``: the next
-        states' legal actions, or None."""
+        """The loss by autograd, for any network; leaves the gradients in ``.grad``. A noisy network draws
+        independent noise for each pass (Fortunato et al. 2018's epsilon', epsilon and epsilon''): first the
+        target net's on next_obs (with Munchausen, on obs and next_obs), then, layer by layer, the online net's on
+        obs and, for Double DQN, on next_obs (one online pass over both, each half with its own noise).
+        ``next_mask``: the next states' legal actions, or None."""
         with torch.no_grad():
-            next_q_target = self.target(next_obs)
+            if self.cfg.munchausen:
+                y = self._munchausen_y(obs, action, reward, discount, terminated, next_obs)
+            else:
+                next_q_target = self._forward(self.target, next_obs)
         if self.cfg.double and not self._has_modes:
             # One online pass over obs and next_obs together: half the dispatch cost of two.
-            q_all = self.online(torch.cat([obs, next_obs]))
+            both = torch.cat([obs, next_obs])
+            if self.noise_generator is None:
+                q_all = self.online(both)
+            else:
+                sample_block_noise(self.online, self.noise_generator, [len(obs), len(next_obs)])
+                try:
+                    q_all = self.online(both)
+                finally:
+                    clear_noise(self.online)
             q_obs, next_q_online = q_all[: len(obs)], q_all[len(obs):].detach()
         else:
-            q_obs, next_q_online = self.online(obs), None
+            q_obs, next_q_online = self._forward(self.online, obs), None
             if self.cfg.double:  # dropout: targets come from the network in eval mode
                 with torch.no_grad():
                     self.online.eval()
-                    next_q_online = self.online(next_obs)
+                    next_q_online = self._forward(self.online, next_obs)
                     self.online.train()
-        with torch.no_grad():
-            y = td_target(reward, discount, terminated, next_q_target, next_q_online, next_mask)
+        if not self.cfg.munchausen:
+            with torch.no_grad():
+                y = td_target(reward, discount, terminated, next_q_target, next_q_online, next_mask)
         q = q_obs.gather(1, action.unsqueeze(1)).squeeze(1)
         loss = weighted_loss(elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta), weights)
         self.optimizer.zero_grad(set_to_none=True)

@@ -132,10 +132,12 @@ def mlp_dqn_grads(
     loss: str,
     huber_delta: float,
     next_mask: torch.Tensor | None = None,
+    y: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The gradients of the weighted mean DQN loss, left in online's ``.grad``; returns Q(s, a) and the target y,
     from which the loss and the TD errors follow (``mlp_dqn_step``; the agent computes them only when read).
-    ``next_mask``: the next states' legal actions (``td_target``), or None."""
+    ``next_mask``: the next states' legal actions (``td_target``), or None. ``y`` given (a target the caller
+    computed, Munchausen's) replaces the Bellman target."""
     n = obs.shape[0]
     obs = obs.float().flatten(1)
     next_obs_f = next_obs.float().flatten(1)
@@ -145,7 +147,8 @@ def mlp_dqn_grads(
     else:
         q, inputs = _forward_keep(online, obs)
         next_q_online = None
-    y = td_target(reward, discount, terminated, target(next_obs), next_q_online, next_mask)
+    if y is None:
+        y = td_target(reward, discount, terminated, target(next_obs), next_q_online, next_mask)
     idx = action.unsqueeze(1)
     q_taken = q.gather(1, idx).squeeze(1)
     dlast = loss_grad(q_taken, y, loss, huber_delta)  # d elementwise_loss / d q_taken
