@@ -156,6 +156,31 @@ class AgentConfig(_Section):
     )
     tau: float = Field(0.005, gt=0.0, le=1.0, description="polyak: target <- tau * online + (1 - tau) * target")
     max_grad_norm: float | None = Field(10.0, gt=0.0, description="clip the gradient norm; null: no clipping")
+    # distributional values (agent/distributional.py); the greedy action is always the argmax of the mean
+    distributional: Literal["none", "c51", "qr", "iqn"] = Field(
+        "none", description="none: one Q per action; c51: a categorical distribution on agent.atoms fixed atoms "
+        "(Bellemare et al. 2017); qr: agent.quantiles quantiles (Dabney et al. 2018a); iqn: quantiles at sampled "
+        "fractions tau (Dabney et al. 2018b). qr and iqn use the quantile Huber loss, kappa = agent.huber_delta")
+    atoms: int = Field(51, ge=2, le=1001, description="c51: atoms of the support")
+    v_min: float = Field(-10.0, description="c51: the support's lowest value")
+    v_max: float = Field(10.0, description="c51: the support's highest value")
+    quantiles: int = Field(200, ge=1, le=10_000, description="qr: quantiles per action")
+    iqn_taus: int = Field(64, ge=1, le=10_000, description="iqn: fractions sampled for the online net (N)")
+    iqn_target_taus: int = Field(64, ge=1, le=10_000, description="iqn: fractions for the target net (N')")
+    iqn_act_taus: int = Field(32, ge=1, le=10_000, description="iqn: fractions whose mean picks an action (K)")
+    iqn_embedding: int = Field(64, ge=1, le=4096, description="iqn: cosines embedding each fraction")
+
+    @model_validator(mode="after")
+    def _distributional_fits(self) -> AgentConfig:
+        kind = self.distributional
+        if kind == "c51" and not self.v_min < self.v_max:
+            raise ValueError(f"agent.v_min ({self.v_min}) must be < agent.v_max ({self.v_max}) for c51")
+        if kind != "none" and self.loss == "mse":
+            own = ("the cross-entropy of the projected target distribution" if kind == "c51"
+                   else "the quantile Huber loss, kappa = agent.huber_delta")
+            raise ValueError(f"agent.loss = 'mse' with agent.distributional = {kind!r}: {kind} learns by {own}; "
+                             "allowed: agent.loss = 'huber' (the default)")
+        return self
 
 
 class ReplayConfig(_Section):
@@ -255,6 +280,10 @@ class RunConfig(_Section):
             raise ValueError(
                 f"replay.batch_size ({self.replay.batch_size}) must be <= replay.capacity ({self.replay.capacity})"
             )
+        if self.agent.distributional != "none" and self.net.head == "action-in-input":
+            raise ValueError(f"agent.distributional = {self.agent.distributional!r} needs one output per action: "
+                             "net.head = 'action-in-input' is not supported; allowed: 'shared', 'per-action', "
+                             "'dueling'")
         return self
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from dqnlab.agent import adam, mlp_grad, ops
+from dqnlab.agent import adam, distributional, mlp_grad, ops
 from dqnlab.agent.adam import FusedAdam
 from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
@@ -133,8 +133,8 @@ class DQNAgent:
         self.cfg = agent_cfg
         self.n_actions = int(n_actions)
         self.device = torch.device(device)
-        self.online = build_qnet(net_cfg, obs_shape, n_actions).to(self.device)
-        self.target = build_qnet(net_cfg, obs_shape, n_actions).to(self.device)
+        self.online = build_qnet(net_cfg, obs_shape, n_actions, agent_cfg).to(self.device)
+        self.target = build_qnet(net_cfg, obs_shape, n_actions, agent_cfg).to(self.device)
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
         self.target.eval()
@@ -150,6 +150,20 @@ class DQNAgent:
         self._adam_fast: tuple | None = None
         self.updates = 0  # gradient steps taken
         self._readonly: dict[int, tuple[np.ndarray, torch.Tensor]] = {}
+        # IQN's fractions come from a generator of the agent's own, seeded from torch's (so by the run's seed)
+        # and kept in checkpoints; no other variant draws from it
+        self.tau_generator: torch.Generator | None = None
+        if agent_cfg.distributional == "iqn":
+            self.tau_generator = torch.Generator(device=self.device)
+            self.tau_generator.manual_seed(int(torch.randint(0, 2**62, (1,))))
+
+    def generator_tensors(self) -> dict[str, torch.Tensor]:
+        """The agent's own generators' states, for the checkpoint's state.safetensors."""
+        return {} if self.tau_generator is None else {"rng.taus": self.tau_generator.get_state()}
+
+    def load_generator_tensors(self, tensors: dict[str, torch.Tensor]) -> None:
+        if self.tau_generator is not None:
+            self.tau_generator.set_state(tensors["rng.taus"])
 
     # ------------------------------------------------------------------ acting
 
@@ -186,6 +200,22 @@ class DQNAgent:
     def greedy(self, obs: np.ndarray) -> np.ndarray:
         return self.q_values(obs).argmax(axis=1)
 
+    @torch.inference_mode()
+    def _acting_q(self, obs: np.ndarray) -> np.ndarray:
+        """Q(s, .) that acting in training uses: q_values, or for IQN the mean over agent.iqn_act_taus sampled
+        fractions (Dabney et al. 2018b; q_values takes fixed midpoints, so evaluations are deterministic)."""
+        if self.tau_generator is None:
+            return self.q_values(obs)
+        x = self._tensor(obs)
+        taus = distributional.sample_taus(self.tau_generator, len(x), self.cfg.iqn_act_taus, self.device)
+        if not self._has_modes:
+            return self.online.dist(x, taus).mean(dim=-1).cpu().numpy()
+        self.online.eval()
+        try:
+            return self.online.dist(x, taus).mean(dim=-1).cpu().numpy()
+        finally:
+            self.online.train()
+
     def act(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator) -> np.ndarray:
         """Epsilon-greedy actions for a batch of observations; the network runs only when some copy exploits."""
         n = len(obs)
@@ -193,7 +223,7 @@ class DQNAgent:
         random_actions = rng.integers(0, self.n_actions, size=n)
         if explore.all():
             return random_actions
-        return np.where(explore, random_actions, self.greedy(obs))
+        return np.where(explore, random_actions, self._acting_q(obs).argmax(axis=1))
 
     def act_with_values(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator
                         ) -> tuple[np.ndarray, np.ndarray]:
@@ -201,7 +231,7 @@ class DQNAgent:
         n = len(obs)
         explore = rng.random(n) < epsilon
         random_actions = rng.integers(0, self.n_actions, size=n)
-        q = self.q_values(obs)
+        q = self._acting_q(obs)
         actions = np.where(explore, random_actions, q.argmax(axis=1))
         return actions, q[np.arange(n), actions]
 
@@ -222,6 +252,10 @@ class DQNAgent:
             q_taken, y = mlp_grad.mlp_dqn_grads(self.online, self.target, obs, action, reward, discount,
                                                 terminated, next_obs, weights, self.cfg.double, kind, delta)
             info = LearnInfo(q_taken, y, weights, kind, delta)
+        elif self.cfg.distributional != "none":  # td_error: the per-sample distributional loss (priorities)
+            loss, per_sample = distributional.distributional_loss(self, obs, action, reward, discount, terminated,
+                                                                  next_obs, weights)
+            info = LearnInfo.known(loss.detach(), per_sample)
         else:
             loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights)
             info = LearnInfo.known(loss.detach(), td_error)

@@ -2,7 +2,8 @@
 
 A plain MLP with one output per action (no dropout) is ``MLPQNet``, whose gradients the agent computes in
 closed form; every other combination of trunk (mlp, cnn) and head (shared, per-action, dueling) is composed
-from ``heads.py``, and ``action-in-input`` is a network of its own.
+from ``heads.py``, and ``action-in-input`` is a network of its own. ``agent.distributional`` (c51, qr, iqn)
+gives the networks of ``distributional.py``.
 """
 
 from __future__ import annotations
@@ -11,8 +12,9 @@ import math
 
 from torch import nn
 
-from dqnlab.config import NetConfig
+from dqnlab.config import AgentConfig, NetConfig
 from dqnlab.nets.cnn import CNNTrunk
+from dqnlab.nets.distributional import build_distributional
 from dqnlab.nets.heads import (
     ActionInInputQNet,
     DuelingHead,
@@ -32,8 +34,13 @@ def _head(cfg: NetConfig, in_features: int, n_actions: int) -> nn.Module:
     return DuelingHead(in_features, n_actions, list(cfg.head_hidden), cfg.activation)
 
 
-def build_qnet(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn.Module:
+def build_qnet(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int,
+               agent: AgentConfig | None = None) -> nn.Module:
+    """The network ``cfg`` names; with ``agent.distributional`` other than 'none', its distributional form
+    (nets/distributional.py: forward still gives q[B, A], the mean; ``dist`` the distribution)."""
     obs_shape, n_actions = tuple(obs_shape), int(n_actions)
+    if agent is not None and agent.distributional != "none":
+        return build_distributional(cfg, agent, obs_shape, n_actions, _head)
     if cfg.family == "cnn":
         trunk: nn.Module = CNNTrunk(obs_shape, cfg.cnn)
         return TrunkHeadQNet(trunk, _head(cfg, trunk.out_features, n_actions))

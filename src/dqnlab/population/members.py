@@ -30,7 +30,9 @@ def _at(data: dict[str, Any], dotted: str) -> Any:
 
 # Config choices the stacked learner does not implement, as (dotted field, the value that means "off"): a member
 # with another value trains alone (``train --seeds`` says so before anything runs; a grid runs it as its own task).
-UNSTACKED: tuple[tuple[str, Any], ...] = ()
+UNSTACKED: tuple[tuple[str, Any], ...] = (
+    ("agent.distributional", "none"),
+)
 
 
 def unstacked(cfg: RunConfig) -> str | None:

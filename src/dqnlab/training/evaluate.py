@@ -307,7 +307,7 @@ def load_policy(run_dir: str | Path, best: bool = False, checkpoint: str | int |
     # machine whose other cores are busy
     torch.set_num_threads(cfg.train.torch_threads)
     obs_space, n_actions = check_env(cfg.env)
-    qnet = build_qnet(cfg.net, obs_space.shape, n_actions)
+    qnet = build_qnet(cfg.net, obs_space.shape, n_actions, cfg.agent)
     if which == "best":
         file = run_dir / "checkpoints" / "best.safetensors"
         if not file.is_file():

@@ -61,7 +61,7 @@ def check_config(cfg: RunConfig) -> None:
     """The errors a config can only show against its environment and network, before any file is written."""
     obs_space, n_actions = check_env(cfg.env)
     try:
-        build_qnet(cfg.net, obs_space.shape, n_actions)
+        build_qnet(cfg.net, obs_space.shape, n_actions, cfg.agent)
     except ValueError as err:
         raise ConfigError(f"net: {err}") from None
     if cfg.train.device == "cuda":
@@ -88,7 +88,8 @@ def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, pr
 # What a checkpoint's arrays are shaped by: a resume may not change them (the weights, the optimizer's state, the
 # replay and the loop's saved observations would no longer fit).
 FROZEN_ON_RESUME = ("seed", "env", "net", "replay.kind", "replay.capacity", "replay.frames", "agent.target",
-                    "agent.n_step", "agent.optimizer")
+                    "agent.n_step", "agent.optimizer", "agent.distributional", "agent.atoms", "agent.quantiles",
+                    "agent.iqn_embedding")
 
 
 def _at(data: dict[str, Any], dotted: str) -> Any:

@@ -63,7 +63,7 @@ def save(run: Any, status: str) -> Path:
     agent, c = run.agent, run.c
     weights = {**ckpt.module_tensors(agent.online, "online"), **ckpt.module_tensors(agent.target, "target")}
     opt_tensors, opt_meta = ckpt.optimizer_to_files(agent.optimizer)
-    state_tensors = {**opt_tensors, "rng.torch": torch.get_rng_state()}
+    state_tensors = {**opt_tensors, "rng.torch": torch.get_rng_state(), **agent.generator_tensors()}
     c.recent_returns = c.recent_returns[-100:]
     state = {
         "counters": c.__dict__,
@@ -101,6 +101,7 @@ def restore(run: Any, checkpoint: ckpt.Checkpoint) -> Restored:
     try:
         ckpt.optimizer_from_files(agent.optimizer, checkpoint.state_tensors, meta["optimizer"])
         torch.set_rng_state(checkpoint.state_tensors["rng.torch"])
+        agent.load_generator_tensors(checkpoint.state_tensors)
         run.rng.bit_generator.state = meta["rng"]["numpy"]
         agent.updates = int(meta["updates"])
         counters = Counters(**meta["counters"])

@@ -1,0 +1,120 @@
+"""Distributional targets and losses as plain functions of tensors, and the gradient step that uses them.
+
+- C51 (Bellemare et al. 2017): the target distribution r + discount * z on the fixed support, projected back onto
+  it (``c51_project``), and the cross-entropy of the prediction against it (``c51_loss``).
+- QR-DQN (Dabney et al. 2018a) and IQN (Dabney et al. 2018b): the quantile Huber loss over every pair of a
+  predicted quantile and a target sample (``quantile_huber_loss``).
+
+The greedy action is the argmax of the mean (``greedy_of_mean``), for acting and in the target: a* is picked by
+the online net's mean with Double DQN, by the target net's otherwise, and the target net's distribution at a* is
+bootstrapped. ``discount`` is per sample, so n-step and Monte-Carlo transitions need nothing more. The per-sample
+loss is what prioritized replay's priorities come from (LearnInfo.td_abs). Shapes: B samples, A actions, N atoms
+or quantiles.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from dqnlab.agent.targets import weighted_loss
+
+
+def c51_project(next_probs: torch.Tensor, reward: torch.Tensor, discount: torch.Tensor, terminated: torch.Tensor,
+                support: torch.Tensor) -> torch.Tensor:
+    """The categorical projection of r + discount * (1 - terminated) * z onto ``support`` (N evenly spaced atoms).
+
+    Each shifted atom Tz_j, clipped to [v_min, v_max], gives its probability p_j to the two atoms around it in
+    proportion to closeness: atom i gets p_j * max(0, 1 - |Tz_j - z_i| / dz). An atom landing on z_i exactly gives
+    it all its mass. next_probs [B, N], reward / discount / terminated [B], support [N] -> probabilities [B, N]."""
+    v_min, v_max = support[0], support[-1]
+    dz = (v_max - v_min) / (len(support) - 1)
+    shift = torch.where(terminated, 0.0, discount).unsqueeze(-1)
+    tz = (reward.unsqueeze(-1) + shift * support).clamp(v_min, v_max)  # [B, N_j]
+    share = (1.0 - (tz.unsqueeze(-2) - support.unsqueeze(-1)).abs() / dz).clamp_min(0.0)  # [B, N_i, N_j]
+    return (share * next_probs.unsqueeze(-2)).sum(dim=-1)
+
+
+def c51_loss(logits: torch.Tensor, target_probs: torch.Tensor) -> torch.Tensor:
+    """Per-sample cross-entropy -sum_i m_i log softmax(logits)_i: logits, target_probs [B, N] -> [B]."""
+    return -(target_probs * logits.log_softmax(dim=-1)).sum(dim=-1)
+
+
+def quantile_huber_loss(pred: torch.Tensor, target: torch.Tensor, taus: torch.Tensor, kappa: float
+                        ) -> torch.Tensor:
+    """Per-sample quantile Huber loss: sum_i mean_j rho_kappa(tau_i, target_j - pred_i).
+
+    rho_kappa(tau, u) = |tau - 1{u < 0}| * L_kappa(u) / kappa, L_kappa the Huber loss (0.5 u^2 for |u| <= kappa,
+    kappa (|u| - 0.5 kappa) beyond), as Dabney et al. 2018b write it (for kappa = 1 the same as QR-DQN's).
+    pred [B, N] quantiles at fractions taus ([N] or [B, N]), target [B, M] samples (no gradient) -> [B]."""
+    u = target.unsqueeze(-2) - pred.unsqueeze(-1)  # [B, N, M]
+    abs_u = u.abs()
+    huber = torch.where(abs_u <= kappa, 0.5 * u * u, kappa * (abs_u - 0.5 * kappa))
+    weight = (taus.unsqueeze(-1) - (u.detach() < 0).to(u.dtype)).abs()
+    return (weight * huber).mean(dim=-1).sum(dim=-1) / kappa
+
+
+def greedy_of_mean(values: torch.Tensor) -> torch.Tensor:
+    """argmax_a of the mean over the last axis: values [B, A, N] (quantiles, or atoms' values p * z) -> a* [B]."""
+    return values.mean(dim=-1).argmax(dim=-1)
+
+
+def sample_taus(generator: torch.Generator, batch: int, n: int, device: torch.device) -> torch.Tensor:
+    """IQN's fractions, uniform in [0, 1), [batch, n], from the agent's own generator (kept in checkpoints)."""
+    return torch.rand(batch, n, generator=generator, device=device)
+
+
+def _taken(dist: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """dist [B, A, N] at each sample's action -> [B, N]."""
+    return dist.gather(1, action.view(-1, 1, 1).expand(-1, 1, dist.shape[-1])).squeeze(1)
+
+
+def _picker(agent: Any, next_obs: torch.Tensor, *taus: torch.Tensor) -> torch.Tensor:
+    """(No grad.) The online net's distribution of next_obs in eval mode (dropout off), for Double DQN."""
+    if not agent._has_modes:
+        return agent.online.dist(next_obs, *taus)
+    agent.online.eval()
+    try:
+        return agent.online.dist(next_obs, *taus)
+    finally:
+        agent.online.train()
+
+
+def distributional_loss(agent: Any, obs, action, reward, discount, terminated, next_obs, weights
+                        ) -> tuple[torch.Tensor, torch.Tensor]:
+    """The batch loss of ``agent.cfg.distributional`` by autograd, its gradients left in ``.grad``; returns the
+    loss and the per-sample losses (prioritized replay's priorities). ``agent`` is a DQNAgent."""
+    cfg, online, target = agent.cfg, agent.online, agent.target
+    kind, double = cfg.distributional, cfg.double
+    with torch.no_grad():
+        not_done = torch.where(terminated, 0.0, discount).unsqueeze(-1)
+        if kind == "c51":
+            next_probs = target.dist(next_obs).softmax(dim=-1)  # [B, A, N]
+            z = target.support
+            pick = _picker(agent, next_obs).softmax(dim=-1) if double else next_probs
+            best = greedy_of_mean(pick * z)
+            m = c51_project(_taken(next_probs, best), reward, discount, terminated, z)
+        elif kind == "qr":
+            next_quantiles = target.dist(next_obs)
+            pick = _picker(agent, next_obs) if double else next_quantiles
+            y = reward.unsqueeze(-1) + not_done * _taken(next_quantiles, greedy_of_mean(pick))
+            taus = online.taus
+        else:  # iqn: N fractions for the online net, N' for the target, K for picking a*
+            b, gen, dev = len(obs), agent.tau_generator, obs.device
+            taus = sample_taus(gen, b, cfg.iqn_taus, dev)
+            target_taus = sample_taus(gen, b, cfg.iqn_target_taus, dev)
+            pick_taus = sample_taus(gen, b, cfg.iqn_act_taus, dev)
+            pick = _picker(agent, next_obs, pick_taus) if double else target.dist(next_obs, pick_taus)
+            next_quantiles = target.dist(next_obs, target_taus)
+            y = reward.unsqueeze(-1) + not_done * _taken(next_quantiles, greedy_of_mean(pick))
+    if kind == "c51":
+        per_sample = c51_loss(_taken(online.dist(obs), action), m)
+    elif kind == "qr":
+        per_sample = quantile_huber_loss(_taken(online.dist(obs), action), y, taus, cfg.huber_delta)
+    else:
+        per_sample = quantile_huber_loss(_taken(online.dist(obs, taus), action), y, taus, cfg.huber_delta)
+    loss = weighted_loss(per_sample, weights)
+    agent.optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    return loss, per_sample.detach()
