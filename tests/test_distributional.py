@@ -83,6 +83,27 @@ def test_quantile_huber_loss_and_its_gradient_by_hand():
     assert loss2.item() == pytest.approx(0.640625)
 
 
+def _plain_quantile_huber(pred, target, taus, kappa):
+    """The loss as the formula reads, for autograd to differentiate."""
+    u = target.unsqueeze(-2) - pred.unsqueeze(-1)
+    huber = torch.where(u.abs() <= kappa, 0.5 * u ** 2, kappa * (u.abs() - 0.5 * kappa))
+    return ((taus.unsqueeze(-1) - (u < 0).float()).abs() * huber / kappa).mean(-1).sum(-1)
+
+
+@pytest.mark.parametrize("kappa", [0.3, 1.0, 4.0])
+def test_quantile_huber_loss_gradient_matches_autograd_of_the_formula(kappa):
+    g = torch.Generator().manual_seed(0)
+    pred = (torch.randn(5, 7, generator=g) * 2).requires_grad_(True)
+    target, taus = torch.randn(5, 9, generator=g) * 2, torch.rand(5, 7, generator=g)
+    weights = torch.rand(5, generator=g)
+    (weights * quantile_huber_loss(pred, target, taus, kappa)).sum().backward()
+    ref = pred.detach().clone().requires_grad_(True)
+    (weights * _plain_quantile_huber(ref, target, taus, kappa)).sum().backward()
+    assert torch.allclose(quantile_huber_loss(pred.detach(), target, taus, kappa),
+                          _plain_quantile_huber(ref.detach(), target, taus, kappa), atol=1e-5)
+    assert torch.allclose(pred.grad, ref.grad, atol=1e-6)
+
+
 def test_quantile_huber_loss_is_minimised_at_the_targets_quantiles():
     # many target samples 0..99: the loss at fraction 0.25 is least near the 25th sample
     target = torch.arange(100.0).unsqueeze(0)

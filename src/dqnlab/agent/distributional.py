@@ -47,12 +47,33 @@ def quantile_huber_loss(pred: torch.Tensor, target: torch.Tensor, taus: torch.Te
 
     rho_kappa(tau, u) = |tau - 1{u < 0}| * L_kappa(u) / kappa, L_kappa the Huber loss (0.5 u^2 for |u| <= kappa,
     kappa (|u| - 0.5 kappa) beyond), as Dabney et al. 2018b write it (for kappa = 1 the same as QR-DQN's).
-    pred [B, N] quantiles at fractions taus ([N] or [B, N]), target [B, M] samples (no gradient) -> [B]."""
-    u = target.unsqueeze(-2) - pred.unsqueeze(-1)  # [B, N, M]
-    abs_u = u.abs()
-    huber = torch.where(abs_u <= kappa, 0.5 * u * u, kappa * (abs_u - 0.5 * kappa))
-    weight = (taus.unsqueeze(-1) - (u.detach() < 0).to(u.dtype)).abs()
-    return (weight * huber).mean(dim=-1).sum(dim=-1) / kappa
+    pred [B, N] quantiles at fractions taus ([N] or [B, N]), target [B, M] samples (no gradient) -> [B].
+    The gradient flows to ``pred`` only, computed with the loss in one pass over the [B, N, M] pairs
+    (``_QuantileHuber``: a third of autograd's passes; the pairs dominate the cost for 200 quantiles)."""
+    return _QuantileHuber.apply(pred, target.detach(), taus.detach(), float(kappa))
+
+
+class _QuantileHuber(torch.autograd.Function):
+    """quantile_huber_loss with its gradient d/dpred_i = -mean_j |tau_i - 1{u_ij < 0}| clip(u_ij, +-kappa) / kappa
+    computed in the forward pass."""
+
+    @staticmethod
+    def forward(ctx, pred, target, taus, kappa):
+        u = target.unsqueeze(-2) - pred.unsqueeze(-1)  # [B, N, M]
+        tau = taus.unsqueeze(-1)
+        weight = torch.where(u < 0, 1.0 - tau, tau)
+        clipped = u.clamp(-kappa, kappa)
+        huber = u.abs_()  # |u|, then |c| (|u| - |c| / 2): 0.5 u^2 inside kappa, kappa (|u| - kappa / 2) beyond
+        clipped_abs = clipped.abs()
+        huber.add_(clipped_abs, alpha=-0.5).mul_(clipped_abs)
+        loss = huber.mul_(weight).mean(dim=-1).sum(dim=-1).div_(kappa)
+        ctx.save_for_backward(weight.mul_(clipped).mean(dim=-1).div_(-kappa))  # d loss / d pred, [B, N]
+        return loss
+
+    @staticmethod
+    def backward(ctx, grad_loss):
+        (grad_pred,) = ctx.saved_tensors
+        return grad_loss.unsqueeze(-1) * grad_pred, None, None, None
 
 
 def greedy_of_mean(values: torch.Tensor) -> torch.Tensor:
@@ -87,17 +108,25 @@ def distributional_loss(agent: Any, obs, action, reward, discount, terminated, n
     loss and the per-sample losses (prioritized replay's priorities). ``agent`` is a DQNAgent."""
     cfg, online, target = agent.cfg, agent.online, agent.target
     kind, double = cfg.distributional, cfg.double
+    online_dist = None
+    if double and kind != "iqn" and not agent._has_modes:
+        # one online pass over obs and next_obs together: half the dispatch cost of two
+        both = online.dist(torch.cat([obs, next_obs]))
+        online_dist, next_online = both[: len(obs)], both[len(obs):].detach()
     with torch.no_grad():
         not_done = torch.where(terminated, 0.0, discount).unsqueeze(-1)
         if kind == "c51":
             next_probs = target.dist(next_obs).softmax(dim=-1)  # [B, A, N]
             z = target.support
-            pick = _picker(agent, next_obs).softmax(dim=-1) if double else next_probs
+            if not double:
+                pick = next_probs
+            else:
+                pick = (_picker(agent, next_obs) if online_dist is None else next_online).softmax(dim=-1)
             best = greedy_of_mean(pick * z)
             m = c51_project(_taken(next_probs, best), reward, discount, terminated, z)
         elif kind == "qr":
             next_quantiles = target.dist(next_obs)
-            pick = _picker(agent, next_obs) if double else next_quantiles
+            pick = next_quantiles if not double else _picker(agent, next_obs) if online_dist is None else next_online
             y = reward.unsqueeze(-1) + not_done * _taken(next_quantiles, greedy_of_mean(pick))
             taus = online.taus
         else:  # iqn: N fractions for the online net, N' for the target, K for picking a*
@@ -108,10 +137,12 @@ def distributional_loss(agent: Any, obs, action, reward, discount, terminated, n
             pick = _picker(agent, next_obs, pick_taus) if double else target.dist(next_obs, pick_taus)
             next_quantiles = target.dist(next_obs, target_taus)
             y = reward.unsqueeze(-1) + not_done * _taken(next_quantiles, greedy_of_mean(pick))
+    if online_dist is None and kind != "iqn":
+        online_dist = online.dist(obs)
     if kind == "c51":
-        per_sample = c51_loss(_taken(online.dist(obs), action), m)
+        per_sample = c51_loss(_taken(online_dist, action), m)
     elif kind == "qr":
-        per_sample = quantile_huber_loss(_taken(online.dist(obs), action), y, taus, cfg.huber_delta)
+        per_sample = quantile_huber_loss(_taken(online_dist, action), y, taus, cfg.huber_delta)
     else:
         per_sample = quantile_huber_loss(_taken(online.dist(obs, taus), action), y, taus, cfg.huber_delta)
     loss = weighted_loss(per_sample, weights)
