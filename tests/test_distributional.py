@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 import torch
 
-from dqnlab.agent.distributional import c51_loss, c51_project, quantile_huber_loss
+from dqnlab.agent.distributional import (
+    SORTED_FROM,
+    _QuantileHuber,
+    _QuantileHuberSorted,
+    c51_loss,
+    c51_project,
+    quantile_huber_loss,
+)
 from dqnlab.agent.dqn import DQNAgent
 from dqnlab.config import AgentConfig, ConfigError, NetConfig, load_config, validate
 from dqnlab.nets import build_qnet
@@ -81,6 +88,13 @@ def test_quantile_huber_loss_and_its_gradient_by_hand():
     # kappa 2: huber_2 of 0.5, 3, -0.5, 2 is 0.125, 4, 0.125, 2; (0.25 * 4.125 / 2 + (0.03125 + 1.5) / 2) / 2
     loss2 = quantile_huber_loss(pred.detach(), target, taus, kappa=2.0)
     assert loss2.item() == pytest.approx(0.640625)
+    # the sorted form (used for many pairs) gives the same numbers
+    sorted_pred = pred.detach().clone().requires_grad_(True)
+    loss = _QuantileHuberSorted.apply(sorted_pred, target, taus, 1.0)
+    assert loss.item() == pytest.approx(0.90625)
+    loss.sum().backward()
+    assert torch.allclose(sorted_pred.grad, torch.tensor([[-0.1875, -0.3125]]))
+    assert _QuantileHuberSorted.apply(pred.detach(), target, taus, 2.0).item() == pytest.approx(0.640625)
 
 
 def _plain_quantile_huber(pred, target, taus, kappa):
@@ -90,18 +104,26 @@ def _plain_quantile_huber(pred, target, taus, kappa):
     return ((taus.unsqueeze(-1) - (u < 0).float()).abs() * huber / kappa).mean(-1).sum(-1)
 
 
+@pytest.mark.parametrize("form", [_QuantileHuber, _QuantileHuberSorted], ids=["pairs", "sorted"])
+@pytest.mark.parametrize("n, m", [(7, 9), (64, 50)])
 @pytest.mark.parametrize("kappa", [0.3, 1.0, 4.0])
-def test_quantile_huber_loss_gradient_matches_autograd_of_the_formula(kappa):
+def test_both_forms_of_the_quantile_huber_loss_match_autograd_of_the_formula(form, n, m, kappa):
     g = torch.Generator().manual_seed(0)
-    pred = (torch.randn(5, 7, generator=g) * 2).requires_grad_(True)
-    target, taus = torch.randn(5, 9, generator=g) * 2, torch.rand(5, 7, generator=g)
+    pred = (torch.randn(5, n, generator=g) * 2).requires_grad_(True)
+    target, taus = torch.randn(5, m, generator=g) * 2, torch.rand(5, n, generator=g)
+    ties = pred.detach()  # targets exactly at theta, theta + kappa, theta - kappa
+    target[:, 0], target[:, 1], target[:, 2] = ties[:, 0], ties[:, 1] + kappa, ties[:, 2] - kappa
     weights = torch.rand(5, generator=g)
-    (weights * quantile_huber_loss(pred, target, taus, kappa)).sum().backward()
+    (weights * form.apply(pred, target, taus, kappa)).sum().backward()
     ref = pred.detach().clone().requires_grad_(True)
     (weights * _plain_quantile_huber(ref, target, taus, kappa)).sum().backward()
-    assert torch.allclose(quantile_huber_loss(pred.detach(), target, taus, kappa),
-                          _plain_quantile_huber(ref.detach(), target, taus, kappa), atol=1e-5)
+    assert torch.allclose(form.apply(pred.detach(), target, taus, kappa),
+                          _plain_quantile_huber(ref.detach(), target, taus, kappa), rtol=1e-5, atol=1e-4)
     assert torch.allclose(pred.grad, ref.grad, atol=1e-6)
+
+
+def test_quantile_huber_loss_takes_the_sorted_form_for_many_pairs():
+    assert 7 * 9 < SORTED_FROM <= 64 * 50
 
 
 def test_quantile_huber_loss_is_minimised_at_the_targets_quantiles():

@@ -49,8 +49,13 @@ def quantile_huber_loss(pred: torch.Tensor, target: torch.Tensor, taus: torch.Te
     kappa (|u| - 0.5 kappa) beyond), as Dabney et al. 2018b write it (for kappa = 1 the same as QR-DQN's).
     pred [B, N] quantiles at fractions taus ([N] or [B, N]), target [B, M] samples (no gradient) -> [B].
     The gradient flows to ``pred`` only, computed with the loss in one pass over the [B, N, M] pairs
-    (``_QuantileHuber``: a third of autograd's passes; the pairs dominate the cost for 200 quantiles)."""
-    return _QuantileHuber.apply(pred, target.detach(), taus.detach(), float(kappa))
+    (``_QuantileHuber``: a third of autograd's passes); from ``SORTED_FROM`` pairs per sample on, from the sorted
+    targets' prefix sums instead (``_QuantileHuberSorted``: O((N + M) log M), the same numbers)."""
+    fn = _QuantileHuberSorted if pred.shape[-1] * target.shape[-1] >= SORTED_FROM else _QuantileHuber
+    return fn.apply(pred, target.detach(), taus.detach(), float(kappa))
+
+
+SORTED_FROM = 2048  # pairs per sample (N * M) from which the sorted form is the cheaper one (measured on a CPU)
 
 
 class _QuantileHuber(torch.autograd.Function):
@@ -69,6 +74,53 @@ class _QuantileHuber(torch.autograd.Function):
         loss = huber.mul_(weight).mean(dim=-1).sum(dim=-1).div_(kappa)
         ctx.save_for_backward(weight.mul_(clipped).mean(dim=-1).div_(-kappa))  # d loss / d pred, [B, N]
         return loss
+
+    @staticmethod
+    def backward(ctx, grad_loss):
+        (grad_pred,) = ctx.saved_tensors
+        return grad_loss.unsqueeze(-1) * grad_pred, None, None, None
+
+
+class _QuantileHuberSorted(torch.autograd.Function):
+    """quantile_huber_loss from the sorted targets. For quantile theta_i the targets fall into four ranges by
+    u = T - theta: u < -kappa (weight 1 - tau, Huber kappa (-u - kappa / 2)), -kappa <= u < 0 (1 - tau,
+    u^2 / 2), 0 <= u <= kappa (tau, u^2 / 2), u > kappa (tau, kappa (u - kappa / 2)). Each range's sums of 1, T
+    and T^2 come from prefix sums of the sorted targets (in float64: the squares' differences cancel), found by
+    binary search, so no [N, M] pair is ever formed. The loss is continuous where the ranges meet, so ties may
+    fall either side."""
+
+    @staticmethod
+    def forward(ctx, pred, target, taus, kappa):
+        dtype, m = pred.dtype, target.shape[-1]
+        t = target.to(torch.float64).sort(dim=-1).values  # [B, M]
+        zero = t.new_zeros(*t.shape[:-1], 1)
+        s1 = torch.cat([zero, t.cumsum(-1)], -1)  # s1[k] = sum of the k smallest
+        s2 = torch.cat([zero, (t * t).cumsum(-1)], -1)
+        theta = pred.detach().to(torch.float64)  # [B, N]
+        tau = taus.to(torch.float64).expand_as(theta)
+        cuts = torch.searchsorted(t, torch.stack([theta - kappa, theta, theta + kappa], -1).flatten(-2))
+        cuts = cuts.view(*theta.shape, 3)
+        lo, mid, hi = cuts.unbind(-1)  # targets below theta - kappa, below theta, at most theta + kappa (by count)
+        end = torch.full_like(lo, m)
+
+        def range_sums(a, b):
+            n = (b - a).to(torch.float64)
+            return n, s1.gather(-1, b) - s1.gather(-1, a), s2.gather(-1, b) - s2.gather(-1, a)
+
+        n_a, s_a, _ = range_sums(torch.zeros_like(lo), lo)
+        n_b, s_b, q_b = range_sums(lo, mid)
+        n_c, s_c, q_c = range_sums(mid, hi)
+        n_d, s_d, _ = range_sums(hi, end)
+        half = 0.5 * kappa
+        square_b = 0.5 * (q_b - 2 * theta * s_b + n_b * theta * theta)
+        square_c = 0.5 * (q_c - 2 * theta * s_c + n_c * theta * theta)
+        linear_a = kappa * (n_a * (theta - half) - s_a)
+        linear_d = kappa * (s_d - n_d * (theta + half))
+        per = (1 - tau) * (linear_a + square_b) + tau * (square_c + linear_d)
+        loss = per.sum(-1) / (m * kappa)
+        grad = ((1 - tau) * (kappa * n_a - (s_b - n_b * theta)) - tau * ((s_c - n_c * theta) + kappa * n_d))
+        ctx.save_for_backward((grad / (m * kappa)).to(dtype))
+        return loss.to(dtype)
 
     @staticmethod
     def backward(ctx, grad_loss):
