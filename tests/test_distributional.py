@@ -341,3 +341,25 @@ def test_a_distributional_run_loads_as_a_policy_of_mean_q_values(tmp_path, tiny_
     q = policy.q_values(obs)
     assert q.shape == (3, 2) and np.all((q >= 0) & (q <= 50))
     assert (result.run_dir / "values.csv").is_file()
+
+
+@pytest.mark.parametrize("combo", [
+    ["agent.distributional=c51", "agent.v_min=0", "agent.v_max=50", "agent.target=nstep", "agent.n_step=3",
+     "replay.kind=prioritized", "net.head=dueling", "net.head_hidden=[32]"],
+    ["agent.distributional=qr", "agent.quantiles=16", "agent.target=mc", "net.head=per-action",
+     "net.head_hidden=[16]", "agent.double=false"],
+    ["agent.distributional=iqn", "agent.iqn_taus=8", "agent.iqn_target_taus=8", "replay.kind=prioritized",
+     "net.name=study2-c", "agent.target_update=polyak"],
+], ids=["c51-nstep-prioritized-dueling", "qr-mc-per-action", "iqn-prioritized-dropout-polyak"])
+def test_distributional_variants_combine_with_the_rest(tmp_path, tiny_overrides, combo):
+    cfg = load_config("cartpole", [*tiny_overrides, "agent.loss=huber", "train.gradient_steps=4", *combo])
+    from dqnlab.training.run import run
+
+    result = run(cfg, tmp_path / "r", progress=False)
+    s = result.summary
+    assert s["status"] == "finished" and s["env_steps"] >= 1500, s
+    import csv
+
+    with open(result.run_dir / "metrics.csv") as f:
+        losses = [float(r["loss"]) for r in csv.DictReader(f) if r["loss"]]
+    assert losses and np.all(np.isfinite(losses))

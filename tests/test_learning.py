@@ -49,3 +49,23 @@ def test_tuned_preset_reaches_gymnasiums_solved_level(tmp_path, preset):
     assert s["final_eval_mean"] >= level, s
     if preset == "mountaincar":  # the flag in every evaluation episode
         assert s["final_eval_min"] > -200, s
+
+
+# Distributional values (agent.distributional) on the cartpole preset's other settings; the Huber-based losses
+# replace its MSE. C51's support covers CartPole's returns at gamma 0.98 (at most 1 / (1 - 0.98) = 50).
+DISTRIBUTIONAL = {
+    "c51": ["agent.distributional=c51", "agent.loss=huber", "agent.v_min=0", "agent.v_max=55"],
+    "qr": ["agent.distributional=qr", "agent.loss=huber", "agent.quantiles=25"],
+    "iqn": ["agent.distributional=iqn", "agent.loss=huber", "agent.iqn_taus=16", "agent.iqn_target_taus=16",
+            "agent.iqn_act_taus=16", "train.gradient_steps=16"],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", list(DISTRIBUTIONAL))
+def test_each_distributional_variant_learns_cartpole(tmp_path, variant):
+    result = run(load_config("cartpole", DISTRIBUTIONAL[variant], seed=0), tmp_path / variant, progress=False)
+    s = result.summary
+    assert s["final_eval_mean"] >= 475, s
+    fresh = evaluate_run(result.run_dir, episodes=10, seed=2024)
+    assert fresh.mean >= 475, fresh.returns
