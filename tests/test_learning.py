@@ -54,7 +54,7 @@ def test_tuned_preset_reaches_gymnasiums_solved_level(tmp_path, preset):
 # Distributional values (agent.distributional) on the cartpole preset's other settings; the Huber-based losses
 # replace its MSE. C51's support covers CartPole's returns at gamma 0.98 (at most 1 / (1 - 0.98) = 50).
 DISTRIBUTIONAL = {
-    "c51": ["agent.distributional=c51", "agent.loss=huber", "agent.v_min=0", "agent.v_max=55"],
+    "c51": ["agent.distributional=c51", "agent.loss=huber", "agent.v_min=0", "agent.v_max=55", "agent.atoms=21"],
     "qr": ["agent.distributional=qr", "agent.loss=huber", "agent.quantiles=25"],
     "iqn": ["agent.distributional=iqn", "agent.loss=huber", "agent.iqn_taus=16", "agent.iqn_target_taus=16",
             "agent.iqn_act_taus=16", "train.gradient_steps=16"],
