@@ -56,8 +56,8 @@ def test_tuned_preset_reaches_gymnasiums_solved_level(tmp_path, preset):
 DISTRIBUTIONAL = {
     "c51": ["agent.distributional=c51", "agent.loss=huber", "agent.v_min=0", "agent.v_max=55", "agent.atoms=21"],
     "qr": ["agent.distributional=qr", "agent.loss=huber", "agent.quantiles=25"],
-    "iqn": ["agent.distributional=iqn", "agent.loss=huber", "agent.iqn_taus=16", "agent.iqn_target_taus=16",
-            "agent.iqn_act_taus=16", "train.gradient_steps=16"],
+    "iqn": ["agent.distributional=iqn", "agent.loss=huber", "agent.iqn_taus=8", "agent.iqn_target_taus=8",
+            "agent.iqn_act_taus=8", "agent.lr=0.001"],
 }
 
 
