@@ -26,14 +26,20 @@ def c51_project(next_probs: torch.Tensor, reward: torch.Tensor, discount: torch.
     """The categorical projection of r + discount * (1 - terminated) * z onto ``support`` (N evenly spaced atoms).
 
     Each shifted atom Tz_j, clipped to [v_min, v_max], gives its probability p_j to the two atoms around it in
-    proportion to closeness: atom i gets p_j * max(0, 1 - |Tz_j - z_i| / dz). An atom landing on z_i exactly gives
-    it all its mass. next_probs [B, N], reward / discount / terminated [B], support [N] -> probabilities [B, N]."""
+    proportion to closeness: with b = (Tz_j - v_min) / dz, atom floor(b) gets p_j (ceil(b) - b) and atom ceil(b)
+    gets p_j (b - floor(b)); an atom landing on z_i exactly (floor = ceil) gives it all its mass.
+    next_probs [B, N], reward / discount / terminated [B], support [N] -> probabilities [B, N]."""
     v_min, v_max = support[0], support[-1]
     dz = (v_max - v_min) / (len(support) - 1)
     shift = torch.where(terminated, 0.0, discount).unsqueeze(-1)
-    tz = (reward.unsqueeze(-1) + shift * support).clamp(v_min, v_max)  # [B, N_j]
-    share = (1.0 - (tz.unsqueeze(-2) - support.unsqueeze(-1)).abs() / dz).clamp_min(0.0)  # [B, N_i, N_j]
-    return (share * next_probs.unsqueeze(-2)).sum(dim=-1)
+    tz = (reward.unsqueeze(-1) + shift * support).clamp(v_min, v_max)  # [B, N]
+    b = ((tz - v_min) / dz).clamp(0, len(support) - 1)
+    lower, upper = b.floor(), b.ceil()
+    to_lower = next_probs * (upper - b + (lower == upper).to(b.dtype))
+    to_upper = next_probs * (b - lower)
+    out = torch.zeros_like(next_probs)
+    out.scatter_add_(-1, lower.long(), to_lower)
+    return out.scatter_add_(-1, upper.long(), to_upper)
 
 
 def c51_loss(logits: torch.Tensor, target_probs: torch.Tensor) -> torch.Tensor:
