@@ -292,7 +292,8 @@ def test_config_errors_name_the_field_and_what_is_allowed(overrides, words):
 
 
 def test_populations_refuse_distributional_members_in_words():
-    assert unstacked(load_config("cartpole", ["agent.distributional=c51", "agent.loss=huber"])) == "agent.distributional = 'c51'"
+    cfg = load_config("cartpole", ["agent.distributional=c51", "agent.loss=huber"])
+    assert unstacked(cfg) == "agent.distributional = 'c51'"
     assert unstacked(load_config("cartpole")) is None
 
 
