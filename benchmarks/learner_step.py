@@ -1,5 +1,5 @@
 """Microseconds per gradient step of the DQN learner, closed-form MLP gradients against autograd, each learner
-variant (noisy nets, Munchausen, ...) against DQN, and env steps per second of the collection loop's parts. Writes
+variant (noisy nets, Munchausen, C51, QR-DQN, IQN, Rainbow's combination) against DQN, and env steps per second of the collection loop's parts. Writes
 its section of benchmarks/RESULTS.md.
 
     .venv/bin/python benchmarks/learner_step.py
@@ -49,6 +49,14 @@ VARIANTS: dict[str, tuple[dict, dict]] = {
     "noisy head, no Double": ({"double": False}, {"noisy": True}),
     "Munchausen (`agent.munchausen`)": ({"munchausen": True, "double": False}, {}),
     "Munchausen + noisy head": ({"munchausen": True, "double": False}, {"noisy": True}),
+    "C51, 51 atoms (`agent.distributional=c51`)": ({"distributional": "c51", "loss": "huber"}, {}),
+    "QR-DQN, 25 quantiles": ({"distributional": "qr", "quantiles": 25, "loss": "huber"}, {}),
+    "QR-DQN, 200 quantiles": ({"distributional": "qr", "quantiles": 200, "loss": "huber"}, {}),
+    "IQN, N = N' = K = 8": ({"distributional": "iqn", "iqn_taus": 8, "iqn_target_taus": 8, "iqn_act_taus": 8,
+                             "loss": "huber"}, {}),
+    "IQN, N = N' = 64, K = 32": ({"distributional": "iqn", "loss": "huber"}, {}),
+    "Rainbow's learner: C51 + noisy dueling head": ({"distributional": "c51", "loss": "huber"},
+                                                    {"noisy": True, "head": "dueling"}),
 }
 
 

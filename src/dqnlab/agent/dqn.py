@@ -12,7 +12,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from dqnlab.agent import adam, mlp_grad, ops
+from dqnlab.agent import adam, distributional, mlp_grad, ops
 from dqnlab.agent.adam import FusedAdam
 from dqnlab.agent.masking import explore_actions, masked_argmax
 from dqnlab.agent.munchausen import munchausen_target
@@ -136,8 +136,8 @@ class DQNAgent:
         self.cfg = agent_cfg
         self.n_actions = int(n_actions)
         self.device = torch.device(device)
-        self.online = build_qnet(net_cfg, obs_shape, n_actions).to(self.device)
-        self.target = build_qnet(net_cfg, obs_shape, n_actions).to(self.device)
+        self.online = build_qnet(net_cfg, obs_shape, n_actions, agent_cfg).to(self.device)
+        self.target = build_qnet(net_cfg, obs_shape, n_actions, agent_cfg).to(self.device)
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
         self.target.eval()
@@ -159,6 +159,28 @@ class DQNAgent:
             self.noise_generator = torch.Generator(device=self.device)
             self.noise_generator.manual_seed(int(torch.randint(0, 2**62, (1,))))
         self._readonly: dict[int, tuple[np.ndarray, torch.Tensor]] = {}
+        # IQN's fractions come from a generator of the agent's own, seeded from torch's (so by the run's seed)
+        # and kept in checkpoints; no other variant draws from it
+        self.tau_generator: torch.Generator | None = None
+        if agent_cfg.distributional == "iqn":
+            self.tau_generator = torch.Generator(device=self.device)
+            self.tau_generator.manual_seed(int(torch.randint(0, 2**62, (1,))))
+
+    def generator_tensors(self) -> dict[str, torch.Tensor]:
+        """The agent's own generators' states (noisy layers' noise, IQN's fractions), for the checkpoint's
+        state.safetensors."""
+        out = {}
+        if self.noise_generator is not None:
+            out["rng.noise"] = self.noise_generator.get_state()
+        if self.tau_generator is not None:
+            out["rng.taus"] = self.tau_generator.get_state()
+        return out
+
+    def load_generator_tensors(self, tensors: dict[str, torch.Tensor]) -> None:
+        if self.noise_generator is not None:
+            self.noise_generator.set_state(tensors["rng.noise"])
+        if self.tau_generator is not None:
+            self.tau_generator.set_state(tensors["rng.taus"])
 
     # ------------------------------------------------------------------ acting
 
@@ -210,14 +232,29 @@ class DQNAgent:
 
     @torch.inference_mode()
     def _acting_greedy(self, obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-        """The actions the behaviour policy picks: greedy, and for a noisy network with fresh noise per copy
-        (each copy of a vector env acts with its own sample of the network, as independent actors would)."""
-        if self.noise_generator is None:
+        """The actions the behaviour policy picks, among the legal ones where ``mask`` is given: greedy; for a
+        noisy network with fresh noise per copy (each copy of a vector env acts with its own sample of the
+        network, as independent actors would); for IQN by the mean over agent.iqn_act_taus sampled fractions
+        (Dabney et al. 2018b; q_values takes fixed midpoints, so evaluations are deterministic)."""
+        if self.noise_generator is None and self.tau_generator is None:
             return self.greedy(obs, mask)
+        x = self._tensor(obs)
         if self._has_modes:
             self.online.eval()
         try:
-            return masked_argmax(self._forward(self.online, self._tensor(obs), rows=len(obs)).cpu().numpy(), mask)
+            if self.tau_generator is None:
+                q = self._forward(self.online, x, rows=len(obs))
+            else:
+                taus = distributional.sample_taus(self.tau_generator, len(x), self.cfg.iqn_act_taus, self.device)
+                if self.noise_generator is None:
+                    q = self.online.dist(x, taus).mean(dim=-1)
+                else:  # one noise draw for the batch: IQN's rows are (copy, fraction) pairs
+                    sample_noise(self.online, self.noise_generator, 1)
+                    try:
+                        q = self.online.dist(x, taus).mean(dim=-1)
+                    finally:
+                        clear_noise(self.online)
+            return masked_argmax(q.cpu().numpy(), mask)
         finally:
             if self._has_modes:
                 self.online.train()
@@ -241,7 +278,8 @@ class DQNAgent:
         explore = rng.random(n) < epsilon
         random_actions = explore_actions(rng, n, self.n_actions, mask)
         q = self.q_values(obs)
-        picked = masked_argmax(q, mask) if self.noise_generator is None else self._acting_greedy(obs, mask)
+        acting = self.noise_generator is not None or self.tau_generator is not None
+        picked = self._acting_greedy(obs, mask) if acting else masked_argmax(q, mask)
         actions = np.where(explore, random_actions, picked)
         return actions, q[np.arange(n), actions]
 
@@ -272,6 +310,10 @@ class DQNAgent:
                                                 terminated, next_obs, weights, self.cfg.double, kind, delta,
                                                 next_mask, y=y)
             info = LearnInfo(q_taken, y, weights, kind, delta)
+        elif self.cfg.distributional != "none":  # td_error: the per-sample distributional loss (priorities)
+            loss, per_sample = distributional.distributional_loss(self, obs, action, reward, discount, terminated,
+                                                                  next_obs, weights, next_mask)
+            info = LearnInfo.known(loss.detach(), per_sample)
         else:
             loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights,
                                                  next_mask)

@@ -3,7 +3,8 @@
 A plain MLP with one output per action (no dropout) is ``MLPQNet``, whose gradients the agent computes in
 closed form; every other combination of trunk (mlp, cnn, conv1d over LIDAR beams) and head (shared, per-action,
 dueling) is composed from ``heads.py``, and ``action-in-input`` is a network of its own. With ``net.noisy`` the
-head's linear layers become noisy ones (``nets/noisy.py``).
+head's linear layers become noisy ones (``nets/noisy.py``). ``agent.distributional`` (c51, qr, iqn)
+gives the networks of ``distributional.py``.
 """
 
 from __future__ import annotations
@@ -12,9 +13,10 @@ import math
 
 from torch import nn
 
-from dqnlab.config import NetConfig
+from dqnlab.config import AgentConfig, NetConfig
 from dqnlab.nets.cnn import CNNTrunk
 from dqnlab.nets.conv1d import Conv1dTrunk
+from dqnlab.nets.distributional import build_distributional
 from dqnlab.nets.heads import (
     ActionInInputQNet,
     DuelingHead,
@@ -35,13 +37,20 @@ def _head(cfg: NetConfig, in_features: int, n_actions: int) -> nn.Module:
     return DuelingHead(in_features, n_actions, list(cfg.head_hidden), cfg.activation)
 
 
-def build_qnet(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn.Module:
-    net = _build(cfg, obs_shape, n_actions)
+def build_qnet(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int,
+               agent: AgentConfig | None = None) -> nn.Module:
+    """The network ``cfg`` names; with ``agent.distributional`` other than 'none', its distributional form
+    (nets/distributional.py: forward still gives q[B, A], the mean; ``dist`` the distribution); with
+    ``net.noisy`` its head's linear layers noisy."""
+    obs_shape, n_actions = tuple(obs_shape), int(n_actions)
+    if agent is not None and agent.distributional != "none":
+        net = build_distributional(cfg, agent, obs_shape, n_actions, _head)
+    else:
+        net = _build(cfg, obs_shape, n_actions)
     return make_head_noisy(net, cfg.noisy_sigma0) if cfg.noisy else net
 
 
 def _build(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn.Module:
-    obs_shape, n_actions = tuple(obs_shape), int(n_actions)
     if cfg.family == "cnn":
         trunk: nn.Module = CNNTrunk(obs_shape, cfg.cnn)
         return TrunkHeadQNet(trunk, _head(cfg, trunk.out_features, n_actions))
