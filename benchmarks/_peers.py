@@ -30,9 +30,10 @@ def run_dqnlab(preset: str, seed: int, overrides: list[str]) -> dict:
 
 
 def run_sb3(env_id: str, seed: int, hyper: dict, total_steps: int, eval_every: int, eval_episodes: int,
-            stop_threshold: float | None = None, stop_after: int = 0) -> dict:
-    """SB3's DQN on ``env_id`` with ``hyper``; greedy evaluations by dqnlab's evaluator every ``eval_every``
-    steps. With ``stop_threshold``, it stops as dqnlab's preset does (``stop_after`` evaluations in a row)."""
+            stop_threshold: float | None = None, stop_after: int = 0, algo: str = "dqn") -> dict:
+    """SB3's DQN (or sb3-contrib's QR-DQN, ``algo="qrdqn"``) on ``env_id`` with ``hyper``; greedy evaluations by
+    dqnlab's evaluator every ``eval_every`` steps. With ``stop_threshold``, it stops as dqnlab's preset does
+    (``stop_after`` evaluations in a row)."""
     import gymnasium as gym
     import torch
     from stable_baselines3 import DQN
@@ -65,7 +66,11 @@ def run_sb3(env_id: str, seed: int, hyper: dict, total_steps: int, eval_every: i
             return True
 
     env = gym.make(env_id)
-    model = DQN("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **hyper)
+    if algo == "qrdqn":
+        from sb3_contrib import QRDQN as Algo
+    else:
+        Algo = DQN
+    model = Algo("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **hyper)
     cb = Eval()
     cb.t0 = time.perf_counter()
     model.learn(total_timesteps=total_steps, callback=cb)

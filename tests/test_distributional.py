@@ -364,3 +364,43 @@ def test_distributional_variants_combine_with_the_rest(tmp_path, tiny_overrides,
     with open(result.run_dir / "metrics.csv") as f:
         losses = [float(r["loss"]) for r in csv.DictReader(f) if r["loss"]]
     assert losses and np.all(np.isfinite(losses))
+
+
+def test_greedy_of_mean_keeps_to_legal_actions_by_hand():
+    from dqnlab.agent.distributional import greedy_of_mean
+
+    values = torch.tensor([[[1.0, 1.0], [5.0, 7.0], [3.0, 3.0]]])  # means 1, 6, 3
+    assert greedy_of_mean(values).tolist() == [1]
+    assert greedy_of_mean(values, torch.tensor([[True, False, True]])).tolist() == [2]
+
+
+def test_paused_and_resumed_rainbow_run_is_bit_for_bit_the_uninterrupted_one(tmp_path):
+    """C51 on a noisy dueling head with n-step returns and prioritized replay: both the noise generator and the
+    replay's priorities come back from the checkpoint."""
+    from safetensors.torch import load_file
+
+    from dqnlab.training.run import resume, run
+
+    overrides = ["agent.distributional=c51", "agent.loss=huber", "agent.atoms=11", "agent.v_min=0",
+                 "agent.v_max=50", "net.noisy=true", "net.head=dueling", "agent.target=nstep",
+                 "replay.kind=prioritized", "explore.start=0", "explore.end=0", "train.total_steps=2400",
+                 "train.learning_starts=500", "train.stop_threshold=null", "train.stop_after_evals=null",
+                 "train.eval_every=800", "train.eval_episodes=2", "train.checkpoint_every_episodes=25",
+                 "train.gradient_steps=8"]
+    cfg = load_config("cartpole", overrides)
+    whole = run(cfg, tmp_path / "whole", progress=False).run_dir
+    first = run(cfg, tmp_path / "parts", progress=False, pause_at=1200)
+    assert first.summary["status"] == "interrupted"
+    second = resume(tmp_path / "parts", progress=False)
+    assert second.summary["status"] == "finished"
+
+    def last(d):
+        latest = json.loads((d / "checkpoints" / "latest.json").read_text())["checkpoint"]
+        return d / "checkpoints" / latest
+
+    a, b = (load_file(str(last(d) / "weights.safetensors")) for d in (whole, second.run_dir))
+    assert a.keys() == b.keys() and any("sigma" in k for k in a)
+    for k in a:
+        assert torch.equal(a[k], b[k]), f"{k} differs after the resume"
+    sa, sb = (load_file(str(last(d) / "state.safetensors")) for d in (whole, second.run_dir))
+    assert torch.equal(sa["rng.noise"], sb["rng.noise"])

@@ -207,6 +207,11 @@ def _cfg(*extra):
     [],
     ["env.kwargs={via: method}", "net.head=dueling"],  # action_masks() via VectorEnv.call; the autograd path
     ["agent.target=nstep", "agent.n_step=3", "replay.kind=prioritized", "train.record_values=true"],
+    # Rainbow's parts: C51 on a noisy dueling head, n-step, prioritized (a* among legal actions by the mean)
+    ["agent.distributional=c51", "agent.loss=huber", "net.noisy=true", "net.head=dueling", "agent.target=nstep",
+     "replay.kind=prioritized"],
+    ["agent.distributional=iqn", "agent.loss=huber", "agent.iqn_taus=8", "agent.iqn_target_taus=8",
+     "agent.iqn_act_taus=8"],
 ])
 def test_a_masked_run_never_takes_an_illegal_action(tmp_path, extra):
     """MaskedChain raises on an illegal action: the run (training, its evaluations with eval_epsilon 0.2, and the
