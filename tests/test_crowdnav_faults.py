@@ -184,12 +184,13 @@ def test_a_collision_near_the_goal_returns_less_than_a_safe_timeout():
     assert crash <= -0.25 + 1e-6  # the penalty (and any discomfort); none of the 7 m of progress is kept
     alone = gym.make(ENV_ID, num_pedestrians=0)
     safe, info = _run(alone, [0] * 200)  # circling on the spot until the clock ends
-    assert info["timeout"] and safe == pytest.approx(0.0, abs=1e-5)  # progress and regress net to nothing
+    assert info["timeout"] and abs(safe) < 0.05  # what circling gains and loses of the goal distance
     assert crash < safe
-    # a timeout after real progress nets to zero too: straight for 4 m, then circling
+    # a timeout keeps the progress it made: straight for 4 m, then circling
     env = gym.make(ENV_ID, num_pedestrians=0, time_limit_s=10.0)
     total, info = _run(env, [STRAIGHT] * 16 + [0] * 100)
-    assert info["timeout"] and total == pytest.approx(0.0, abs=1e-5)
+    final = np.hypot(*(env.unwrapped.world.goal[0] - env.unwrapped.world.robot[0]))
+    assert info["timeout"] and total == pytest.approx(0.1 * (8.0 - final), abs=1e-5) and total > 0.3
 
 
 def test_a_success_keeps_its_progress():
@@ -200,7 +201,7 @@ def test_a_success_keeps_its_progress():
     assert total == pytest.approx(1.0 + 0.1 * (8.0 - final), abs=1e-5)
 
 
-def test_vector_env_takes_the_progress_back_at_its_max_episode_steps():
+def test_vector_env_truncates_at_its_max_episode_steps_keeping_the_progress():
     venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", num_pedestrians=0,
                         max_episode_steps=8)
     venv.reset(seed=0)
@@ -209,4 +210,4 @@ def test_vector_env_takes_the_progress_back_at_its_max_episode_steps():
         _, r, term, trunc, info = venv.step(np.array([STRAIGHT, STRAIGHT]))
         total += r
     assert trunc.all() and info["timeout"].all() and not term.any()
-    np.testing.assert_allclose(total, 0.0, atol=1e-5)
+    np.testing.assert_allclose(total, 0.1 * 8 * 0.25, atol=1e-4)  # 8 steps of 0.25 m straight at the goal

@@ -86,15 +86,16 @@ of the arc, to second order).
 ``(d - 0.2) * 0.5 * dt`` when the least gap ``d`` between the robot's and a pedestrian's bodies during the step
 is under 0.2 m; plus the progress term, a potential difference phi(s') - phi(s) with phi = -``progress_reward``
 (0.1) x the goal distance: 0.1 per metre the goal distance shrank on every step (-0.1 per metre it grew), and on
-the step an episode ends in a collision or a timeout, minus all the progress of the episode (0.1 x (start
-distance - end distance)): the potential of an end other than the goal is that of the start. So the progress
-nets to 0.1 x (start distance - final distance) on a success (0.8 of a straight run from 8 m away, beside the
-goal's 1) and to zero on every episode that does not reach the goal: a collision returns -0.25 (less any
-discomfort) wherever it happens, less than a safe timeout's 0 (less any discomfort). Without the take-back a
-collision 1 m from the goal returned +0.45, more than a safe timeout, and the penalty was worth 2.5 m of progress.
-It is shaping, not Ng, Harada and Russell's (1999) policy-invariant kind: undiscounted, and the take-back at a
-timeout depends on the clock, which the observation does not carry. It speeds learning and never pays for a
-collision or a timeout.
+the step an episode ends in a collision, minus all the progress of the episode (0.1 x (start distance - end
+distance)): the potential of a collision is that of the start. So the progress nets to 0.1 x (start distance -
+final distance) on a success (0.8 of a straight run from 8 m away, beside the goal's 1) and to zero on a
+collision: a collision returns -0.25 (less any discomfort) wherever it happens, less than any timeout. Without the
+take-back a collision 1 m from the goal returned +0.45, more than a safe timeout, and the penalty was worth 2.5 m
+of progress. A timeout keeps the progress made: it is a truncation (the learner bootstraps there), and a take-back
+on it, a reward the observation cannot foresee (it carries no clock), was tried and taught the crowdnav preset to
+circle until the clock ran out (seeds 0-2: no success and 91-98% timeouts at 370k env steps). It is shaping, not
+Ng, Harada and Russell's (1999) policy-invariant kind (undiscounted, with the collision's take-back); it never pays
+for a collision.
 ``reward_type="study3"`` (study 003): ``(0.3 - w) * 15`` per step for angular velocity ``w``, -200 on a
 collision, +500 at the goal; kept to show its flaw: turning one way (negative w) pays more every step.
 
@@ -127,7 +128,7 @@ bools, strings or floats, ``9.0`` included), numbers finite, flags bools; a bad 
 its value and what is allowed. ``step`` refuses an action its action space does not contain (a float, a string,
 NaN, out of range) in the same way. ``gymnasium.make_vec("dqnlab/CrowdNav-v0", num_envs=N, ...)`` gives
 ``CrowdNavVectorEnv``, the N worlds in one NumPy pass (world i seeded ``seed + i``; NEXT_STEP autoreset); its
-``max_episode_steps`` is a time limit of the env's own (``timeout`` set, progress taken back), where
+``max_episode_steps`` is a time limit of the env's own (``timeout`` set), where
 ``gymnasium.make(..., max_episode_steps=k)`` and the sync vector env wrap Gymnasium's TimeLimit, which the env
 does not see (neither happens): give ``time_limit_s`` for the same episodes either way.
 ``render_mode="rgb_array"``: a ``render_size`` square (H, W, 3) uint8 top-down frame (``render.py``).

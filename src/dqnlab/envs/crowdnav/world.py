@@ -493,9 +493,8 @@ class CrowdWorld:
                 reward += np.where(near, (gap - DISCOMFORT_M) * (DISCOMFORT_SCALE * dt), 0.0)
             if terminated.any():
                 reward = np.where(collision, COLLISION_REWARD, np.where(self.success, GOAL_REWARD, 0.0)) + reward
-            failed = collision | self.timeout
-            if failed.any():  # the potential goes back to its start value: no progress is kept without the goal
-                reward = reward - np.where(failed, s.progress_reward * (self.start_distance - goal_distance), 0.0)
+            if collision.any():  # the potential goes back to its start value: a collision keeps no progress
+                reward = reward - np.where(collision, s.progress_reward * (self.start_distance - goal_distance), 0.0)
         self._new_pedestrian_goals(active, rngs)
         return reward.astype(np.float32), terminated, self.timeout.copy()
 
