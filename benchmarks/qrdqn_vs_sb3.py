@@ -1,0 +1,119 @@
+"""QR-DQN: dqnlab's `cartpole-qrdqn` and `lunarlander-qrdqn` presets against sb3-contrib's QR-DQN with the
+rl-baselines3-zoo hyperparameters (hyperparams/qrdqn.yml), side by side in one run.
+
+Both are evaluated the same way: 10 greedy episodes every ``EVAL_EVERY`` env steps by the same evaluator and seeds,
+the evaluation time left out of the clock. Per seed: env steps and training seconds until an evaluation first
+reaches the solved level (CartPole-v1 475, LunarLander-v3 200), the final evaluation, and the wall seconds of the
+whole process (import, build, train, evaluate: what a user waits for). sb3-contrib runs its zoo budget; dqnlab its
+preset (which stops once the level holds twice in a row). Runs alternate (dqnlab s0, sb3-contrib s0, dqnlab s1,
+...), each in a fresh process. Results go to benchmarks/RESULTS.md.
+
+    EXTRAS=bench ./setup.sh && .venv/bin/python benchmarks/qrdqn_vs_sb3.py [--seeds 5] [--games CartPole-v1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+import _peers as peers  # noqa: E402
+from _results import publish  # noqa: E402
+
+EVAL_EPISODES = 10
+
+
+def _linear(start: float):
+    """rl-zoo's ``lin_<value>``: the learning rate falls linearly from ``start`` to 0 over training."""
+    return lambda progress_remaining: start * progress_remaining
+
+
+# rl-baselines3-zoo hyperparams/qrdqn.yml (LunarLander-v2 there; v3 is the same task in Gymnasium 1.x)
+GAMES = {
+    "CartPole-v1": {"preset": "cartpole-qrdqn", "solved": 475.0, "eval_every": 1_000, "sb3_steps": 50_000,
+                    "sb3": lambda: dict(
+                        learning_rate=2.3e-3, batch_size=64, buffer_size=100_000, learning_starts=1_000, gamma=0.99,
+                        target_update_interval=10, train_freq=256, gradient_steps=128, exploration_fraction=0.16,
+                        exploration_final_eps=0.04, policy_kwargs=dict(net_arch=[256, 256], n_quantiles=10))},
+    "LunarLander-v3": {"preset": "lunarlander-qrdqn", "solved": 200.0, "eval_every": 5_000, "sb3_steps": 100_000,
+                       "sb3": lambda: dict(
+                           learning_rate=_linear(1.5e-3), batch_size=128, buffer_size=100_000, learning_starts=10_000,
+                           gamma=0.995, target_update_interval=1, train_freq=256, gradient_steps=-1,
+                           exploration_fraction=0.24, exploration_final_eps=0.18,
+                           policy_kwargs=dict(net_arch=[256, 256], n_quantiles=170))},
+}
+SECTION = "## QR-DQN: dqnlab's presets vs sb3-contrib's QR-DQN (zoo hyperparameters)"
+
+
+def one(lib: str, game: str, seed: int) -> dict:
+    g = GAMES[game]
+    if lib == "dqnlab":
+        return peers.run_dqnlab(g["preset"], seed, [f"train.eval_every={g['eval_every']}",
+                                                    f"train.eval_episodes={EVAL_EPISODES}"])
+    return peers.run_sb3(game, seed, g["sb3"](), g["sb3_steps"], g["eval_every"], EVAL_EPISODES, algo="qrdqn")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--games", nargs="+", default=list(GAMES), choices=list(GAMES))
+    ap.add_argument("--one", choices=["dqnlab", "sb3"], help=argparse.SUPPRESS)
+    ap.add_argument("--game", help=argparse.SUPPRESS)
+    ap.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.one:
+        print(json.dumps(one(args.one, args.game, args.seed)))
+        return
+    lines = [SECTION, "",
+             f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
+             f"{peers.cpu_count()} cores; `python benchmarks/qrdqn_vs_sb3.py --seeds {args.seeds} --games "
+             f"{' '.join(args.games)}`. Greedy evaluation of {EVAL_EPISODES} episodes, same evaluator and seeds "
+             "for both, evaluation time not counted in the training seconds; \"process s\" is the whole fresh "
+             "process, evaluations included. sb3-contrib runs its zoo budget, dqnlab its preset.", ""]
+    for game in args.games:
+        g = GAMES[game]
+        results: dict[str, list[dict]] = {"dqnlab": [], "sb3": []}
+        for seed in range(args.seeds):
+            for lib in ("dqnlab", "sb3"):
+                t0 = time.perf_counter()
+                r = peers.run_in_subprocess(__file__, ["--one", lib, "--game", game, "--seed", str(seed)])
+                r["process_s"] = time.perf_counter() - t0
+                r["seed"] = seed
+                r["solved_step"], r["solved_s"] = peers.first_solved(r["evals"], g["solved"])
+                results[lib].append(r)
+                print(f"{game} {lib:7s} seed {seed}: first >= {g['solved']:.0f} at step {r['solved_step']} "
+                      f"({r['solved_s'] and round(r['solved_s'], 2)} s), final eval {r['final_eval']:.1f}, "
+                      f"{r['env_steps']} steps in {r['train_wall_s']:.1f} s, process {r['process_s']:.1f} s",
+                      flush=True)
+        lines += [f"### {game} (solved: {g['solved']:.0f}; dqnlab preset `{g['preset']}`; evaluations every "
+                  f"{g['eval_every']:,} env steps)", "",
+                  f"| library | seed | env steps to >= {g['solved']:.0f} | train s to it | final eval | "
+                  "env steps run | train s | process s |", "|---|---|---|---|---|---|---|---|"]
+        for lib, rs in results.items():
+            name = "dqnlab" if lib == "dqnlab" else "sb3-contrib"
+            for r in rs:
+                lines.append(f"| {name} | {r['seed']} | {peers.fmt(r['solved_step'])} | "
+                             f"{peers.fmt(r['solved_s'], 2)} | {r['final_eval']:.1f} | {r['env_steps']} | "
+                             f"{r['train_wall_s']:.1f} | {r['process_s']:.1f} |")
+        med = {lib: (peers.median([r["solved_step"] for r in rs]), peers.median([r["solved_s"] for r in rs]),
+                     peers.median([r["final_eval"] for r in rs]), peers.median([r["process_s"] for r in rs]))
+               for lib, rs in results.items()}
+        d, s = med["dqnlab"], med["sb3"]
+        lines += ["", "| | dqnlab | sb3-contrib | dqnlab / sb3-contrib |", "|---|---|---|---|",
+                  f"| median env steps to solved | {peers.fmt(d[0])} | {peers.fmt(s[0])} | "
+                  f"{peers.ratio(d[0], s[0])} |",
+                  f"| median train seconds to solved | {peers.fmt(d[1], 2)} | {peers.fmt(s[1], 2)} | "
+                  f"{peers.ratio(d[1], s[1])} |",
+                  f"| median whole-process seconds | {d[3]:.1f} | {s[3]:.1f} | {peers.ratio(d[3], s[3])} |",
+                  f"| median final eval | {d[2]:.1f} | {s[2]:.1f} | |",
+                  f"| seeds solved | {sum(r['solved_step'] is not None for r in results['dqnlab'])}/{args.seeds} | "
+                  f"{sum(r['solved_step'] is not None for r in results['sb3'])}/{args.seeds} | |", ""]
+    publish(SECTION, "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
