@@ -152,3 +152,12 @@ def test_cuda_without_a_gpu_is_a_config_error(tmp_path):
         pytest.skip("this machine has a GPU: train.device=cuda is valid here")
     result = _train("cartpole", "--set", "train.device=cuda", tmp_path=tmp_path)
     assert result.exit_code == 2 and "train.device" in result.output and "'cpu'" in result.output
+
+
+def test_readme_presets_table_names_every_shipped_preset():
+    from pathlib import Path
+
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    section = readme.split("\n## Presets\n", 1)[1].split("\n## ", 1)[0]
+    missing = [name for name in preset_names() if f"`{name}`" not in section]
+    assert not missing, f"README's presets table lacks: {missing}"

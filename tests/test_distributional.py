@@ -300,16 +300,17 @@ def test_populations_refuse_distributional_members_in_words():
 # ---------------------------------------------------------------- runs
 
 
-def test_paused_and_resumed_iqn_run_is_bit_for_bit_the_uninterrupted_one(tmp_path):
+def _resumed_equals_whole(tmp_path, overrides: list[str], generator: str) -> dict:
+    """A run paused at step 1200 and resumed ends with the weights and the ``generator`` state of the same run
+    uninterrupted."""
     from safetensors.torch import load_file
 
     from dqnlab.training.run import resume, run
 
-    overrides = ["agent.distributional=iqn", "agent.loss=huber", "agent.iqn_taus=8", "agent.iqn_target_taus=8",
-                 "agent.iqn_act_taus=8", "train.total_steps=2400", "train.learning_starts=500",
-                 "train.stop_threshold=null", "train.stop_after_evals=null", "train.eval_every=800",
-                 "train.eval_episodes=2", "train.checkpoint_every_episodes=25", "train.gradient_steps=8"]
-    cfg = load_config("cartpole", overrides)
+    cfg = load_config("cartpole", [*overrides, "train.total_steps=2400", "train.learning_starts=500",
+                                   "train.stop_threshold=null", "train.stop_after_evals=null",
+                                   "train.eval_every=800", "train.eval_episodes=2",
+                                   "train.checkpoint_every_episodes=25", "train.gradient_steps=8"])
     whole = run(cfg, tmp_path / "whole", progress=False).run_dir
     first = run(cfg, tmp_path / "parts", progress=False, pause_at=1200)
     assert first.summary["status"] == "interrupted"
@@ -320,13 +321,18 @@ def test_paused_and_resumed_iqn_run_is_bit_for_bit_the_uninterrupted_one(tmp_pat
         latest = json.loads((d / "checkpoints" / "latest.json").read_text())["checkpoint"]
         return d / "checkpoints" / latest
 
-    a, b = load_file(str(last(whole) / "weights.safetensors")), load_file(str(last(second.run_dir) /
-                                                                             "weights.safetensors"))
+    a, b = (load_file(str(last(d) / "weights.safetensors")) for d in (whole, second.run_dir))
     assert a.keys() == b.keys()
     for k in a:
         assert torch.equal(a[k], b[k]), f"{k} differs after the resume"
     sa, sb = (load_file(str(last(d) / "state.safetensors")) for d in (whole, second.run_dir))
-    assert torch.equal(sa["rng.taus"], sb["rng.taus"])
+    assert torch.equal(sa[generator], sb[generator])
+    return a
+
+
+def test_paused_and_resumed_iqn_run_is_bit_for_bit_the_uninterrupted_one(tmp_path):
+    _resumed_equals_whole(tmp_path, ["agent.distributional=iqn", "agent.loss=huber", "agent.iqn_taus=8",
+                                     "agent.iqn_target_taus=8", "agent.iqn_act_taus=8"], "rng.taus")
 
 
 def test_a_distributional_run_loads_as_a_policy_of_mean_q_values(tmp_path, tiny_overrides):
@@ -375,32 +381,10 @@ def test_greedy_of_mean_keeps_to_legal_actions_by_hand():
 
 
 def test_paused_and_resumed_rainbow_run_is_bit_for_bit_the_uninterrupted_one(tmp_path):
-    """C51 on a noisy dueling head with n-step returns and prioritized replay: both the noise generator and the
-    replay's priorities come back from the checkpoint."""
-    from safetensors.torch import load_file
-
-    from dqnlab.training.run import resume, run
-
-    overrides = ["agent.distributional=c51", "agent.loss=huber", "agent.atoms=11", "agent.v_min=0",
-                 "agent.v_max=50", "net.noisy=true", "net.head=dueling", "agent.target=nstep",
-                 "replay.kind=prioritized", "explore.start=0", "explore.end=0", "train.total_steps=2400",
-                 "train.learning_starts=500", "train.stop_threshold=null", "train.stop_after_evals=null",
-                 "train.eval_every=800", "train.eval_episodes=2", "train.checkpoint_every_episodes=25",
-                 "train.gradient_steps=8"]
-    cfg = load_config("cartpole", overrides)
-    whole = run(cfg, tmp_path / "whole", progress=False).run_dir
-    first = run(cfg, tmp_path / "parts", progress=False, pause_at=1200)
-    assert first.summary["status"] == "interrupted"
-    second = resume(tmp_path / "parts", progress=False)
-    assert second.summary["status"] == "finished"
-
-    def last(d):
-        latest = json.loads((d / "checkpoints" / "latest.json").read_text())["checkpoint"]
-        return d / "checkpoints" / latest
-
-    a, b = (load_file(str(last(d) / "weights.safetensors")) for d in (whole, second.run_dir))
-    assert a.keys() == b.keys() and any("sigma" in k for k in a)
-    for k in a:
-        assert torch.equal(a[k], b[k]), f"{k} differs after the resume"
-    sa, sb = (load_file(str(last(d) / "state.safetensors")) for d in (whole, second.run_dir))
-    assert torch.equal(sa["rng.noise"], sb["rng.noise"])
+    """C51 on a noisy dueling head with n-step returns and prioritized replay: the noise generator and the replay's
+    priorities come back from the checkpoint."""
+    weights = _resumed_equals_whole(tmp_path, [
+        "agent.distributional=c51", "agent.loss=huber", "agent.atoms=11", "agent.v_min=0", "agent.v_max=50",
+        "net.noisy=true", "net.head=dueling", "agent.target=nstep", "replay.kind=prioritized", "explore.start=0",
+        "explore.end=0"], "rng.noise")
+    assert any("sigma" in k for k in weights)
