@@ -110,3 +110,44 @@ def ratio(a, b) -> str:
 
 def cpu_count() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def race(script: str, game: str, solved: float, seeds: int, peer: str = "SB3") -> tuple[list[str], dict]:
+    """Run ``script --one LIB --game GAME --seed S`` for dqnlab and the peer, alternating, each in a fresh process
+    (its wall time is the whole process's); returns the per-seed table's lines and the results by library."""
+    results: dict[str, list[dict]] = {"dqnlab": [], "sb3": []}
+    for seed in range(seeds):
+        for lib in ("dqnlab", "sb3"):
+            t0 = time.perf_counter()
+            r = run_in_subprocess(script, ["--one", lib, "--game", game, "--seed", str(seed)])
+            r["process_s"] = time.perf_counter() - t0
+            r["seed"] = seed
+            r["solved_step"], r["solved_s"] = first_solved(r["evals"], solved)
+            results[lib].append(r)
+            print(f"{game} {lib:7s} seed {seed}: first >= {solved:.0f} at step {r['solved_step']} "
+                  f"({r['solved_s'] and round(r['solved_s'], 2)} s), final eval {r['final_eval']:.1f}, "
+                  f"{r['env_steps']} steps in {r['train_wall_s']:.1f} s, process {r['process_s']:.1f} s",
+                  flush=True)
+    lines = [f"| library | seed | env steps to >= {solved:.0f} | seconds to it | final eval | env steps run | "
+             "train seconds | process seconds |", "|---|---|---|---|---|---|---|---|"]
+    for lib, rs in results.items():
+        for r in rs:
+            lines.append(f"| {'dqnlab' if lib == 'dqnlab' else peer} | {r['seed']} | {fmt(r['solved_step'])} | "
+                         f"{fmt(r['solved_s'], 2)} | {r['final_eval']:.1f} | {r['env_steps']} | "
+                         f"{r['train_wall_s']:.1f} | {r['process_s']:.1f} |")
+    return lines, results
+
+
+def medians_table(results: dict[str, list[dict]], seeds: int, peer: str = "SB3") -> list[str]:
+    """The medians of ``race``'s results side by side, with the ratios dqnlab / peer."""
+    med = {lib: (median([r["solved_step"] for r in rs]), median([r["solved_s"] for r in rs]),
+                 median([r["final_eval"] for r in rs]), median([r["process_s"] for r in rs]))
+           for lib, rs in results.items()}
+    d, s = med["dqnlab"], med["sb3"]
+    solved = {lib: sum(r["solved_step"] is not None for r in rs) for lib, rs in results.items()}
+    return ["", f"| | dqnlab | {peer} | dqnlab / {peer} |", "|---|---|---|---|",
+            f"| median env steps to solved | {fmt(d[0])} | {fmt(s[0])} | {ratio(d[0], s[0])} |",
+            f"| median train seconds to solved | {fmt(d[1], 2)} | {fmt(s[1], 2)} | {ratio(d[1], s[1])} |",
+            f"| median whole-process seconds | {d[3]:.1f} | {s[3]:.1f} | {ratio(d[3], s[3])} |",
+            f"| median final eval | {d[2]:.1f} | {s[2]:.1f} | |",
+            f"| seeds solved | {solved['dqnlab']}/{seeds} | {solved['sb3']}/{seeds} | |", ""]

@@ -125,9 +125,9 @@ def main() -> None:
     lines += ["", "| variant | seed | solved at step | training s | final greedy mean | command s |",
               "|---|---|---|---|---|---|"]
     for r in rows:
-        t = r["solved_at_train_s"]
+        t, final = r["solved_at_train_s"], r["final"]
         lines.append(f"| {r['variant']} | {r['seed']} | {r['solved_at_step'] if r['solved_at_step'] else '-'} | "
-                     f"{'-' if t is None else f'{t:.1f}'} | {r['final'] if r['final'] is None else round(r['final'], 1)} | "
+                     f"{'-' if t is None else f'{t:.1f}'} | {'-' if final is None else f'{final:.1f}'} | "
                      f"{r['command_s']:.1f} |")
     publish(heading, "\n".join(lines) + "\n")
 

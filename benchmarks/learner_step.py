@@ -1,6 +1,6 @@
 """Microseconds per gradient step of the DQN learner, closed-form MLP gradients against autograd, each learner
-variant (noisy nets, Munchausen, C51, QR-DQN, IQN, Rainbow's combination) against DQN, and env steps per second of the collection loop's parts. Writes
-its section of benchmarks/RESULTS.md.
+variant (noisy nets, Munchausen, C51, QR-DQN, IQN, Rainbow's combination) against DQN, and env steps per second
+of the collection loop's parts. Writes its section of benchmarks/RESULTS.md.
 
     .venv/bin/python benchmarks/learner_step.py
     .venv/bin/python benchmarks/learner_step.py --steps 20 --dry   # a quick check that it runs; writes nothing

@@ -76,42 +76,10 @@ def main() -> None:
              "process, evaluations included. sb3-contrib runs its zoo budget, dqnlab its preset.", ""]
     for game in args.games:
         g = GAMES[game]
-        results: dict[str, list[dict]] = {"dqnlab": [], "sb3": []}
-        for seed in range(args.seeds):
-            for lib in ("dqnlab", "sb3"):
-                t0 = time.perf_counter()
-                r = peers.run_in_subprocess(__file__, ["--one", lib, "--game", game, "--seed", str(seed)])
-                r["process_s"] = time.perf_counter() - t0
-                r["seed"] = seed
-                r["solved_step"], r["solved_s"] = peers.first_solved(r["evals"], g["solved"])
-                results[lib].append(r)
-                print(f"{game} {lib:7s} seed {seed}: first >= {g['solved']:.0f} at step {r['solved_step']} "
-                      f"({r['solved_s'] and round(r['solved_s'], 2)} s), final eval {r['final_eval']:.1f}, "
-                      f"{r['env_steps']} steps in {r['train_wall_s']:.1f} s, process {r['process_s']:.1f} s",
-                      flush=True)
+        table, results = peers.race(__file__, game, g["solved"], args.seeds, peer="sb3-contrib")
         lines += [f"### {game} (solved: {g['solved']:.0f}; dqnlab preset `{g['preset']}`; evaluations every "
-                  f"{g['eval_every']:,} env steps)", "",
-                  f"| library | seed | env steps to >= {g['solved']:.0f} | train s to it | final eval | "
-                  "env steps run | train s | process s |", "|---|---|---|---|---|---|---|---|"]
-        for lib, rs in results.items():
-            name = "dqnlab" if lib == "dqnlab" else "sb3-contrib"
-            for r in rs:
-                lines.append(f"| {name} | {r['seed']} | {peers.fmt(r['solved_step'])} | "
-                             f"{peers.fmt(r['solved_s'], 2)} | {r['final_eval']:.1f} | {r['env_steps']} | "
-                             f"{r['train_wall_s']:.1f} | {r['process_s']:.1f} |")
-        med = {lib: (peers.median([r["solved_step"] for r in rs]), peers.median([r["solved_s"] for r in rs]),
-                     peers.median([r["final_eval"] for r in rs]), peers.median([r["process_s"] for r in rs]))
-               for lib, rs in results.items()}
-        d, s = med["dqnlab"], med["sb3"]
-        lines += ["", "| | dqnlab | sb3-contrib | dqnlab / sb3-contrib |", "|---|---|---|---|",
-                  f"| median env steps to solved | {peers.fmt(d[0])} | {peers.fmt(s[0])} | "
-                  f"{peers.ratio(d[0], s[0])} |",
-                  f"| median train seconds to solved | {peers.fmt(d[1], 2)} | {peers.fmt(s[1], 2)} | "
-                  f"{peers.ratio(d[1], s[1])} |",
-                  f"| median whole-process seconds | {d[3]:.1f} | {s[3]:.1f} | {peers.ratio(d[3], s[3])} |",
-                  f"| median final eval | {d[2]:.1f} | {s[2]:.1f} | |",
-                  f"| seeds solved | {sum(r['solved_step'] is not None for r in results['dqnlab'])}/{args.seeds} | "
-                  f"{sum(r['solved_step'] is not None for r in results['sb3'])}/{args.seeds} | |", ""]
+                  f"{g['eval_every']:,} env steps)", "", *table,
+                  *peers.medians_table(results, args.seeds, peer="sb3-contrib")]
     publish(SECTION, "\n".join(lines))
 
 

@@ -7,8 +7,9 @@ convention: a dict of arrays, each key with its ``_key`` mask (all True: every w
 As Gymnasium's vector envs do: ``max_episode_steps`` (``gymnasium.make_vec(..., max_episode_steps=k)``) truncates
 every world after k steps (or at ``time_limit_s``, whichever comes first; the info's ``timeout`` is then set as
 for the time limit); ``np_random_seed`` and ``np_random`` are the worlds' seeds and generators as tuples, as
-``SyncVectorEnv`` reports them (``(7, 8, 9)`` for 3 worlds after ``reset(seed=7)``). With ``mask_wall_turns=True`` the infos carry
-``action_mask`` (N, A) and ``action_masks()`` gives it too (``dqnlab.envs.crowdnav.masks``)."""
+``SyncVectorEnv`` reports them (``(7, 8, 9)`` for 3 worlds after ``reset(seed=7)``). With
+``mask_wall_turns=True`` the infos carry ``action_mask`` (N, A) and ``action_masks()`` gives it too
+(``dqnlab.envs.crowdnav.masks``)."""
 
 from __future__ import annotations
 
