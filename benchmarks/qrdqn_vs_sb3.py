@@ -46,7 +46,7 @@ GAMES = {
                            exploration_fraction=0.24, exploration_final_eps=0.18,
                            policy_kwargs=dict(net_arch=[256, 256], n_quantiles=170))},
 }
-SECTION = "## QR-DQN: dqnlab's presets vs sb3-contrib's QR-DQN (zoo hyperparameters)"
+SECTION = "## QR-DQN on {game}: dqnlab's preset vs sb3-contrib's QR-DQN (zoo hyperparameters)"
 
 
 def one(lib: str, game: str, seed: int) -> dict:
@@ -68,19 +68,20 @@ def main() -> None:
     if args.one:
         print(json.dumps(one(args.one, args.game, args.seed)))
         return
-    lines = [SECTION, "",
-             f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
-             f"{peers.cpu_count()} cores; `python benchmarks/qrdqn_vs_sb3.py --seeds {args.seeds} --games "
-             f"{' '.join(args.games)}`. Greedy evaluation of {EVAL_EPISODES} episodes, same evaluator and seeds "
-             "for both, evaluation time not counted in the training seconds; \"process s\" is the whole fresh "
-             "process, evaluations included. sb3-contrib runs its zoo budget, dqnlab its preset.", ""]
-    for game in args.games:
+    for game in args.games:  # a section per game, so that one game can be rerun alone
         g = GAMES[game]
+        heading = SECTION.format(game=game)
+        lines = [heading, "",
+                 f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
+                 f"{peers.cpu_count()} cores; `python benchmarks/qrdqn_vs_sb3.py --seeds {args.seeds} --games "
+                 f"{game}`. Greedy evaluation of {EVAL_EPISODES} episodes every {g['eval_every']:,} env steps, the "
+                 "same evaluator and seeds for both, evaluation time not counted in the training seconds; the "
+                 "process seconds are the whole fresh process, evaluations included. sb3-contrib runs its zoo "
+                 f"budget ({g['sb3_steps']:,} steps), dqnlab its preset `{g['preset']}` (solved: "
+                 f"{g['solved']:.0f}).", ""]
         table, results = peers.race(__file__, game, g["solved"], args.seeds, peer="sb3-contrib")
-        lines += [f"### {game} (solved: {g['solved']:.0f}; dqnlab preset `{g['preset']}`; evaluations every "
-                  f"{g['eval_every']:,} env steps)", "", *table,
-                  *peers.medians_table(results, args.seeds, peer="sb3-contrib")]
-    publish(SECTION, "\n".join(lines))
+        lines += [*table, *peers.medians_table(results, args.seeds, peer="sb3-contrib")]
+        publish(heading, "\n".join(lines))
 
 
 if __name__ == "__main__":
