@@ -9,6 +9,7 @@ of the collection loop's parts. Writes its section of benchmarks/RESULTS.md.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -123,10 +124,11 @@ def main() -> None:
         print(coll[-1], flush=True)
     text = "\n".join([
         SECTION, "",
-        f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/learner_step.py` (median of 5 x 1,000 "
-        "steps; each step samples the batch, computes the Double DQN target and MSE loss, clips the gradient "
-        "norm and takes an Adam step; both columns use the same direct fused-Adam step, they differ only in how the "
-        "gradients are computed).", "",
+        f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/learner_step.py --steps {args.steps}` "
+        f"(median of 5 x {args.steps:,} steps, load average {os.getloadavg()[0]:.1f} at the end; each step "
+        "samples the batch, computes the Double DQN target and MSE loss, clips the gradient norm and takes an Adam "
+        "step; both columns use the same direct fused-Adam step, they differ only in how the gradients are "
+        "computed).", "",
         "| hidden | closed-form gradients (us) | autograd gradients (us) | speed-up |", "|---|---|---|---|", *rows, "",
         "Each learner variant against DQN, the same batch and 64-64 network (a noisy head draws independent noise "
         "for each pass: the target on s', the online net on s and, with Double DQN, on s'):", "",
