@@ -1,6 +1,9 @@
-description: dqnlab/CrowdNav-v0 circle crossing, 5 pedestrians who do not see the robot, the crowdnav reward, from the LIDAR alone - 21 turn rates at 1 m/s, Double DQN with 3-step returns, 16 vector copies; stops once two 100-episode evaluations hold a return >= 1.45 (seed 0, 500k env steps, 6 min on 2 shared cores; 500 test episodes 0.82 success, 0.16 collision)
+description: dqnlab/CrowdNav-v0 circle crossing, 5 pedestrians who do not see the robot, the crowdnav reward, from the LIDAR alone - 21 turn rates at 1 m/s, Double DQN with 3-step returns, 16 vector copies; stops once two 100-episode evaluations hold a return >= 1.45 (seeds 0-2 on the fixed world, 600k env steps, 500 test episodes - 0.73-0.77 success with the best weights)
 # Why these numbers (a first tuning pass on seed 0, six short runs and two full ones: benchmarks/TUNING-crowdnav.md).
-# Result (seed 0, 500 test episodes): 0.816 success, 0.160 collision, 0.024 timeout, 14.5 s to the goal with the
+# Result on the world with its faults fixed (benchmarks/RESULTS.md, "CrowdNav: the crowdnav preset on the fixed
+# world"): seeds 0-2, 600k env steps, 500 test episodes: success 0.41-0.73 with the final weights, 0.73-0.77 with
+# the best (collision 0.14-0.20). Before the fix (pedestrians passing through each other, a collision keeping its
+# progress reward), seed 0 gave: 0.816 success, 0.160 collision, 0.024 timeout, 14.5 s to the goal with the
 # weights it ends with; 0.854 / 0.102 / 0.044, 15.6 s with `dqnlab eval RUN --best`. Short of the goal set for it
 # (0.95 / 0.03 / 12 s): one LIDAR scan shows where pedestrians are, not where they go, and they do not give way.
 # The task: the literature's circle-crossing benchmark, the robot at 1 m/s from (0, -4) to (0, 4), 25 s limit.
