@@ -40,7 +40,7 @@ from gymnasium.utils import seeding
 
 from dqnlab.envs.crowdnav import kinematics
 from dqnlab.envs.crowdnav.metrics import crowd_metrics
-from dqnlab.envs.crowdnav.world import RADIUS_M, CrowdWorld, Settings, _cross, _point_segment_distance, settings
+from dqnlab.envs.crowdnav.world import RADIUS_M, CrowdWorld, Settings, path_hits_segments, settings
 
 TEST_SEED = (1_000_000 + 0 * 100_003 + 999 * 1_009) % (2**31 - 1)  # dqnlab eval's first seed for a run of seed 0
 PLANNERS = ("clairvoyant", "cv-mpc", "straight", "stand")
@@ -106,20 +106,8 @@ def _gap(p0: np.ndarray, move: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np
 def _wall_hit(world: CrowdWorld, p0: np.ndarray, move: np.ndarray) -> np.ndarray:
     """The world's wall test for robots ``p0 (N, C, 2)`` moving by ``move``: (N, C) bool."""
     n, c = p0.shape[:2]
-    a = np.repeat(world.seg_a, c, axis=0)
-    d = np.repeat(world.seg_d, c, axis=0)
-    dd = np.repeat(world.seg_dd, c, axis=0)
-    p0, move = p0.reshape(n * c, 2), move.reshape(n * c, 2)
-    p1 = p0 + move
-    mm = np.einsum("nk,nk->n", move, move)[:, None]
-    dist = np.minimum(_point_segment_distance(p0[:, None, :], a, d, dd),
-                      _point_segment_distance(p1[:, None, :], a, d, dd))
-    pa = a - p0[:, None, :]
-    mv = np.broadcast_to(move[:, None, :], a.shape)
-    dist = np.minimum(dist, _point_segment_distance(a, p0[:, None, :], mv, mm))
-    dist = np.minimum(dist, _point_segment_distance(a + d, p0[:, None, :], mv, mm))
-    crossing = (_cross(mv, pa) * _cross(mv, pa + d) < 0) & (_cross(d, -pa) * _cross(d, -pa + mv) < 0)
-    return ((dist < RADIUS_M) | crossing).any(axis=1).reshape(n, c)
+    segments = (np.repeat(x, c, axis=0) for x in (world.seg_a, world.seg_d, world.seg_dd))
+    return path_hits_segments(p0.reshape(n * c, 2), move.reshape(n * c, 2), *segments).reshape(n, c)
 
 
 class Search:

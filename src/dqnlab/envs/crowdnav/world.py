@@ -270,6 +270,24 @@ def circle_starts(num: int, rng: np.random.Generator) -> np.ndarray:
     return _GREEDY_CIRCLE[:num].copy()
 
 
+def path_hits_segments(p0: np.ndarray, move: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray
+                       ) -> np.ndarray:
+    """Whether a body of RADIUS_M moving from ``p0 (N, 2)`` by ``move (N, 2)`` touches any segment (start ``a``,
+    direction ``d``, ``dd`` = |d|^2, each (N, S, ...)) along its path (N,) bool: the distance between the path and
+    each segment (the least of the four end-to-segment distances, 0 where they cross)."""
+    p1 = p0 + move
+    mm = np.einsum("nk,nk->n", move, move)[:, None]
+    dist = np.minimum(_point_segment_distance(p0[:, None, :], a, d, dd),
+                      _point_segment_distance(p1[:, None, :], a, d, dd))
+    pa = a - p0[:, None, :]
+    mv = np.broadcast_to(move[:, None, :], a.shape)
+    dist = np.minimum(dist, _point_segment_distance(a, p0[:, None, :], mv, mm))
+    dist = np.minimum(dist, _point_segment_distance(a + d, p0[:, None, :], mv, mm))
+    # proper crossing: the segment's ends on either side of the path and the path's on either side of it
+    crossing = (_cross(mv, pa) * _cross(mv, pa + d) < 0) & (_cross(d, -pa) * _cross(d, -pa + mv) < 0)
+    return ((dist < RADIUS_M) | crossing).any(axis=1)
+
+
 class CrowdWorld:
     """N worlds of one ``Settings``. ``reset_world(i, rng)`` starts world i's episode from its generator;
     ``step(actions, active)`` advances every world one time step and returns (reward, terminated, truncated);
@@ -516,22 +534,8 @@ class CrowdWorld:
         return np.hypot(x0 + u * dx, y0 + u * dy).min(axis=1) - 2 * RADIUS_M
 
     def _hits_wall(self, p0: np.ndarray, move: np.ndarray) -> np.ndarray:
-        """Whether the robot's body touches a wall or an obstacle edge along the step (N,): the distance between
-        its path and each segment (the least of the four end-to-segment distances, 0 where they cross)."""
-        a, d, dd = self.seg_a, self.seg_d, self.seg_dd
-        p1 = p0 + move
-        mm = np.einsum("nk,nk->n", move, move)[:, None]
-        dist = np.minimum(_point_segment_distance(p0[:, None, :], a, d, dd),
-                          _point_segment_distance(p1[:, None, :], a, d, dd))
-        pa = a - p0[:, None, :]
-        mv = np.broadcast_to(move[:, None, :], a.shape)
-        dist = np.minimum(dist, _point_segment_distance(a, p0[:, None, :], mv, mm))
-        dist = np.minimum(dist, _point_segment_distance(a + d, p0[:, None, :], mv, mm))
-        # proper crossing: the segment's ends on either side of the path and the path's on either side of it
-        c1, c2 = _cross(mv, pa), _cross(mv, pa + d)
-        c3, c4 = _cross(d, -pa), _cross(d, -pa + mv)
-        crossing = (c1 * c2 < 0) & (c3 * c4 < 0)
-        return ((dist < RADIUS_M) | crossing).any(axis=1)
+        """Whether the robot's body touches a wall or an obstacle edge along the step (N,)."""
+        return path_hits_segments(p0, move, self.seg_a, self.seg_d, self.seg_dd)
 
     def _new_pedestrian_goals(self, active: np.ndarray, rngs) -> None:
         """Pedestrians within a radius of their goal: in the room a new random goal (also after
