@@ -15,32 +15,19 @@ import sys
 import time
 from pathlib import Path
 
-import gymnasium as gym
-import numpy as np
-
 import dqnlab.envs  # noqa: F401 - registers dqnlab/CrowdNav-v0
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _results import publish  # noqa: E402
+from crowdnav_speed import vector_steps_per_second  # noqa: E402
 
 SECTION = "## dqnlab/CrowdNav-v0: the cost of the LIDAR history"
 CASES = [(1, "robot_then"), (3, "robot_then"), (3, "current"), (4, "robot_then"), (4, "current")]
 
 
 def steps_per_second(history: int, frame: str, copies: int, steps: int, seed: int = 0) -> float:
-    envs = gym.make_vec("dqnlab/CrowdNav-v0", num_envs=copies, vectorization_mode="vector_entry_point",
-                        lidar_history=history, lidar_history_frame=frame)
-    rounds = max(steps // copies, 10)
-    actions = np.random.default_rng(seed).integers(envs.single_action_space.n, size=(rounds, copies))
-    best = 0.0
-    for _ in range(3):
-        envs.reset(seed=seed)
-        t0 = time.perf_counter()
-        for a in actions:
-            envs.step(a)
-        best = max(best, rounds * copies / (time.perf_counter() - t0))
-    envs.close()
-    return best
+    """5 pedestrians, the scan history ``history`` in ``frame``: crowdnav_speed's measure."""
+    return vector_steps_per_second(5, copies, steps, seed, lidar_history=history, lidar_history_frame=frame)
 
 
 def main() -> None:

@@ -46,10 +46,11 @@ def single_steps_per_second(pedestrians: int, steps: int, seed: int = 0) -> floa
     return best
 
 
-def vector_steps_per_second(pedestrians: int, copies: int, steps: int, seed: int = 0) -> float:
-    """``copies`` worlds in one vector env, random actions for ``steps`` env steps in all, best of 3 runs."""
+def vector_steps_per_second(pedestrians: int, copies: int, steps: int, seed: int = 0, **options) -> float:
+    """``copies`` worlds in one vector env (with the env's keyword ``options``), random actions for ``steps`` env
+    steps in all, best of 3 runs."""
     envs = gym.make_vec(ENV_ID, num_envs=copies, vectorization_mode="vector_entry_point",
-                        num_pedestrians=pedestrians)
+                        num_pedestrians=pedestrians, **options)
     rng = np.random.default_rng(seed)
     rounds = max(steps // copies, 10)
     actions = rng.integers(envs.single_action_space.n, size=(rounds, copies))
