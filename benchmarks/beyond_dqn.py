@@ -5,6 +5,10 @@ variant the IQM over seeds, with its 95% bootstrap interval, of the env steps an
 first greedy evaluation at the solved level (runs that never reach it count at their whole budget, marked), and of
 the final greedy evaluation. Writes its section of benchmarks/RESULTS.md.
 
+Each finished run is appended to benchmarks/data/beyond_dqn-PRESET.jsonl (when it ran, the load before it); a
+later call runs only the (variant, seed) pairs that file lacks and tabulates them all, so a long measurement can
+be spread over sessions or resumed after an interruption (``--fresh`` starts the file over).
+
     .venv/bin/python benchmarks/beyond_dqn.py cartpole --seeds 5 --workers 2
     .venv/bin/python benchmarks/beyond_dqn.py lunarlander --seeds 5 --workers 2 [--variants dqn qr-dqn]
 """
@@ -18,6 +22,7 @@ import platform
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -58,6 +63,7 @@ VARIANTS: dict[str, dict[str, dict]] = {
         "rainbow": {"preset": "lunarlander-rainbow", "overrides": []},
     },
 }
+DATA = Path(__file__).parent / "data"
 ALL = sorted({v for vs in VARIANTS.values() for v in vs}, key=list(VARIANTS["cartpole"]).index)
 
 
@@ -74,7 +80,8 @@ def one(preset: str, variant: str, seed: int, root: Path) -> dict:
         raise SystemExit(f"{variant} seed {seed}: dqnlab train exited {done.returncode}:\n{done.stderr[-2000:]}")
     s = json.loads((out / "summary.json").read_text())
     cfg = load_config(source, list(v["overrides"]), seed)
-    return {"variant": variant, "seed": seed, "command_s": wall, "solved_at_step": s.get("solved_at_step"),
+    return {"variant": variant, "seed": seed, "measured": time.strftime("%Y-%m-%d %H:%M"), "command_s": wall,
+            "solved_at_step": s.get("solved_at_step"),
             "solved_at_train_s": s.get("solved_at_train_s"), "env_steps": s["env_steps"],
             "train_wall_s": s.get("train_wall_s") or 0.0, "final": s.get("final_eval_mean"),
             "budget": cfg.train.total_steps}
@@ -86,24 +93,53 @@ def _cell(values: list[float], fmt: str) -> str:
     return f"{format(s['iqm'], fmt)} [{format(s['ci_low'], fmt)}, {format(s['ci_high'], fmt)}]{mark}"
 
 
+def _load(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("preset", choices=["cartpole", "lunarlander"])
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--variants", nargs="+", default=ALL, choices=ALL)
+    ap.add_argument("--fresh", action="store_true", help="forget the runs kept from earlier calls")
     args = ap.parse_args()
-    load = os.getloadavg()[0]
-    jobs = [(v, s) for s in range(args.seeds) for v in args.variants]  # seeds outermost: variants share the hour
-    with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(lambda j: one(args.preset, j[0], j[1], Path(tmp)), jobs))
-    for r in rows:
+    store = DATA / f"beyond_dqn-{args.preset}.jsonl"
+    if args.fresh and store.exists():
+        store.unlink()
+    kept = _load(store)
+    have = {(r["variant"], r["seed"]) for r in kept}
+    # seeds outermost: variants share the hour's machine speed
+    jobs = [(v, s) for s in range(args.seeds) for v in args.variants if (v, s) not in have]
+    print(f"{len(have)} runs kept in {store}; {len(jobs)} to run", flush=True)
+    lock = threading.Lock()
+
+    def run_and_keep(job: tuple[str, int], tmp: Path) -> dict:
+        load = os.getloadavg()[0]
+        r = one(args.preset, job[0], job[1], tmp)
+        r["load_before"] = round(load, 1)
+        with lock:
+            store.parent.mkdir(exist_ok=True)
+            with store.open("a") as f:
+                f.write(json.dumps(r) + "\n")
         print(f"{r['variant']:10s} seed {r['seed']}: solved at {r['solved_at_step']}, final {r['final']}, "
               f"{r['command_s']:.1f} s", flush=True)
+        return r
+
+    with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.workers) as pool:
+        list(pool.map(lambda j: run_and_keep(j, Path(tmp)), jobs))
+    rows = [r for r in _load(store) if r["variant"] in args.variants and r["seed"] < args.seeds]
+    rows.sort(key=lambda r: (r["seed"], ALL.index(r["variant"])))
+    dates = sorted({r["measured"][:10] for r in rows})
+    loads = [r["load_before"] for r in rows if r.get("load_before") is not None]
     heading = f"## Beyond DQN on `{args.preset}`: each extension against the preset's DQN"
     lines = [heading, "",
-             f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, Python {platform.python_version()}, "
-             f"{os.cpu_count()} cores, {args.workers} runs at a time, load average {load:.1f} before; "
+             f"Measured {', '.join(dates)} on {platform.machine()}, Python {platform.python_version()}, "
+             f"{os.cpu_count()} cores, {args.workers} runs at a time, load average before each run "
+             f"{min(loads, default=0):.1f}-{max(loads, default=0):.1f} (per run in benchmarks/data/{store.name}); "
              f"`python benchmarks/beyond_dqn.py {args.preset} --seeds {args.seeds} --workers {args.workers}"
              f"{'' if args.variants == ALL else ' --variants ' + ' '.join(args.variants)}`. "
              "IQM over seeds with its 95% bootstrap interval in brackets. Steps and seconds are to the first "
@@ -122,13 +158,13 @@ def main() -> None:
         solved = sum(r["solved_at_step"] is not None for r in rs)
         lines.append(f"| {variant} | {what} | {solved} of {len(rs)} | {_cell(steps, ',.0f')} | {_cell(secs, '.1f')} | "
                      f"{_cell(finals, '.1f') if finals else '-'} | {_cell([r['command_s'] for r in rs], '.1f')} |")
-    lines += ["", "| variant | seed | solved at step | training s | final greedy mean | command s |",
-              "|---|---|---|---|---|---|"]
+    lines += ["", "| variant | seed | solved at step | training s | final greedy mean | command s | load before |",
+              "|---|---|---|---|---|---|---|"]
     for r in rows:
         t, final = r["solved_at_train_s"], r["final"]
         lines.append(f"| {r['variant']} | {r['seed']} | {r['solved_at_step'] if r['solved_at_step'] else '-'} | "
                      f"{'-' if t is None else f'{t:.1f}'} | {'-' if final is None else f'{final:.1f}'} | "
-                     f"{r['command_s']:.1f} |")
+                     f"{r['command_s']:.1f} | {r.get('load_before', '-')} |")
     publish(heading, "\n".join(lines) + "\n")
 
 
