@@ -21,7 +21,7 @@ import torch
 from torch import nn
 
 from dqnlab.agent.targets import weighted_loss
-from dqnlab.nets.noisy import clear_noise, sample_block_noise, sample_noise
+from dqnlab.nets.noisy import with_noise
 
 
 def c51_project(next_probs: torch.Tensor, reward: torch.Tensor, discount: torch.Tensor, terminated: torch.Tensor,
@@ -148,19 +148,9 @@ def greedy_of_mean(values: torch.Tensor, mask: torch.Tensor | None = None) -> to
 
 def _with_noise(agent: Any, net: nn.Module, fn: Callable[[], torch.Tensor], block: list[int] | None = None
                 ) -> torch.Tensor:
-    """``fn()`` (a pass of ``net``) with fresh noise where the network is noisy: one draw for the batch, or one per
-    block of rows (``block``: the sizes of obs and next_obs in one pass); cleared after."""
-    gen = agent.noise_generator
-    if gen is None:
-        return fn()
-    if block is None:
-        sample_noise(net, gen, 1)
-    else:
-        sample_block_noise(net, gen, block)
-    try:
-        return fn()
-    finally:
-        clear_noise(net)
+    """``fn()`` (a pass of ``net``) with fresh noise where the agent's network is noisy: one draw for the batch, or
+    one per block of rows (``block``: the sizes of obs and next_obs in one pass)."""
+    return with_noise(net, agent.noise_generator, fn, block=block)
 
 
 def sample_taus(generator: torch.Generator, batch: int, n: int, device: torch.device) -> torch.Tensor:

@@ -19,7 +19,7 @@ from dqnlab.agent.munchausen import munchausen_target
 from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
-from dqnlab.nets.noisy import clear_noise, noisy_layers, sample_block_noise, sample_noise
+from dqnlab.nets.noisy import noisy_layers, with_noise
 from dqnlab.replay import Batch
 
 
@@ -222,13 +222,7 @@ class DQNAgent:
     def _forward(self, net: nn.Module, x: torch.Tensor, rows: int = 1) -> torch.Tensor:
         """``net(x)``; for a noisy network with fresh noise (``rows`` 1: one draw for the batch; the batch size:
         one per sample), cleared after, so the mean network is what every other caller sees."""
-        if self.noise_generator is None:
-            return net(x)
-        sample_noise(net, self.noise_generator, rows)
-        try:
-            return net(x)
-        finally:
-            clear_noise(net)
+        return with_noise(net, self.noise_generator, lambda: net(x), rows=rows)
 
     @torch.inference_mode()
     def _acting_greedy(self, obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
@@ -246,14 +240,8 @@ class DQNAgent:
                 q = self._forward(self.online, x, rows=len(obs))
             else:
                 taus = distributional.sample_taus(self.tau_generator, len(x), self.cfg.iqn_act_taus, self.device)
-                if self.noise_generator is None:
-                    q = self.online.dist(x, taus).mean(dim=-1)
-                else:  # one noise draw for the batch: IQN's rows are (copy, fraction) pairs
-                    sample_noise(self.online, self.noise_generator, 1)
-                    try:
-                        q = self.online.dist(x, taus).mean(dim=-1)
-                    finally:
-                        clear_noise(self.online)
+                # one noise draw for the batch: IQN's rows are (copy, fraction) pairs
+                q = with_noise(self.online, self.noise_generator, lambda: self.online.dist(x, taus)).mean(dim=-1)
             return masked_argmax(q.cpu().numpy(), mask)
         finally:
             if self._has_modes:
@@ -346,14 +334,8 @@ class DQNAgent:
         if self.cfg.double and not self._has_modes:
             # One online pass over obs and next_obs together: half the dispatch cost of two.
             both = torch.cat([obs, next_obs])
-            if self.noise_generator is None:
-                q_all = self.online(both)
-            else:
-                sample_block_noise(self.online, self.noise_generator, [len(obs), len(next_obs)])
-                try:
-                    q_all = self.online(both)
-                finally:
-                    clear_noise(self.online)
+            q_all = with_noise(self.online, self.noise_generator, lambda: self.online(both),
+                               block=[len(obs), len(next_obs)])
             q_obs, next_q_online = q_all[: len(obs)], q_all[len(obs):].detach()
         else:
             q_obs, next_q_online = self._forward(self.online, obs), None

@@ -8,17 +8,22 @@ per sample (rows B: each copy of a vector env acting with its own network).
 
 The noise is off unless it is set: a layer with no noise set computes with the mean weights mu, so evaluation,
 greedy policies loaded from a checkpoint and the Q-values reports read are deterministic. The agent sets noise with
-``sample_noise(net, generator, rows)`` before a forward pass and clears it with ``clear_noise(net)`` after.
+``sample_noise(net, generator, rows)`` before a forward pass and clears it with ``clear_noise(net)`` after;
+``with_noise`` wraps one pass so.
 ``make_head_noisy`` turns a built network's head into noisy layers.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import TypeVar
 
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+T = TypeVar("T")
 
 
 def scale_noise(e: torch.Tensor) -> torch.Tensor:
@@ -86,6 +91,23 @@ def clear_noise(net: nn.Module) -> None:
     """Back to the mean weights."""
     for layer in noisy_layers(net):
         layer.noise_in = layer.noise_out = None
+
+
+def with_noise(net: nn.Module, generator: torch.Generator | None, fn: Callable[[], T], rows: int = 1,
+               block: list[int] | None = None) -> T:
+    """``fn()`` (a pass of ``net``) with fresh noise where the network is noisy (``generator`` given): one draw for
+    the batch (``rows`` 1), one per row (``rows`` the batch size), or one per block of rows (``block``: e.g. the
+    sizes of obs and next_obs in one pass); cleared after, so every other caller sees the mean network."""
+    if generator is None:
+        return fn()
+    if block is None:
+        sample_noise(net, generator, rows)
+    else:
+        sample_block_noise(net, generator, block)
+    try:
+        return fn()
+    finally:
+        clear_noise(net)
 
 
 def make_head_noisy(net: nn.Module, sigma0: float) -> nn.Module:
