@@ -30,12 +30,17 @@ def run_dqnlab(preset: str, seed: int, overrides: list[str]) -> dict:
 
 
 def run_sb3(env_id: str, seed: int, hyper: dict, total_steps: int, eval_every: int, eval_episodes: int,
-            stop_threshold: float | None = None, stop_after: int = 0, algo: str = "dqn") -> dict:
+            stop_threshold: float | None = None, stop_after: int = 0, algo: str = "dqn",
+            threads: int | None = None) -> dict:
     """SB3's DQN (or sb3-contrib's QR-DQN, ``algo="qrdqn"``) on ``env_id`` with ``hyper``; greedy evaluations by
     dqnlab's evaluator every ``eval_every`` steps. With ``stop_threshold``, it stops as dqnlab's preset does
-    (``stop_after`` evaluations in a row)."""
+    (``stop_after`` evaluations in a row). ``threads``: torch's intra-op threads (None: torch's default, one per
+    core)."""
     import gymnasium as gym
     import torch
+
+    if threads is not None:
+        torch.set_num_threads(threads)
     from stable_baselines3 import DQN
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -112,14 +117,16 @@ def cpu_count() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
-def race(script: str, game: str, solved: float, seeds: int, peer: str = "SB3") -> tuple[list[str], dict]:
-    """Run ``script --one LIB --game GAME --seed S`` for dqnlab and the peer, alternating, each in a fresh process
-    (its wall time is the whole process's); returns the per-seed table's lines and the results by library."""
+def race(script: str, game: str, solved: float, seeds: int, peer: str = "SB3", extra: list[str] = ()
+         ) -> tuple[list[str], dict]:
+    """Run ``script --one LIB --game GAME --seed S [extra]`` for dqnlab and the peer, alternating, each in a fresh
+    process (its wall time is the whole process's); returns the per-seed table's lines and the results by
+    library."""
     results: dict[str, list[dict]] = {"dqnlab": [], "sb3": []}
     for seed in range(seeds):
         for lib in ("dqnlab", "sb3"):
             t0 = time.perf_counter()
-            r = run_in_subprocess(script, ["--one", lib, "--game", game, "--seed", str(seed)])
+            r = run_in_subprocess(script, ["--one", lib, "--game", game, "--seed", str(seed), *extra])
             r["process_s"] = time.perf_counter() - t0
             r["seed"] = seed
             r["solved_step"], r["solved_s"] = first_solved(r["evals"], solved)
@@ -129,12 +136,12 @@ def race(script: str, game: str, solved: float, seeds: int, peer: str = "SB3") -
                   f"{r['env_steps']} steps in {r['train_wall_s']:.1f} s, process {r['process_s']:.1f} s",
                   flush=True)
     lines = [f"| library | seed | env steps to >= {solved:.0f} | seconds to it | final eval | env steps run | "
-             "train seconds | process seconds |", "|---|---|---|---|---|---|---|---|"]
+             "train seconds | process seconds | torch threads |", "|---|---|---|---|---|---|---|---|---|"]
     for lib, rs in results.items():
         for r in rs:
             lines.append(f"| {'dqnlab' if lib == 'dqnlab' else peer} | {r['seed']} | {fmt(r['solved_step'])} | "
                          f"{fmt(r['solved_s'], 2)} | {r['final_eval']:.1f} | {r['env_steps']} | "
-                         f"{r['train_wall_s']:.1f} | {r['process_s']:.1f} |")
+                         f"{r['train_wall_s']:.1f} | {r['process_s']:.1f} | {r['threads']} |")
     return lines, results
 
 

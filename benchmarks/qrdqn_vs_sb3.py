@@ -9,12 +9,18 @@ preset (which stops once the level holds twice in a row). Runs alternate (dqnlab
 ...), each in a fresh process. Results go to benchmarks/RESULTS.md.
 
     EXTRAS=bench ./setup.sh && .venv/bin/python benchmarks/qrdqn_vs_sb3.py [--seeds 5] [--games CartPole-v1]
+        [--sb3-threads 1]
+
+sb3-contrib runs with torch's default intra-op threads (one per core) unless ``--sb3-threads`` says otherwise;
+dqnlab's presets use one. On a machine that other work shares, torch's spinning threads slow the two-thread run
+several times over (a CartPole run of 76 s took over 7 minutes beside two other jobs), so there both get one.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -49,37 +55,42 @@ GAMES = {
 SECTION = "## QR-DQN on {game}: dqnlab's preset vs sb3-contrib's QR-DQN (zoo hyperparameters)"
 
 
-def one(lib: str, game: str, seed: int) -> dict:
+def one(lib: str, game: str, seed: int, sb3_threads: int | None) -> dict:
     g = GAMES[game]
     if lib == "dqnlab":
         return peers.run_dqnlab(g["preset"], seed, [f"train.eval_every={g['eval_every']}",
                                                     f"train.eval_episodes={EVAL_EPISODES}"])
-    return peers.run_sb3(game, seed, g["sb3"](), g["sb3_steps"], g["eval_every"], EVAL_EPISODES, algo="qrdqn")
+    return peers.run_sb3(game, seed, g["sb3"](), g["sb3_steps"], g["eval_every"], EVAL_EPISODES, algo="qrdqn",
+                         threads=sb3_threads)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--games", nargs="+", default=list(GAMES), choices=list(GAMES))
+    ap.add_argument("--sb3-threads", type=int, default=None, help="torch threads for sb3-contrib (default: torch's)")
     ap.add_argument("--one", choices=["dqnlab", "sb3"], help=argparse.SUPPRESS)
     ap.add_argument("--game", help=argparse.SUPPRESS)
     ap.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one:
-        print(json.dumps(one(args.one, args.game, args.seed)))
+        print(json.dumps(one(args.one, args.game, args.seed, args.sb3_threads)))
         return
+    extra = [] if args.sb3_threads is None else ["--sb3-threads", str(args.sb3_threads)]
+    threads_arg = "".join(" " + a for a in extra)
     for game in args.games:  # a section per game, so that one game can be rerun alone
         g = GAMES[game]
         heading = SECTION.format(game=game)
         lines = [heading, "",
                  f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
-                 f"{peers.cpu_count()} cores; `python benchmarks/qrdqn_vs_sb3.py --seeds {args.seeds} --games "
-                 f"{game}`. Greedy evaluation of {EVAL_EPISODES} episodes every {g['eval_every']:,} env steps, the "
+                 f"{peers.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} before; `python "
+                 f"benchmarks/qrdqn_vs_sb3.py --seeds {args.seeds} --games {game}{threads_arg}`. Greedy evaluation of "
+                 f"{EVAL_EPISODES} episodes every {g['eval_every']:,} env steps, the "
                  "same evaluator and seeds for both, evaluation time not counted in the training seconds; the "
                  "process seconds are the whole fresh process, evaluations included. sb3-contrib runs its zoo "
                  f"budget ({g['sb3_steps']:,} steps), dqnlab its preset `{g['preset']}` (solved: "
                  f"{g['solved']:.0f}).", ""]
-        table, results = peers.race(__file__, game, g["solved"], args.seeds, peer="sb3-contrib")
+        table, results = peers.race(__file__, game, g["solved"], args.seeds, peer="sb3-contrib", extra=extra)
         lines += [*table, *peers.medians_table(results, args.seeds, peer="sb3-contrib")]
         publish(heading, "\n".join(lines))
 
