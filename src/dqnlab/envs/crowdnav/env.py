@@ -58,7 +58,9 @@ of the arc, to second order).
 
 ## Observation Space
 
-``Box(num_beams * lidar_history + 5,)`` float32 (105 by default), all bounded:
+``Box(num_beams * lidar_history + 5,)`` float32 (105 by default), all bounded; with ``observation="ranges"``
+(study 003's input: "the 100 range values" and nothing else) only the scans, ``Box(num_beams * lidar_history,)``
+(100 by default), without the five goal and velocity entries below:
 
 * ``[0, num_beams)``: LIDAR ranges / ``lidar_range_m``, in [0, 1]: ``num_beams`` (100) beams evenly over 360
   degrees, the first straight ahead, counter-clockwise; range ``lidar_range_m`` (3.5 m, up to 10 m), against
@@ -120,7 +122,9 @@ the same step. Truncated with ``timeout`` at ``time_limit_s`` (25 s in circle cr
 num_pedestrians=None, robot_visible=False, num_beams=100, lidar_range_m=3.5, lidar_noise_m=0.0,
 angular_velocity_max_rad_s=1.0, num_angular=21, slow_down=False, time_step_s=0.25, time_limit_s=None,
 robot_speed_m_s=None, progress_reward=0.1, substeps=2, room_size_m=10.0, num_obstacles=3, lidar_history=1,
-pedestrian_model="social_force", kinematics="unicycle", render_mode=None, render_size=400)``; ``lidar_history``
+pedestrian_model="social_force", kinematics="unicycle", observation="full", render_mode=None, render_size=400)``;
+``observation`` is ``"full"`` (the scans and the goal and velocity features) or ``"ranges"`` (the scans alone);
+``lidar_history``
 (1 to 16) is how many of the last scans the observation carries (above); ``None`` takes the scenario's default
 (circle and square crossing: 5 pedestrians, 25 s, 1 m/s; room:
 10 pedestrians, 100 s, 0.2 m/s). Each argument is checked (``dqnlab.envs.checks``): integers must be ints (not
@@ -157,13 +161,43 @@ from dqnlab.envs.crowdnav.masks import horizon_steps, mask_options, wall_turn_ma
 from dqnlab.envs.crowdnav.world import CrowdWorld, Settings, settings
 
 
-def observation_space(s: Settings) -> spaces.Box:
+OBSERVATIONS = ("full", "ranges")  # observation: the scans with the goal and velocity features, or the scans alone
+
+
+def observation_options(options: dict[str, Any]) -> tuple[dict[str, Any], bool]:
+    """Split the env's keyword options into the world's and ``observation``: (the rest, whether the observation is
+    the ranges alone). ValueError naming the option, its value and the allowed ones."""
+    rest = {k: v for k, v in options.items() if k != "observation"}
+    value = options.get("observation", "full")
+    if not isinstance(value, str) or value not in OBSERVATIONS:
+        raise ValueError(f"observation = {value!r}: allowed are 'full' (the LIDAR ranges, then the goal's distance "
+                         "and bearing and the robot's velocity) and 'ranges' (the LIDAR ranges alone, study 003's "
+                         "input)")
+    return rest, value == "ranges"
+
+
+def observation_size(s: Settings, ranges_only: bool = False) -> int:
+    """The length of one observation: the scans' ranges, and the five features unless ``ranges_only``."""
+    return s.num_beams * s.lidar_history if ranges_only else s.obs_dim
+
+
+def observation_space(s: Settings, ranges_only: bool = False) -> spaces.Box:
     """The bounds of one observation (see the module's docstring)."""
-    low = np.zeros(s.obs_dim, dtype=np.float32)
-    high = np.ones(s.obs_dim, dtype=np.float32)
-    high[-5] = 4.0
-    low[-4] = low[-3] = low[-1] = -1.0
+    size = observation_size(s, ranges_only)
+    low = np.zeros(size, dtype=np.float32)
+    high = np.ones(size, dtype=np.float32)
+    if not ranges_only:
+        high[-5] = 4.0
+        low[-4] = low[-3] = low[-1] = -1.0
     return spaces.Box(low, high, dtype=np.float32)
+
+
+def observe(world: CrowdWorld, rngs, ranges_only: bool) -> np.ndarray:
+    """The worlds' observations (N, size): ``CrowdWorld.observe``'s, cut to the scans when ``ranges_only``."""
+    obs = world.observe(rngs)
+    if ranges_only:
+        return np.ascontiguousarray(obs[:, :observation_size(world.s, True)])
+    return obs
 
 
 def _render_size(value: int | tuple[int, int]) -> tuple[int, int]:
@@ -177,6 +211,7 @@ class CrowdNavEnv(gym.Env):
 
     def __init__(self, render_mode: str | None = None, render_size: int | tuple[int, int] = 400, **options: Any):
         options, masked, horizon = mask_options(options)
+        options, self.ranges_only = observation_options(options)
         self.settings = settings(**options)
         self._mask_horizon = horizon_steps(self.settings, horizon) if masked else None  # mask_wall_turns
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -185,7 +220,7 @@ class CrowdNavEnv(gym.Env):
         self.render_size = _render_size(render_size)
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.settings.time_step_s}
         self.action_space = spaces.Discrete(self.settings.num_actions)
-        self.observation_space = observation_space(self.settings)
+        self.observation_space = observation_space(self.settings, self.ranges_only)
         self.world = CrowdWorld(self.settings, 1)
         self._active = np.ones(1, dtype=bool)
         self._started = self._ended = False
@@ -200,7 +235,7 @@ class CrowdNavEnv(gym.Env):
         super().reset(seed=seed)
         self.world.reset_world(0, self.np_random)
         self._started, self._ended = True, False
-        return self.world.observe((self.np_random,))[0], self._info()
+        return observe(self.world, (self.np_random,), self.ranges_only)[0], self._info()
 
     def step(self, action: Any):
         if not self._started:
@@ -209,7 +244,7 @@ class CrowdNavEnv(gym.Env):
             raise RuntimeError("CrowdNavEnv.step after the episode ended: call reset")
         a = checks.discrete_action(self.action_space, action)
         reward, terminated, truncated = self.world.step(np.array([a]), self._active, (self.np_random,))
-        obs = self.world.observe((self.np_random,))[0]
+        obs = observe(self.world, (self.np_random,), self.ranges_only)[0]
         self._ended = bool(terminated[0] or truncated[0])
         return obs, float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info()
 

@@ -22,7 +22,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dqnlab.envs import checks
-from dqnlab.envs.crowdnav.env import _render_size, observation_space
+from dqnlab.envs.crowdnav.env import _render_size, observation_options, observation_space, observe
 from dqnlab.envs.crowdnav.masks import horizon_steps, mask_options, wall_turn_mask
 from dqnlab.envs.crowdnav.world import CrowdWorld, settings
 
@@ -38,6 +38,7 @@ class CrowdNavVectorEnv(VectorEnv):
         if max_episode_steps is not None:
             checks.integer("max_episode_steps", max_episode_steps, 1)
         options, masked, horizon = mask_options(options)
+        options, self.ranges_only = observation_options(options)
         self.settings = s = settings(**options)
         self._mask_horizon = horizon_steps(s, horizon) if masked else None  # mask_wall_turns
         if render_mode not in (None, "rgb_array"):
@@ -48,7 +49,7 @@ class CrowdNavVectorEnv(VectorEnv):
         self.metadata = {**self.metadata, "render_fps": 1.0 / s.time_step_s}
         self.single_action_space = spaces.Discrete(s.num_actions)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.single_observation_space = observation_space(s)
+        self.single_observation_space = observation_space(s, self.ranges_only)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.world = CrowdWorld(s, self.num_envs)
         self.max_episode_steps = max_episode_steps
@@ -82,7 +83,7 @@ class CrowdNavVectorEnv(VectorEnv):
         for i, g in enumerate(self._rngs):
             self.world.reset_world(i, g)
         self._prev_done[:] = False
-        return self.world.observe(self._rngs), self._infos()
+        return observe(self.world, self._rngs, self.ranges_only), self._infos()
 
     def step(self, actions: Any):
         if self._rngs is None:
@@ -97,7 +98,7 @@ class CrowdNavVectorEnv(VectorEnv):
             terminated[resetting] = False
             truncated[resetting] = False
         self._prev_done = terminated | truncated
-        return self.world.observe(self._rngs), reward, terminated, truncated, self._infos()
+        return observe(self.world, self._rngs, self.ranges_only), reward, terminated, truncated, self._infos()
 
     def _seed_worlds(self, seeds: list[int | None]) -> None:
         """New generators for the worlds whose seed is not None (all of them before the first reset)."""
