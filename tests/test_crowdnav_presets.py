@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 
 from dqnlab.cli import app
 from dqnlab.config import load_config, preset_names
+from dqnlab.envs import check_env
 from dqnlab.training.run import run
 
 runner = CliRunner()
@@ -24,7 +25,10 @@ def test_study3_preset_is_study_003():
     kw = cfg.env.kwargs
     assert cfg.env.id == "dqnlab/CrowdNav-v0"
     assert kw["scenario"] == "room" and kw["reward_type"] == "study3" and kw["num_beams"] == 100
-    assert kw["num_angular"] == 21 and kw["angular_velocity_max_rad_s"] == 0.3 and kw["robot_speed_m_s"] == 0.2
+    assert kw["num_angular"] == 21 and kw["angular_velocity_max_rad_s"] == 0.3 and kw["robot_speed_m_s"] == 1.0
+    assert kw["observation"] == "ranges"  # 003's input: the 100 ranges alone
+    obs_space, n_actions = check_env(cfg.env)
+    assert obs_space.shape == (100,) and n_actions == 21
     assert cfg.net.hidden == [300, 300] and cfg.net.weight_decay == 1e-4
     assert cfg.agent.gamma == 0.99 and cfg.agent.lr == 2.5e-4 and not cfg.agent.double
     assert cfg.explore.schedule == "per_episode" and cfg.explore.start == 1.0 and cfg.explore.decay == 0.995
