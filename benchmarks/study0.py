@@ -1,11 +1,12 @@
-"""Study 000 end to end: its three ways to put actions into the network, each trained with 000's settings
-(presets study0-in-input, study0-in-output, study0-heads: Monte-Carlo targets, gamma 0.9, Adam 1e-3, MSE), over a few
-seeds. Prints and records per network: episodes and env steps run, the best and final greedy evaluation, and how
-well the predicted Q of the action taken matched the observed return (values.csv: mean absolute error and
-correlation over the last 20% of the steps). Writes its section of benchmarks/RESULTS.md and leaves the run
-folders under --out for the report and plots.
+"""Study 000 end to end: its three ways to put actions into the network, each trained in 000's regime
+(presets study0-in-input, study0-in-output, study0-heads on CartPole-v0: Monte-Carlo targets, gamma 0.9, Adam 1e-3,
+MSE, 10 epochs over the last 200 triplets after each episode), and the variant study0-heads-tuned (the same network
+and targets in the tuned cartpole regime), over a few seeds. Prints and records per network: episodes and env
+steps run, the best and final greedy evaluation, and how well the predicted Q of the action taken matched the
+observed return (values.csv: mean absolute error and correlation over the last 20% of the steps). Writes its
+section of benchmarks/RESULTS.md and leaves the run folders under --out for the report and plots.
 
-    .venv/bin/python benchmarks/study0.py [--seeds 3] [--steps 30000] [--out runs/study0]
+    .venv/bin/python benchmarks/study0.py [--seeds 3] [--steps 30000] [--out runs/study0] [--presets P ...]
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ from dqnlab.config import load_config  # noqa: E402
 from dqnlab.training.log import read_csv  # noqa: E402
 from dqnlab.training.run import run  # noqa: E402
 
-SECTION = "## Study 000: actions in the input, in the output, or a head per action (CartPole-v1)"
-PRESETS = ["study0-in-input", "study0-in-output", "study0-heads"]
+SECTION = "## Study 000: actions in the input, in the output, or a head per action (000's regime, and the tuned one)"
+PRESETS = ["study0-in-input", "study0-in-output", "study0-heads", "study0-heads-tuned"]
 
 
 def value_fit(run_dir: Path) -> tuple[float, float]:
@@ -44,9 +45,10 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--steps", type=int, default=30_000)
     ap.add_argument("--out", type=Path, default=Path("runs/study0"))
+    ap.add_argument("--presets", nargs="+", default=PRESETS, choices=PRESETS)
     args = ap.parse_args()
     rows = []
-    for preset in PRESETS:
+    for preset in args.presets:
         for seed in range(args.seeds):
             cfg = load_config(preset, [f"train.total_steps={args.steps}"], seed)
             d = args.out / preset / f"s{seed}"
@@ -58,7 +60,7 @@ def main() -> None:
     text = "\n".join([
         SECTION, "",
         f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/study0.py --seeds {args.seeds} "
-        f"--steps {args.steps}`. With gamma 0.9 the Monte-Carlo value of a step is at most 10, so the predicted Q "
+        f"--steps {args.steps} --presets {' '.join(args.presets)}`. With gamma 0.9 the Monte-Carlo value of a step is at most 10, so the predicted Q "
         "can be checked against the observed return directly (values.csv, last 20% of the steps).", "",
         "| network | seed | episodes | env steps | best eval | final eval | mean abs(Q - return) | "
         "corr(Q, return) |", "|---|---|---|---|---|---|---|---|", *rows, ""])

@@ -295,6 +295,14 @@ class TrainConfig(_Section):
     learning_starts: int = Field(1_000, ge=0, description="env steps before the first gradient step")
     train_freq: int = Field(1, ge=1, description="env steps between rounds of gradient steps")
     gradient_steps: int = Field(1, ge=1, description="gradient steps per round")
+    update: Literal["steps", "episode_end"] = Field(
+        "steps", description="when the network is fitted: steps, gradient_steps every train_freq env steps on "
+        "minibatches drawn at random; episode_end, once an episode has ended (the vector step in which one or more "
+        "ended), train.update_epochs passes over every transition in the replay, shuffled, in minibatches of "
+        "replay.batch_size (the last one smaller), as a supervised fit (study 000, whose replay held the last 200 "
+        "(S, a, v) triplets); train_freq and gradient_steps are then unused")
+    update_epochs: int = Field(10, ge=1, le=10_000, description="episode_end: passes over the replay per fit "
+                               "(study 000: Keras' nb_epoch=10)")
     max_episodes: int | None = Field(None, ge=1, description="stop after this many training episodes")
     eval_every: int = Field(5_000, ge=0, description="env steps between greedy evaluations; 0: none")
     eval_episodes: int = Field(10, ge=1, description="episodes per evaluation")
@@ -348,6 +356,10 @@ class RunConfig(_Section):
             raise ValueError(
                 f"replay.batch_size ({self.replay.batch_size}) must be <= replay.capacity ({self.replay.capacity})"
             )
+        if self.train.update == "episode_end" and self.replay.kind == "prioritized":
+            raise ValueError("train.update = 'episode_end' passes over every stored transition in turn, so "
+                             "replay.kind = 'prioritized' would sample nothing by priority; allowed with "
+                             "episode_end: replay.kind = 'uniform'")
         if self.agent.distributional != "none" and self.net.head == "action-in-input":
             raise ValueError(f"agent.distributional = {self.agent.distributional!r} needs one output per action: "
                              "net.head = 'action-in-input' is not supported; allowed: 'shared', 'per-action', "

@@ -1,5 +1,5 @@
 name: study0
-description: "Study 000's three ways to put actions into the network (action in the input, one output per action, a hidden layer per action) on CartPole-v1, with 000's Monte-Carlo targets (gamma 0.9), 3 seeds each."
+description: "Study 000's three ways to put actions into the network (action in the input, one output per action, a hidden layer per action) on CartPole-v0, in 000's regime: Monte-Carlo targets (gamma 0.9) of whole episodes, 10 epochs over the last 200 triplets after each episode; 3 seeds each."
 axes:
   network:
     study0-in-input: {preset: study0-in-input}

@@ -139,7 +139,12 @@ class UniformReplay:
                 idx[bad] = rng.integers(0, self.size, size=int(bad.sum()))
             else:
                 raise RuntimeError("replay: no transition with all its frames found in 100 draws")
-        _, weights = self._constants(batch_size)
+        return self.gather(idx)
+
+    def gather(self, idx: np.ndarray) -> Batch:
+        """The transitions in slots ``idx`` (each below ``len(self)``) as a Batch, in that order: what ``sample``
+        returns once it has drawn its slots; ``train.update = 'episode_end'`` walks the buffer with it."""
+        _, weights = self._constants(len(idx))
         obs, next_obs = self._obs_at(idx)
         return Batch(
             obs=obs,

@@ -3,6 +3,12 @@
 ``gradient_steps`` are owed every ``train_freq`` env steps from ``learning_starts`` on, counted from the step
 counter, so a vector step of n transitions owes what n single steps would. While the buffer is too small to
 sample (or is being refilled after a resume without it) the steps are waived, not owed later in a burst.
+
+With ``train.update = "episode_end"`` the network is fitted instead after each vector step in which an episode
+ended (from ``learning_starts`` on): ``train.update_epochs`` passes over the whole replay, each in a fresh random
+order drawn from the run's generator, in minibatches of ``replay.batch_size`` (the last one what is left), as
+Keras' ``fit(X, Y, nb_epoch=K)`` walks its data (study 000). ``Counters.fitted_episodes`` remembers the episodes
+already fitted for, so a resumed run fits exactly when the uninterrupted one would.
 """
 
 from __future__ import annotations
@@ -47,6 +53,8 @@ class Learner:
 
     def learn_due(self) -> float | None:
         """Take the gradient steps owed; the last loss, or None when none was taken. Raises Diverged."""
+        if self.tc.update == "episode_end":
+            return self._fit_after_episodes()
         c = self.c
         if c.env_steps < self.tc.learning_starts:
             return None
@@ -63,10 +71,38 @@ class Learner:
             info = self.agent.learn(batch)
             if self.prioritized:
                 self.replay.update_priorities(batch.indices, info.td_abs)
+        return self._checked(info)
+
+    def _fit_after_episodes(self) -> float | None:
+        """train.update = 'episode_end': the epochs over the replay once an episode has ended since the last fit."""
+        c = self.c
+        if c.episodes == c.fitted_episodes:
+            return None
+        c.fitted_episodes = c.episodes
+        if c.env_steps < self.tc.learning_starts or c.env_steps < c.learn_resume_at or len(self.replay) == 0:
+            return None
+        info = None
+        for _ in range(self.tc.update_epochs):
+            order = epoch_order(self.replay, self.rng)
+            for start in range(0, len(order), self.batch_size):
+                info = self.agent.learn(self.replay.gather(order[start:start + self.batch_size]))
+        return self._checked(info)
+
+    def _checked(self, info: Any) -> float | None:
+        """The round's last loss (None when no step was taken), kept in the counters. Raises Diverged."""
         if info is None:
             return None
         loss = info.loss  # read once per round: a non-finite loss stays non-finite
         if not math.isfinite(loss):
             raise Diverged(loss, self.agent.updates, divergence_advice(self.loss_kind))
-        c.last_loss = loss
+        self.c.last_loss = loss
         return loss
+
+
+def epoch_order(replay: UniformReplay, rng: np.random.Generator) -> np.ndarray:
+    """The stored slots in a fresh random order, for one pass over the replay; with pixel frames, only the
+    transitions whose frames are all still stored."""
+    order = rng.permutation(len(replay))
+    if replay.frames is not None:
+        order = order[replay.frames.valid(order)]
+    return order

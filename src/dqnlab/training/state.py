@@ -45,6 +45,7 @@ class Counters:
     resumes: int = 0
     learn_resume_at: int = 0  # after a resume without the replay, refill this far before learning again
     skipped_updates: int = 0  # gradient steps not taken while the buffer was too small to sample
+    fitted_episodes: int = 0  # train.update = 'episode_end': the episodes counted at the last fit
     stop_reason: str | None = None
     recent_returns: list[float] = field(default_factory=list)
 
