@@ -10,10 +10,13 @@ import math
 import numpy as np
 import pytest
 import torch
+from typer.testing import CliRunner
 
+from dqnlab.cli import app
 from dqnlab.config import ConfigError, load_config
 from dqnlab.population.members import check_members, unstacked
 from dqnlab.replay import UniformReplay
+from dqnlab.report import plots
 from dqnlab.training.learn import Diverged, Learner
 from dqnlab.training.log import read_csv
 from dqnlab.training.run import resume, run
@@ -100,12 +103,15 @@ def test_config_checks():
     assert load_config("cartpole").train.update == "steps"  # the default: gradient steps on the clock
 
 
-def test_populations_refuse_it_in_words():
+def test_populations_refuse_it_in_words(tmp_path):
     cfg = load_config("study0-heads")
     assert unstacked(cfg) == "train.update = 'episode_end'"
     with pytest.raises(ConfigError, match="train.update = 'episode_end'"):
         check_members([cfg, load_config("study0-heads", seed=1)])
     assert unstacked(load_config("study0-heads-tuned")) is None
+    result = CliRunner().invoke(app, ["train", "study0-heads", "--seeds", "0-1", "--out", str(tmp_path / "pop")])
+    assert result.exit_code != 0 and "train.update = 'episode_end'" in result.output
+    assert not (tmp_path / "pop" / "population.json").exists()
 
 
 @pytest.mark.parametrize("preset", ["study0-heads", "study0-in-input", "study0-in-output"])
@@ -134,6 +140,8 @@ def test_a_study0_run_fits_after_every_episode_over_the_last_200_triplets(tmp_pa
     assert summary["gradient_steps"] == expected and len(rows) >= 5
     values = read_csv(d / "values.csv")
     assert len(values) == stored[-1]  # one predicted value beside its return per step of every episode
+    written = [p.name for p in plots.study0(d, tmp_path / "plots")]  # 000's plot of value against return
+    assert "study0_values.png" in written and (tmp_path / "plots" / "study0_values.png").stat().st_size > 0
 
 
 def test_paused_and_resumed_fit_is_bit_for_bit_the_uninterrupted_one(tmp_path):
