@@ -60,7 +60,8 @@ def main() -> None:
     text = "\n".join([
         SECTION, "",
         f"Measured {time.strftime('%Y-%m-%d')} with `python benchmarks/study0.py --seeds {args.seeds} "
-        f"--steps {args.steps} --presets {' '.join(args.presets)}`. With gamma 0.9 the Monte-Carlo value of a step is at most 10, so the predicted Q "
+        f"--steps {args.steps} --presets {' '.join(args.presets)}`. With gamma 0.9 the Monte-Carlo value of a "
+        "step is at most 10, so the predicted Q "
         "can be checked against the observed return directly (values.csv, last 20% of the steps).", "",
         "| network | seed | episodes | env steps | best eval | final eval | mean abs(Q - return) | "
         "corr(Q, return) |", "|---|---|---|---|---|---|---|---|", *rows, ""])

@@ -160,7 +160,6 @@ from dqnlab.envs import checks
 from dqnlab.envs.crowdnav.masks import horizon_steps, mask_options, wall_turn_mask
 from dqnlab.envs.crowdnav.world import CrowdWorld, Settings, settings
 
-
 OBSERVATIONS = ("full", "ranges")  # observation: the scans with the goal and velocity features, or the scans alone
 
 
