@@ -2,8 +2,9 @@
 
 The physics runs in the game's own frame: x to the right, **y down**, gravity (0, +10), so every constant below
 (positions, angles, joint limits, motor speeds) is the measured value unchanged. 1 unit = 0.1 m. The standing
-pose, joint anchors and reference angles are the values people measured in the game; the runner stands
-mid-stride with its feet about 0.22 units above the track and is let settle before the first action.
+pose, joint anchors and reference angles are the values of the game's code (as its re-creations give them); the
+runner starts in the game's own pose, mid-stride with its feet about 0.22 units above the track, and drops onto it
+from the first action, as in the game (dqnlab's first start, ``standing_pose``, is an option).
 
 Joints are built as (child, parent): Box2D's joint angle is ``parent.angle - child.angle - reference``, which is
 the sign convention of the game's joint limits and key speeds.
@@ -17,6 +18,7 @@ import Box2D
 import numpy as np
 
 TIMESTEP = 0.04  # seconds of physics per world step
+GAME_CLOCK_STEP = 1.0 / 30.0  # the game's clock counts 1/30 s a physics step: game time = physics time / 1.2
 VEL_ITERS, POS_ITERS = 5, 5
 GRAVITY = 10.0
 TRACK_Y = 9.14275  # the track's top surface (y down): the game's track body at 10.74275 minus its half-height 1.6
@@ -53,8 +55,10 @@ PARTS: tuple[Part, ...] = (
     Part("right_forearm", (0.4078206420797428, -1.0599953233084172), -1.7553358283857299, (2.225, 0.675)),
 )
 PART_INDEX = {p.name: i for i, p in enumerate(PARTS)}
-# Parts whose touching the track is a fall (the torso only unless the env lets it touch).
-FALL_PARTS = ("head", "left_arm", "right_arm", "left_forearm", "right_forearm", "torso")
+# Parts whose touching the track is a fall: the game's rule (head and arms), and the stricter rule that adds the
+# torso (001's "any section of the upper torso").
+FALL_PARTS = ("head", "left_arm", "right_arm", "left_forearm", "right_forearm")
+FALL_RULES = {"game": FALL_PARTS, "torso": (*FALL_PARTS, "torso")}
 FEET = ("left_foot", "right_foot")
 
 
@@ -63,41 +67,43 @@ class Joint:
     name: str
     child: str
     parent: str
-    anchor: tuple[float, float]  # world point in the game's standing pose
+    anchor: tuple[float, float]  # the child's anchor, a world point in the game's standing pose
     reference: float
     limits: tuple[float, float]
     max_torque: float = 0.0  # 0: passive (no motor)
+    parent_anchor: tuple[float, float] = (0.0, 0.0)  # the parent's anchor: the game gives each body its own
 
 
 JOINTS: tuple[Joint, ...] = (
-    Joint("neck", "head", "torso", (3.5885141908253755, -4.526224223627244), -1.308996406363529, (-0.5, 0.0)),
+    Joint("neck", "head", "torso", (3.5885141908253755, -4.526224223627244), -1.308996406363529, (-0.5, 0.0),
+          parent_anchor=(3.588733341630704, -4.526434658500262)),
     Joint("right_shoulder", "right_arm", "torso", (2.228476821818547, -4.086468732185028), -0.7853907065463961,
-          (-0.5, 1.5), 1000.0),
+          (-0.5, 1.5), 1000.0, (2.228929993886102, -4.08707555939957)),
     Joint("left_shoulder", "left_arm", "torso", (3.6241979856895377, -3.5334881618011442), -2.09438311816829,
-          (-2.0, 0.0), 1000.0),
+          (-2.0, 0.0), 1000.0, (3.6241778782207157, -3.533950434531982)),
     Joint("left_hip", "left_thigh", "torso", (2.0030339754142847, 0.23737160622781284), 0.7258477508944043,
-          (-1.5, 0.5), 6000.0),
+          (-1.5, 0.5), 6000.0, (2.003367181376716, 0.23802590387419476)),
     Joint("right_hip", "right_thigh", "torso", (1.2475900729227194, -0.011046642863645761), -2.719359381718199,
-          (-1.3, 0.7), 6000.0),
+          (-1.3, 0.7), 6000.0, (1.2470052823973599, -0.011635347168778898)),
     Joint("left_elbow", "left_forearm", "left_arm", (5.525375332758792, -1.63856204930891), 2.09438311816829,
-          (-0.1, 0.5)),
+          (-0.1, 0.5), parent_anchor=(5.52537532948459, -1.6385620366077662)),
     Joint("right_elbow", "right_forearm", "right_arm", (-0.006090859076100963, -2.8004758838752157),
-          1.2968199012274688, (-0.1, 0.5)),
+          1.2968199012274688, (-0.1, 0.5), parent_anchor=(-0.0060908611708438976, -2.8004758929205846)),
     Joint("left_knee", "left_calf", "left_thigh", (3.384323411985692, 3.5168931240916876), -0.3953113764119829,
-          (-1.6, 0.0), 3000.0),
+          (-1.6, 0.0), 3000.0, (3.3844684376952108, 3.5174122997898016)),
     Joint("right_knee", "right_calf", "right_thigh", (1.4982369235492752, 4.175600306005656), 2.2893406247158676,
-          (-1.3, 0.3), 3000.0),
+          (-1.3, 0.3), 3000.0, (1.4982043532615996, 4.17493520671361)),
     Joint("left_ankle", "left_foot", "left_calf", (3.312322507818897, 7.947704853895541), -1.7244327585010226,
-          (-0.5, 0.5)),
+          (-0.5, 0.5), parent_anchor=(3.3123224825088817, 7.947704836256229)),
     Joint("right_ankle", "right_foot", "right_calf", (-1.6562855402197227, 6.961551452557676),
-          -1.5708045825942758, (-0.5, 0.5)),
+          -1.5708045825942758, (-0.5, 0.5), parent_anchor=(-1.655726670462596, 6.961493826969391)),
 )
 
-# The standing pose: the game's stance with each leg turned STRIDE_BLEND of the way toward where the other leg
-# stands (a narrower stride, still one thigh forward and one back), then lowered so that the feet keep the game's
-# clearance above the track. From the game's exact stance, holding Q+P swings the back (right) leg through into a
-# high kick and the runner falls backward within 2 s in this simulation; from the narrower stride it lands the
-# lunge 001 describes, while random keys still fall within a few seconds.
+# dqnlab's first start (env option start="blended"): the game's stance with each leg turned STRIDE_BLEND of the
+# way toward where the other leg stands (a narrower stride, still one thigh forward and one back), then lowered so
+# that the feet keep the game's clearance above the track; the joints keep one anchor each. From it, holding Q+P lands a lunge that stays up and
+# holding no keys falls within a few seconds: the reverse of the game, whose exact stance stands with no keys and
+# falls back with Q+P.
 STRIDE_BLEND = 0.4
 LEGS = {side: ((f"{side}_hip", f"{side}_thigh", f"{side}_knee"), (f"{side}_knee", f"{side}_calf", f"{side}_ankle"),
                (f"{side}_ankle", f"{side}_foot", None)) for side in ("left", "right")}
@@ -179,8 +185,27 @@ def action_name(i: int) -> str:
     return f"{LETTERS[i]} ({keys})"
 
 
+# The game's 50 m hurdle (game units, y down, as the re-creations built from the game's code give it): a bar
+# standing on a base, joined by a free hinge, both at rest until the runner touches the bar. Only the bar touches
+# the runner; the base touches only the track. Touching the hurdle is never a fall.
+HURDLE_BASE = ((500.0, 8.775), (1.675, 0.3))  # centre, half-size (67 x 12 px at 20 px a unit)
+HURDLE_BAR = ((500.865, 5.0575), (0.5375, 3.65))  # centre, half-size (21.5 x 146 px): its top 0.77 m up
+HURDLE_HINGE = ((0.18, 3.73), (1.045, 0.0125))  # the hinge in the bar's and the base's own frames
+HURDLES = ("game", "static", "none")
+# Collision categories: the track, the runner's parts (never each other), the hurdle.
+_TRACK, _PART, _HURDLE = 0x0001, 0x0002, 0x0004
+
+# The order the game creates its bodies and joints in (Box2D's solver visits them in that order).
+GAME_BODY_ORDER = ("torso", "head", "left_arm", "right_arm", "left_forearm", "right_forearm", "left_thigh",
+                   "right_thigh", "left_calf", "right_calf", "left_foot", "right_foot")
+GAME_JOINT_ORDER = ("neck", "right_shoulder", "left_shoulder", "right_elbow", "left_elbow", "right_hip", "left_hip",
+                    "right_knee", "left_knee", "right_ankle", "left_ankle")
+STARTS = ("game", "blended")
+
+
 class _Contacts(Box2D.b2ContactListener):
-    """Counts, per part, the contacts with the track that are touching (parts never touch each other)."""
+    """Counts, per part, the contacts with the track that are touching (parts never touch each other; a part
+    touching the hurdle is not counted)."""
 
     def __init__(self, n: int):
         super().__init__()
@@ -189,7 +214,11 @@ class _Contacts(Box2D.b2ContactListener):
 
     def _part(self, contact: Box2D.b2Contact) -> int | None:
         a, b = contact.fixtureA.body.userData, contact.fixtureB.body.userData
-        return a if a is not None else b
+        if a == "track":
+            return b if isinstance(b, int) else None
+        if b == "track":
+            return a if isinstance(a, int) else None
+        return None
 
     def BeginContact(self, contact: Box2D.b2Contact) -> None:  # noqa: N802 - Box2D's name
         i = self._part(contact)
@@ -203,42 +232,61 @@ class _Contacts(Box2D.b2ContactListener):
             self.touching[i] = max(0, self.touching[i] - 1)
 
 
-class Runner:
-    """One world: the track and the runner in its standing pose. ``step(keys)`` runs one physics step."""
+def _fixture(half: tuple[float, float], category: int, mask: int, friction: float = 0.2,
+             density: float = 1.0) -> Box2D.b2FixtureDef:
+    return Box2D.b2FixtureDef(shape=Box2D.b2PolygonShape(box=half), friction=friction, density=density,
+                              filter=Box2D.b2Filter(groupIndex=0, categoryBits=category, maskBits=mask))
 
-    def __init__(self, init_angular_noise: np.ndarray | None = None):
+
+class Runner:
+    """One world: the track, the hurdle and the runner in its standing pose. ``step()`` runs one physics step.
+
+    ``start="game"``: the game's own pose, exactly (its positions, angles and each body's own joint anchors,
+    created in the game's order); ``"blended"``: dqnlab's first start, the legs turned ``STRIDE_BLEND`` toward
+    each other (``standing_pose``). ``hurdle``: ``"game"`` (two bodies on a hinge, knocked over by the runner),
+    ``"static"`` (the bar fixed to the track) or ``"none"``."""
+
+    def __init__(self, init_angular_noise: np.ndarray | None = None, start: str = "game", hurdle: str = "game"):
         self.world = Box2D.b2World(gravity=(0.0, GRAVITY), doSleep=False)
         self.contacts = _Contacts(len(PARTS))
         self.world.contactListener = self.contacts
         self.track = self.world.CreateStaticBody(
             position=(500.0, TRACK_Y + 50.0),
-            fixtures=Box2D.b2FixtureDef(shape=Box2D.b2PolygonShape(box=(700.0, 50.0)), friction=TRACK_FRICTION),
+            fixtures=_fixture((700.0, 50.0), _TRACK, 0xFFFF, friction=TRACK_FRICTION),
         )
-        self.bodies: list[Box2D.b2Body] = []
-        for i, p in enumerate(PARTS):
-            x, y, angle = STANDING_POSES[i]
-            body = self.world.CreateDynamicBody(
-                position=(float(x), float(y)),
-                angle=float(angle),
-                fixtures=Box2D.b2FixtureDef(
-                    shape=Box2D.b2PolygonShape(box=p.half),
-                    friction=p.friction,
-                    density=p.density,
-                    filter=Box2D.b2Filter(groupIndex=-1),  # parts never collide with each other
-                ),
-            )
+        self.track.userData = "track"
+        self.hurdle: list[Box2D.b2Body] = self._hurdle(hurdle)
+        game = start == "game"
+        if game:
+            poses = np.array([(*p.pos, p.angle) for p in PARTS])
+            order = [PART_INDEX[n] for n in GAME_BODY_ORDER]
+        else:
+            poses, order = STANDING_POSES, list(range(len(PARTS)))
+        bodies: dict[int, Box2D.b2Body] = {}
+        for i in order:
+            p = PARTS[i]
+            x, y, angle = poses[i]
+            body = self.world.CreateDynamicBody(position=(float(x), float(y)), angle=float(angle),
+                                                fixtures=_fixture(p.half, _PART, 0xFFFF & ~_PART, p.friction,
+                                                                  p.density))
             body.userData = i
             if init_angular_noise is not None:
                 body.angularVelocity = float(init_angular_noise[i])
-            self.bodies.append(body)
+            bodies[i] = body
+        self.bodies: list[Box2D.b2Body] = [bodies[i] for i in range(len(PARTS))]
         self.joints: dict[str, Box2D.b2RevoluteJoint] = {}
-        for j, anchor in zip(JOINTS, STANDING_ANCHORS, strict=True):
+        by_name = {j.name: k for k, j in enumerate(JOINTS)}
+        for k in ([by_name[n] for n in GAME_JOINT_ORDER] if game else range(len(JOINTS))):
+            j = JOINTS[k]
             child, parent = self.bodies[PART_INDEX[j.child]], self.bodies[PART_INDEX[j.parent]]
-            anchor = (float(anchor[0]), float(anchor[1]))
+            if game:
+                child_anchor, parent_anchor = j.anchor, j.parent_anchor
+            else:
+                child_anchor = parent_anchor = (float(STANDING_ANCHORS[k][0]), float(STANDING_ANCHORS[k][1]))
             jd = Box2D.b2RevoluteJointDef()
             jd.bodyA, jd.bodyB = child, parent
-            jd.localAnchorA = child.GetLocalPoint(anchor)
-            jd.localAnchorB = parent.GetLocalPoint(anchor)
+            jd.localAnchorA = child.GetLocalPoint(child_anchor)
+            jd.localAnchorB = parent.GetLocalPoint(parent_anchor)
             jd.referenceAngle = j.reference
             jd.enableLimit = True
             jd.lowerAngle, jd.upperAngle = j.limits
@@ -253,6 +301,26 @@ class Runner:
         self._knees = (self.joints["left_knee"], self.joints["right_knee"])
         self._keys: tuple[bool, bool, bool, bool] | None = None
         self.steps = 0
+
+    def _hurdle(self, kind: str) -> list[Box2D.b2Body]:
+        """The hurdle's bodies (the bar first), none for ``"none"``."""
+        if kind == "none":
+            return []
+        (bar_xy, bar_half), (base_xy, base_half) = HURDLE_BAR, HURDLE_BASE
+        bar_fixture = _fixture(bar_half, _HURDLE, 0xFFFF & ~_HURDLE)  # the track and the runner
+        if kind == "static":
+            bar = self.world.CreateStaticBody(position=bar_xy, fixtures=bar_fixture)
+            bar.userData = "hurdle"
+            return [bar]
+        base = self.world.CreateDynamicBody(position=base_xy, fixtures=_fixture(base_half, _HURDLE, _TRACK),
+                                            awake=False)
+        bar = self.world.CreateDynamicBody(position=bar_xy, fixtures=bar_fixture, awake=False)
+        bar.userData = base.userData = "hurdle"
+        jd = Box2D.b2RevoluteJointDef()
+        jd.bodyA, jd.bodyB = bar, base
+        jd.localAnchorA, jd.localAnchorB = HURDLE_HINGE
+        self.world.CreateJoint(jd)
+        return [bar, base]
 
     def set_keys(self, q: bool, w: bool, o: bool, p: bool) -> None:
         """Motor speeds and hip limits for the keys held. Q wins over W and O over P. With neither O nor P, the
@@ -312,5 +380,7 @@ class Runner:
         self.world.contactListener = None
         for body in self.bodies:
             self.world.DestroyBody(body)
+        for body in self.hurdle:
+            self.world.DestroyBody(body)
         self.world.DestroyBody(self.track)
-        self.bodies = []
+        self.bodies, self.hurdle = [], []

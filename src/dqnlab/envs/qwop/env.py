@@ -7,7 +7,9 @@ torques) on a flat track, driven by the four keys of Bennett Foddy's QWOP: Q and
 as an antagonistic pair, O and P the calves. The goal is to cover 100 m without falling. Physics: Box2D, gravity
 10, a fixed step of 0.04 s with 5 velocity and 5 position iterations, 1 unit = 0.1 m. The physics runs in the
 game's frame (y down); observations report heights and vertical speeds upward. Deterministic: the same seed and
-actions give the same trajectory. Study 001's finding holds: holding Q+P (action J) lands a lunge that stays up.
+actions give the same trajectory. By default it plays as the game does (measured against re-creations built from
+the game's code): from the game's start, holding no keys stands, holding Q+P (001's action J) falls back within
+about 2 s of the game's clock, random keys fall within a few seconds.
 
 ## Action Space
 
@@ -16,7 +18,10 @@ actions give the same trajectory. Study 001's finding holds: holding Q+P (action
 J = 9 Q+P, K = 10 Q+O, L = 11 Q+O+P, M = 12 Q+W, N = 13 Q+W+P, O = 14 Q+W+O, P = 15 all four. Q wins over W
 and O over P, so only 9 differ: ``num_actions=9`` keeps those, the first letter of each, in 001's order:
 0 A, 1 B (P), 2 C (O), 3 E (W), 4 F (W+P), 5 G (W+O), 6 I (Q), 7 J (Q+P), 8 K (Q+O). An action holds for
-``frame_skip`` physics steps (default 2, 0.08 s). Keys act as in the game: Q sets the right hip motor to +2.5
+``frame_skip`` physics steps (default 2, 0.08 s); ``keys="held"`` (default) holds its keys through them,
+``keys="tapped"`` presses them for the first ``tap_steps`` physics steps (default 1, at most ``frame_skip``) and
+releases them for the rest, as a script that taps keys would (``tap_steps = frame_skip`` is the same as held).
+Keys act as in the game: Q sets the right hip motor to +2.5
 rad/s, the left to -2.5 and the shoulders to -2 / +2, W the mirror, neither 0 (the motors brake); O sets the
 knees to +2.5 / -2.5 and the hip limits to L -1..1, R -1.3..0.7, P the mirror with L -1.5..0.5, R -0.8..1.2,
 neither stops the knees and keeps the hip limits the last O or P set (as the game does).
@@ -46,30 +51,39 @@ fall. ``"survive"`` (001): 1 for every action after which the runner has not fal
 
 ## Starting State
 
-The game's measured standing pose with each leg turned 40% of the way toward the other's direction (a
-narrower stride, one thigh forward and one back; from the game's exact stride, holding Q+P kicks the back leg up
-and falls backward here), the feet about 0.2 units above the track, all velocities zero, let settle for
-``settle_steps`` (10) physics steps with no keys before the first action (not counted in the race time). The
-start is the same every episode unless ``reset_noise`` > 0: then every part's angular velocity starts uniform in
-+-reset_noise rad/s, drawn from the env's seeded ``np_random``.
+``start="game"`` (default): the game's own standing pose, exactly (its positions and angles, each body's own
+joint anchors, the bodies and joints created in the game's order), mid-stride, the feet about 0.22 units above
+the track, all velocities zero; the first action starts the race, and the runner drops onto the track during it,
+as in the game. ``start="blended"``: dqnlab's first start, the game's pose with each leg turned 40% of the way
+toward the other's direction, then let settle for 10 physics steps with no keys (from it, Q+P lands a lunge that
+stays up and no keys falls within a few seconds, the reverse of the game). ``settle_steps`` (None: 0 for the
+game's start, 10 for the blended one) physics steps with no keys run before the first action, not counted in the
+race time. The start is the same every episode unless ``reset_noise`` > 0: then every part's angular velocity
+starts uniform in +-reset_noise rad/s, drawn from the env's seeded ``np_random``.
+
+The track has the game's hurdle at 50 m (``hurdle="game"``, default): a bar 0.77 m tall on a base, joined by a
+free hinge, at rest until the runner touches the bar, which it can knock over; touching it is not a fall.
+``hurdle="static"`` fixes the bar to the track (a wall to clear), ``"none"`` removes it.
 
 ## Episode End
 
-Terminated with a fall when the head, an upper arm or a forearm touches the track, or the torso (unless
-``torso_may_touch=True``, as the game allows); terminated with success when a foot touches the track past 100 m
-(x 1000 units). Truncated after ``time_limit`` actions (default 1000; ``None`` for none). The episode stops on
+Terminated with a fall when the head, an upper arm or a forearm touches the track (``fall_rule="game"``, the
+default, the game's rule), or also the torso (``fall_rule="torso"``: 001's "any section of the upper torso");
+terminated with success when a foot touches the track past 100 m (x 1000 units). Truncated after ``time_limit`` actions (default 1000; ``None`` for none). The episode stops on
 the physics step where it ends, even within a frame skip.
 
 ## Arguments
 
 ``gymnasium.make("dqnlab/QWOP-v0", obs_type="state", pixel_color="grey", pixel_view="full", pixel_size=84,
-reward_type="distance", frame_skip=2, num_actions=16, torso_may_touch=False, time_limit=1000,
-step_cost=0.01, finish_bonus=100.0, fall_penalty=20.0, settle_steps=10, reset_noise=0.0, render_mode=None,
-render_size=(400, 640))``. ``render_mode="rgb_array"`` returns a ``render_size`` RGB frame of the full view;
-``"human"`` shows it in a pygame window (pygame imported only then) with the distance and the race clock.
+reward_type="distance", frame_skip=2, num_actions=16, fall_rule="game", start="game", hurdle="game",
+keys="held", tap_steps=1, time_limit=1000, step_cost=0.01, finish_bonus=100.0, fall_penalty=20.0,
+settle_steps=None, reset_noise=0.0, render_mode=None, render_size=(400, 640))``. dqnlab's first environment:
+``start="blended", fall_rule="torso", hurdle="none"``. ``render_mode="rgb_array"`` returns a ``render_size`` RGB frame of the full view;
+``"human"`` shows it in a pygame window (pygame imported only then) with the distance and the game's clock.
 
 ``info``: ``distance`` (the torso's x in metres, the game's score), ``time`` (race time in physics seconds,
-0.04 s a step; the game's own clock counts 1/30 s a step), ``fell``, ``finished``.
+0.04 s a physics step), ``game_time`` (the race time on the game's clock, which counts 1/30 s a physics step:
+physics time / 1.2; the human record of 45.53 s is on this clock), ``fell``, ``finished``.
 """
 
 from __future__ import annotations
@@ -108,12 +122,16 @@ class QWOPEnv(gym.Env):
         reward_type: str = "distance",
         frame_skip: int = 2,
         num_actions: int = 16,
-        torso_may_touch: bool = False,
+        fall_rule: str = "game",
+        start: str = "game",
+        hurdle: str = "game",
+        keys: str = "held",
+        tap_steps: int = 1,
         time_limit: int | None = 1000,
         step_cost: float = 0.01,
         finish_bonus: float = 100.0,
         fall_penalty: float = 20.0,
-        settle_steps: int = 10,
+        settle_steps: int | None = None,
         reset_noise: float = 0.0,
         render_mode: str | None = None,
         render_size: int | tuple[int, int] = (400, 640),
@@ -133,10 +151,16 @@ class QWOPEnv(gym.Env):
             except ValueError as err:
                 raise ValueError(f"{err}, or None for no limit") from None
         self.time_limit = None if time_limit is None else int(time_limit)
-        self.torso_may_touch = checks.flag("torso_may_touch", torso_may_touch)
+        self.fall_rule = _choice(fall_rule, "fall_rule", tuple(qb.FALL_RULES))
+        self.start = _choice(start, "start", qb.STARTS)
+        self.hurdle = _choice(hurdle, "hurdle", qb.HURDLES)
+        self.keys = _choice(keys, "keys", ("held", "tapped"))
+        self.tap_steps = checks.integer("tap_steps", tap_steps, 1, self.frame_skip)
         self.step_cost = checks.real("step_cost", step_cost)
         self.finish_bonus = checks.real("finish_bonus", finish_bonus)
         self.fall_penalty = checks.real("fall_penalty", fall_penalty)
+        if settle_steps is None:
+            settle_steps = 10 if self.start == "blended" else 0
         self.settle_steps = checks.integer("settle_steps", settle_steps, 0)
         self.reset_noise = checks.real("reset_noise", reset_noise, 0.0)
         self.render_size = checks.size("render_size", render_size, 8)
@@ -153,7 +177,8 @@ class QWOPEnv(gym.Env):
             shape = (h, w) if self.pixel_color == "grey" else (3, h, w)
             self.observation_space = spaces.Box(0, 255, shape=shape, dtype=np.uint8)
             self._pixels = Rasteriser(self.pixel_size)
-        self._fall_parts = [qb.PART_INDEX[n] for n in qb.FALL_PARTS if not (n == "torso" and self.torso_may_touch)]
+        self._fall_parts = [qb.PART_INDEX[n] for n in qb.FALL_RULES[self.fall_rule]]
+        self._release = self.tap_steps if self.keys == "tapped" else None  # the physics step the keys go up
         self._feet = [qb.PART_INDEX[n] for n in qb.FEET]
         self._runner: qb.Runner | None = None
         self._render: Rasteriser | None = None
@@ -170,7 +195,7 @@ class QWOPEnv(gym.Env):
         noise = None
         if self.reset_noise > 0:
             noise = self.np_random.uniform(-self.reset_noise, self.reset_noise, size=len(qb.PARTS))
-        self._runner = qb.Runner(noise)
+        self._runner = qb.Runner(noise, start=self.start, hurdle=self.hurdle)
         self._runner.settle(self.settle_steps)
         self._actions = 0
         self._keys = np.zeros(4, dtype=np.float32)
@@ -191,7 +216,9 @@ class QWOPEnv(gym.Env):
         x0 = runner.torso.position[0]
         flags, touching, bodies = runner.contacts.fell_flags, runner.contacts.touching, runner.bodies
         steps = 0
-        for _ in range(self.frame_skip):
+        for k in range(self.frame_skip):
+            if k == self._release:
+                runner.set_keys(False, False, False, False)
             runner.step()
             steps += 1
             if any(flags[i] for i in self._fall_parts):
@@ -254,6 +281,7 @@ class QWOPEnv(gym.Env):
         return {
             "distance": float(runner.torso.position[0] / qb.UNITS_PER_METRE),
             "time": runner.steps * qb.TIMESTEP,
+            "game_time": runner.steps * qb.GAME_CLOCK_STEP,
             "fell": self._fell,
             "finished": self._finished,
         }
@@ -295,7 +323,7 @@ class QWOPEnv(gym.Env):
         pygame.event.pump()
         surface = pygame.surfarray.make_surface(frame.swapaxes(0, 1))
         info = self._info()
-        text = self._font.render(f"{info['distance']:6.1f} m   {info['time']:6.2f} s", True, (20, 20, 20))
+        text = self._font.render(f"{info['distance']:6.1f} m   {info['game_time']:6.2f} s", True, (20, 20, 20))
         surface.blit(text, (12, 10))
         self._window.blit(surface, (0, 0))
         pygame.display.flip()

@@ -1,0 +1,91 @@
+"""How dqnlab/QWOP-v0 feels to play, measured: how long holding no keys stands, how soon holding Q+P falls, how
+soon random keys fall (median over seeds), and how far a simple alternating gait runs. Times on the game's clock
+(physics time / 1.2) where the env reports it (``info["game_time"]``), else physics time / 1.2 computed here.
+
+    .venv/bin/python benchmarks/qwop_feel.py [--seeds 20] [--cap 120] [--set start=blended ...]
+
+``--set key=value`` passes env options (the value read as YAML: ``hurdle=none``, ``settle_steps=10``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Iterable
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+import dqnlab.envs  # noqa: F401 - registers dqnlab/QWOP-v0
+
+ENV_ID = "dqnlab/QWOP-v0"
+A, J = 0, 9  # no keys; Q+P
+# 16-action indices of single key combinations (bits Q, W, O, P)
+Q, W, O, P = 8, 4, 2, 1
+
+
+def game_time(info: dict) -> float:
+    return float(info["game_time"]) if "game_time" in info else float(info["time"]) / 1.2
+
+
+def play(env: gym.Env, policy: Callable[[int], int], cap_s: float, seed: int = 0) -> tuple[float, bool, float]:
+    """(game seconds until the episode ended or the cap, whether it fell, metres run) for ``policy(t)``."""
+    _, info = env.reset(seed=seed)
+    t = 0
+    while game_time(info) < cap_s:
+        _, _, term, trunc, info = env.step(policy(t))
+        t += 1
+        if term or trunc:
+            break
+    return game_time(info), bool(info["fell"]), float(info["distance"])
+
+
+def gait(phases: Iterable[tuple[int, int]]) -> Callable[[int], int]:
+    """A periodic policy: each (action, actions held) in turn."""
+    seq = [a for a, n in phases for _ in range(n)]
+    return lambda t: seq[t % len(seq)]
+
+
+def measure(kwargs: dict, seeds: int, cap_s: float) -> dict:
+    env = gym.make(ENV_ID, time_limit=None, **kwargs)
+    out = {}
+    out["no_keys"] = play(env, lambda t: A, cap_s)
+    out["q_p"] = play(env, lambda t: J, cap_s)
+    falls = []
+    for s in range(seeds):
+        acts = np.random.default_rng(s).integers(16, size=100_000)
+        t, fell, _ = play(env, lambda i, acts=acts: int(acts[i]), cap_s, seed=s)
+        falls.append(t if fell else np.inf)
+    out["random_median"] = float(np.median(falls))
+    out["random_fell"] = int(np.isfinite(falls).sum())
+    out["gait"] = play(env, GAIT, cap_s)
+    env.close()
+    return out
+
+
+# A simple alternating gait: Q+O (right thigh forward, right knee bends) then W+P (the mirror), each held 8
+# actions of 0.08 s.
+GAIT = gait([(Q | O, 8), (W | P, 8)])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--cap", type=float, default=120.0, help="game seconds at most per episode")
+    parser.add_argument("--set", action="append", default=[], help="env option key=value")
+    args = parser.parse_args()
+    kwargs = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in args.set)}
+    m = measure(kwargs, args.seeds, args.cap)
+
+    def episode(r: tuple[float, bool, float]) -> str:
+        return f"{'fell' if r[1] else 'up'} at {r[0]:.1f} s game time, {r[2]:.1f} m"
+
+    print(f"env options: {kwargs or 'defaults'}; cap {args.cap:g} s game time")
+    print(f"no keys: {episode(m['no_keys'])}")
+    print(f"Q+P held: {episode(m['q_p'])}")
+    print(f"random keys: median fall at {m['random_median']:.2f} s game time ({m['random_fell']}/{args.seeds} fell)")
+    print(f"gait Q+O x8, W+P x8: {episode(m['gait'])}")
+
+
+if __name__ == "__main__":
+    main()
