@@ -29,7 +29,8 @@ def game_time(info: dict) -> float:
 
 
 def play(env: gym.Env, policy: Callable[[int], int], cap_s: float, seed: int = 0) -> tuple[float, bool, float]:
-    """(game seconds until the episode ended or the cap, whether it fell, metres run) for ``policy(t)``."""
+    """(game seconds until the episode ended or the cap, whether it fell, metres run) for ``policy(t)``: a run
+    that finished 100 m ends neither fallen nor at the cap."""
     _, info = env.reset(seed=seed)
     t = 0
     while game_time(info) < cap_s:
@@ -63,9 +64,11 @@ def measure(kwargs: dict, seeds: int, cap_s: float) -> dict:
     return out
 
 
-# A simple alternating gait: Q+O (right thigh forward, right knee bends) then W+P (the mirror), each held 8
-# actions of 0.08 s.
-GAIT = gait([(Q | O, 8), (W | P, 8)])
+# A simple alternating gait found by a search over two-phase gaits (Q, Q+O or Q+P for n actions, then W, W+O
+# or W+P for m, n and m from 2 to 12): Q+P for 3 actions, then W+P for 10, P held throughout. From the game's
+# start it runs 100 m, through the hurdle.
+GAIT = gait([(Q | P, 3), (W | P, 10)])
+GAIT_NAME = "Q+P x3, W+P x10"
 
 
 def main() -> None:
@@ -78,13 +81,14 @@ def main() -> None:
     m = measure(kwargs, args.seeds, args.cap)
 
     def episode(r: tuple[float, bool, float]) -> str:
-        return f"{'fell' if r[1] else 'up'} at {r[0]:.1f} s game time, {r[2]:.1f} m"
+        end = "fell" if r[1] else "up" if r[0] >= args.cap else "finished"
+        return f"{end} at {r[0]:.1f} s game time, {r[2]:.1f} m"
 
     print(f"env options: {kwargs or 'defaults'}; cap {args.cap:g} s game time")
     print(f"no keys: {episode(m['no_keys'])}")
     print(f"Q+P held: {episode(m['q_p'])}")
     print(f"random keys: median fall at {m['random_median']:.2f} s game time ({m['random_fell']}/{args.seeds} fell)")
-    print(f"gait Q+O x8, W+P x8: {episode(m['gait'])}")
+    print(f"gait {GAIT_NAME}: {episode(m['gait'])}")
 
 
 if __name__ == "__main__":

@@ -39,9 +39,10 @@ def test_columns_are_those_of_the_families_that_apply():
     assert evals_columns(cartpole) == BASE_EVALS
     assert metrics_columns(EnvConfig(id="MountainCar-v0")) == [*BASE_METRICS, "max_position", "variability",
                                                                "top_action"]
-    assert metrics_columns(qwop) == [*BASE_METRICS, "variability", "top_action", "distance", "time", "fell",
-                                     "finished"]
-    assert evals_columns(qwop) == [*BASE_EVALS, "distance_mean", "distance_max", "finished", "fell", "finish_time"]
+    assert metrics_columns(qwop) == [*BASE_METRICS, "variability", "top_action", "distance", "time", "game_time",
+                                     "fell", "finished", "combination_variability", "top_combination"]
+    assert evals_columns(qwop) == [*BASE_EVALS, "distance_mean", "distance_max", "finished", "fell",
+                                   "finish_game_time", "finish_time"]
     assert metrics_columns(crowd) == [*BASE_METRICS, "variability", "top_action", "time", "success", "collision",
                                       "timeout"]
     assert evals_columns(crowd) == [*BASE_EVALS, "success_rate", "collision_rate", "timeout_rate",
@@ -49,7 +50,8 @@ def test_columns_are_those_of_the_families_that_apply():
                                     "discomfort_frequency"]
 
 
-QWOP_INFOS = {"distance": [100.2, 40.0], "time": [50.0, 80.0], "fell": [False, True], "finished": [True, False]}
+QWOP_INFOS = {"distance": [100.2, 40.0], "time": [54.0, 80.0], "game_time": [45.0, 66.7], "fell": [False, True],
+              "finished": [True, False]}
 CROWD_INFOS = {"success": [True, False, False, False], "collision": [False, True, True, False],
                "timeout": [False, False, False, True], "time": [6.0, 2.0, 3.0, 25.0],
                "path_length": [6.0, 2.0, 3.0, 20.0], "discomfort_steps": [1, 0, 2, 1]}
@@ -73,7 +75,7 @@ def test_crowd_summary_by_hand():
 
 def test_eval_lines_come_from_the_declarations():
     qwop = eval_lines(summarize(QWOP_INFOS, [5, 6]))
-    assert qwop == ["  distance 70.1 m  best 100.2 m  finished 50%  fell 50%  fastest 50.0 s"]
+    assert qwop == ["  distance 70.1 m  best 100.2 m  finished 50%  fell 50%  fastest 45.00 s on the game's clock"]
     crowd = eval_lines({**summarize(CROWD_INFOS, [24, 8, 12, 100]), "mean_time_to_goal_s": None})
     assert crowd == ["  success 0.250  collision 0.500  timeout 0.250  time to goal - s  path 7.75 m  "
                      "path of successes 6.00 m  discomfort 0.028"]

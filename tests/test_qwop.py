@@ -1,5 +1,6 @@
-"""dqnlab/QWOP-v0: spaces, Gymnasium's checker per observation mode, determinism, the feel
-(random keys fall within a few seconds; holding Q+P lands 001's lunge and stays up), options, info."""
+"""dqnlab/QWOP-v0: spaces, Gymnasium's checker per observation mode, determinism, the game's feel (no keys
+stands, holding Q+P falls back within about 2 s, random keys fall within a few seconds, a simple alternating gait
+runs), the hurdle, the fall rules, the starts, key taps, options, info (the game's clock)."""
 
 from __future__ import annotations
 
@@ -18,6 +19,13 @@ pytest.importorskip("Box2D")
 
 ENV_ID = "dqnlab/QWOP-v0"
 J = 9  # 001's letter J: Q+P
+Q, W, O, P = 8, 4, 2, 1  # the bits of an action's keys
+OLD_ENV = {"start": "blended", "fall_rule": "torso", "hurdle": "none"}  # dqnlab's first environment
+
+
+def gait(t: int) -> int:
+    """Q+P for 3 actions, then W+P for 10, over and over (found by a search over two-phase gaits)."""
+    return Q | P if t % 13 < 3 else W | P
 
 
 def make(**kwargs) -> gym.Env:
@@ -50,10 +58,11 @@ def test_spaces_and_info():
     assert env.observation_space.shape == (64,) and env.observation_space.dtype == np.float32
     obs, info = env.reset(seed=0)
     assert env.observation_space.contains(obs)
-    assert set(info) >= {"distance", "time", "fell", "finished"}
-    assert info["time"] == 0.0 and not info["fell"] and not info["finished"]
+    assert set(info) >= {"distance", "time", "game_time", "fell", "finished"}
+    assert info["time"] == info["game_time"] == 0.0 and not info["fell"] and not info["finished"]
     obs, _, _, _, info = env.step(J)
     assert info["time"] == pytest.approx(2 * 0.04)  # frame skip 2 by default, physics seconds
+    assert info["game_time"] == pytest.approx(2 / 30) == pytest.approx(info["time"] / 1.2)  # the game's clock
     np.testing.assert_array_equal(obs[-4:], [1, 0, 0, 1])  # the keys of the action just taken: Q, P
 
 
@@ -106,7 +115,8 @@ def test_same_seed_same_trajectory():
     np.testing.assert_array_equal(a, b)
     assert ra == rb and ia == ib and na == nb
     c, *_ = run(env, actions, seed=8)  # the noise is seeded: another seed starts elsewhere
-    assert not np.array_equal(a[0], c[0])
+    np.testing.assert_array_equal(a[0], c[0])  # the same pose (the noise is in the angular velocities, unobserved)
+    assert not np.array_equal(a[1], c[1])  # ... which move the parts apart from the first action
     # without noise every episode starts from the same pose
     env = make()
     o1, _ = env.reset(seed=1)
@@ -114,26 +124,130 @@ def test_same_seed_same_trajectory():
     np.testing.assert_array_equal(o1, o2)
 
 
+def fall_time(env: gym.Env, policy, cap_s: float, seed: int = 0) -> tuple[float, dict]:
+    """Game seconds until the fall (inf when it did not fall within ``cap_s``), and the last info."""
+    _, info = env.reset(seed=seed)
+    t = 0
+    while info["game_time"] < cap_s:
+        _, _, term, trunc, info = env.step(policy(t))
+        t += 1
+        if term or trunc:
+            break
+    return (info["game_time"] if info["fell"] else np.inf), info
+
+
+def test_no_keys_stands_a_minute_of_game_time():
+    """The game's start stands with no keys held (001: "one reliable way to stay alive")."""
+    env = make(time_limit=None)
+    t, info = fall_time(env, lambda t: 0, 60.0)
+    assert t == np.inf and info["game_time"] >= 60.0 and not info["finished"]
+    assert abs(info["distance"]) < 1.0  # it stood where it started
+
+
+def test_holding_q_and_p_falls_back_within_about_3_s():
+    """Measured: it falls at 1.7 s of the game's clock (2.0 s of physics), its head behind its feet."""
+    env = make(time_limit=None)
+    t, _ = fall_time(env, lambda t: J, 10.0)
+    assert 1.0 < t < 3.0, t
+    runner = env.unwrapped.runner
+    feet_x = np.mean([runner.bodies[i].position[0] for i in env.unwrapped._feet])
+    assert runner.head.position[0] < feet_x - 3.0  # fell backward (game units: 0.3 m)
+
+
 def test_random_keys_fall_within_a_few_seconds():
-    """Median over 20 seeds of the race time until the fall (measured: 55.5 actions = 4.4 s)."""
-    env = make()
+    """Median over 10 seeds of the game time until the fall (measured: 2.4 s over 20 seeds)."""
+    env = make(time_limit=None)
     times = []
-    for seed in range(20):
-        actions = np.random.default_rng(seed).integers(16, size=200)
-        _, _, info, _ = run(env, actions, seed=seed)
-        times.append(info["time"] if info["fell"] else np.inf)
-    assert np.median(times) < 6.0, sorted(times)
-    assert sum(np.isfinite(times)) >= 10
+    for seed in range(10):
+        actions = np.random.default_rng(seed).integers(16, size=2000)
+        times.append(fall_time(env, lambda t, a=actions: int(a[t]), 30.0, seed=seed)[0])
+    assert 1.0 < np.median(times) < 4.0, sorted(times)
+    assert sum(np.isfinite(times)) >= 8
 
 
-def test_holding_q_and_p_lands_a_lunge_that_stays_up():
-    env = make(time_limit=500)
+def test_a_simple_alternating_gait_runs():
+    """Q+P x3, W+P x10 runs about 15 m in its first 30 s of the game's clock without falling."""
+    env = make(time_limit=None)
+    t, info = fall_time(env, gait, 30.0)
+    assert t == np.inf and info["distance"] > 10.0, info
+
+
+def test_the_hurdle_at_50_m_is_knocked_over_and_a_static_one_stops_the_runner():
+    """The gait reaches the game's hurdle, knocks its bar over and runs on; fixed to the track, the bar stops it
+    before 50 m; removed, nothing is there."""
+    env = make(time_limit=None)
+    env.reset(seed=0)
+    bar = env.unwrapped.runner.hurdle[0]
+    x0, angle0 = bar.position[0], bar.angle
+    assert x0 == pytest.approx(500.865) and angle0 == 0.0
+    t = 0
+    while True:
+        _, _, term, _, info = env.step(gait(t))
+        t += 1
+        if term or info["distance"] > 55.0:
+            break
+    assert info["distance"] > 55.0 and not info["fell"], info
+    assert abs(bar.angle - angle0) > 0.5 or abs(bar.position[0] - x0) > 1.0  # knocked
+    static = make(time_limit=None, hurdle="static")
+    _, info = fall_time(static, gait, 150.0)
+    assert info["distance"] < 50.0, info
+    bare = make(hurdle="none").unwrapped
+    bare.reset(seed=0)
+    assert bare.runner.hurdle == []
+
+
+def test_the_blended_start_keeps_dqnlabs_first_environment():
+    """start="blended" (with the torso rule and no hurdle: dqnlab's first environment) lands 001's lunge on Q+P
+    and stays up, and falls within a few seconds with no keys: the reverse of the game."""
+    env = make(time_limit=500, **OLD_ENV)
+    assert env.unwrapped.settle_steps == 10 and make().unwrapped.settle_steps == 0
     obs, rewards, info, n = run(env, [J] * 500)
     assert n == 500 and not info["fell"]  # truncated by the time limit, still up
     torso_height = obs[:, 1]  # metres above the track
     assert torso_height[-1] < torso_height[0] - 0.3  # it sank into the lunge ...
     assert torso_height[-100:].min() > 0.4  # ... and holds it
     assert np.abs(obs[-50:, :10] - obs[-1, :10]).max() < 0.05  # torso and head at rest
+    t, _ = fall_time(make(time_limit=None, **OLD_ENV), lambda t: 0, 60.0)
+    assert t < 6.0
+
+
+def test_the_game_start_is_the_games_pose_exactly():
+    """Before the first action every part is where the game puts it, and each joint's two anchors are the
+    game's own (they differ by up to 0.001 units)."""
+    from dqnlab.envs.qwop.body import JOINTS, PARTS
+
+    env = make()
+    env.reset(seed=0)
+    runner = env.unwrapped.runner
+    for part, body in zip(PARTS, runner.bodies, strict=True):
+        assert tuple(body.position) == pytest.approx(part.pos, abs=1e-6) and body.angle == pytest.approx(part.angle)
+    for j in JOINTS:
+        joint = runner.joints[j.name]
+        assert tuple(joint.anchorA) == pytest.approx(j.anchor, abs=1e-6)
+        assert tuple(joint.anchorB) == pytest.approx(j.parent_anchor, abs=1e-6)
+
+
+def test_tapped_keys_go_up_after_tap_steps():
+    """keys="tapped": an action's keys are down for tap_steps physics steps, then up (the motors brake); with
+    tap_steps = frame_skip it is the held key."""
+    held = make().unwrapped
+    tapped = make(keys="tapped").unwrapped
+    for env in (held, tapped):
+        env.reset(seed=0)
+        env.step(Q)
+    assert held.runner.joints["right_hip"].motorSpeed == 2.5
+    assert tapped.runner.joints["right_hip"].motorSpeed == 0.0
+    a, *_ = run(make(keys="tapped"), [Q | P] * 40)
+    b, *_ = run(make(), [Q | P] * 40)
+    assert not np.array_equal(a[5], b[5])
+    c, *_ = run(make(keys="tapped", tap_steps=2), [Q | P] * 40)
+    np.testing.assert_array_equal(b, c)
+    d, *_ = run(make(keys="tapped", frame_skip=4, tap_steps=3), [Q | P] * 20)
+    assert len(d) > 1
+    with pytest.raises(ValueError, match=r"tap_steps = 3: must be an integer from 1 to 2"):
+        make(keys="tapped", tap_steps=3)
+    with pytest.raises(ValueError, match=r"keys = 'pressed': allowed are 'held', 'tapped'"):
+        make(keys="pressed")
 
 
 def test_time_limit_truncates():
@@ -164,7 +278,7 @@ def test_nine_distinct_actions():
 
 def test_reward_types():
     survive = make(reward_type="survive")
-    _, rewards, info, n = run(survive, [J] * 20)
+    _, rewards, info, n = run(survive, [0] * 20)
     assert rewards == [1.0] * 20
     _, rewards, info, n = run(survive, np.random.default_rng(1).integers(16, size=300))
     assert info["fell"] and rewards[-1] == 0.0 and all(r == 1.0 for r in rewards[:-1])
@@ -177,18 +291,22 @@ def test_reward_types():
     assert all(abs(r + 0.01) < 1.0 for r in rewards)
 
 
-def test_torso_may_touch_option():
+def test_fall_rules():
+    """The game ends on the head or an arm touching the track; fall_rule="torso" also on the torso."""
     from dqnlab.envs.qwop.body import PART_INDEX
 
-    torso = PART_INDEX["torso"]
-    assert torso in make().unwrapped._fall_parts
-    lenient = make(torso_may_touch=True).unwrapped
-    assert torso not in lenient._fall_parts and PART_INDEX["head"] in lenient._fall_parts
+    torso, head = PART_INDEX["torso"], PART_INDEX["head"]
+    game = make().unwrapped
+    assert torso not in game._fall_parts and head in game._fall_parts and len(game._fall_parts) == 5
+    strict = make(fall_rule="torso").unwrapped
+    assert torso in strict._fall_parts and head in strict._fall_parts
+    with pytest.raises(ValueError, match=r"fall_rule = 'feet': allowed are 'game', 'torso'"):
+        make(fall_rule="feet")
 
 
 def test_bad_options_are_rejected():
     for kwargs in ({"obs_type": "ram"}, {"reward_type": "speed"}, {"num_actions": 4}, {"frame_skip": 0},
-                   {"pixel_size": 4}):
+                   {"pixel_size": 4}, {"start": "exact"}, {"hurdle": True}, {"hurdle": "wall"}):
         with pytest.raises(ValueError):
             make(**kwargs)
 
@@ -210,10 +328,35 @@ def test_training_records_001s_per_episode_columns(tmp_path):
         length, var, top = int(r["length"]), float(r["variability"]), int(r["top_action"])
         assert 0 <= top < 16 and 1 / 16 <= var <= 1.0 and round(var * length) >= 1
         assert r["fell"] in ("True", "False") and r["finished"] == "False" and -5 < float(r["distance"]) < 100
+        # over the 9 key combinations that differ: merging duplicates can only raise the top share
+        combination, top_combination = float(r["combination_variability"]), int(r["top_combination"])
+        assert var <= combination <= 1.0 and top_combination in (0, 1, 2, 4, 5, 6, 8, 9, 10)
+        assert float(r["game_time"]) == pytest.approx(float(r["time"]) / 1.2, abs=1e-4)
     from dqnlab.report.html import write_report
 
     html = write_report(tmp_path / "run").read_text()  # 001's figures: variability, actions, distance
     assert "Actions and distance (study 001)" in html and (tmp_path / "run" / "plots" / "study1.png").stat().st_size
+
+
+def test_action_variability_over_key_combinations_by_hand():
+    """J (Q+P) and N (Q+W+P) are one key combination, as are D (O+P) and C (O): an episode of J, N, N, D, C, A
+    has variability 2/6 over the 16 actions (N) and 3/6 over the combinations (J); the 9-action env counts its
+    own actions."""
+    from dqnlab.envs.family import StepData
+    from dqnlab.envs.qwop.metrics import COMBINATION_OF_16, CombinationTally
+
+    assert [int(COMBINATION_OF_16[i]) for i in (9, 13, 3, 2, 12, 8, 15, 10)] == [7, 7, 2, 2, 6, 6, 8, 8]
+    tally = CombinationTally(2, 16)
+    for a in ([9, 0], [13, 1], [13, 1], [3, 1], [2, 2], [0, 2]):
+        tally.add(np.array([True, True]), StepData(actions=np.array(a)))
+    out = tally.end(np.array([0, 1]), np.array([6, 6]), StepData())
+    assert out["combination_variability"].tolist() == [0.5, 0.5] and out["top_combination"].tolist() == [9, 1]
+    assert tally.combination_counts.sum() == 0
+    nine = CombinationTally(1, 9)
+    for a in (7, 7, 3):  # 9-action J, J, E
+        nine.add(np.array([True]), StepData(actions=np.array([a])))
+    out = nine.end(np.array([0]), np.array([3]), StepData())
+    assert out["combination_variability"].tolist() == [0.6667] and out["top_combination"].tolist() == [9]
 
 
 def test_study1_preset_trains_from_cropped_pixels(tmp_path):
@@ -240,11 +383,12 @@ def test_evaluations_report_distance_race_time_fell_finished():
 
     evaluator = Evaluator(EnvConfig(id=ENV_ID, kwargs={"time_limit": 30}), episodes=3)
     try:
-        result = evaluator.run(lambda obs: np.full(len(obs), J), seed=0)  # 001's lunge: stays up
+        result = evaluator.run(lambda obs: np.full(len(obs), 0), seed=0)  # no keys: stands
     finally:
         evaluator.close()
-    assert set(result.infos) == {"distance", "time", "fell", "finished"}
+    assert set(result.infos) == {"distance", "time", "game_time", "fell", "finished"}
     assert result.lengths == [30] * 3 and result.infos["time"] == [pytest.approx(30 * 2 * 0.04)] * 3
+    assert result.infos["game_time"] == [pytest.approx(30 * 2 / 30)] * 3
     assert result.infos["fell"] == [False] * 3 and result.infos["finished"] == [False] * 3
     s = result.info_summary()
     assert s["distance_mean"] == pytest.approx(np.mean(result.infos["distance"])) and s["finish_time"] is None
@@ -255,7 +399,9 @@ def test_evaluations_report_distance_race_time_fell_finished():
                      infos={"distance": [100.2, 40.0], "time": [50.0, 80.0], "fell": [False, True],
                             "finished": [True, False]})
     assert two.info_summary() == {"distance_mean": pytest.approx(70.1), "distance_max": 100.2, "finished": 0.5,
-                                  "fell": 0.5, "finish_time": 50.0}
+                                  "fell": 0.5, "finish_time": 50.0, "finish_game_time": pytest.approx(50.0 / 1.2)}
+    two.infos["game_time"] = [41.0, 66.7]  # the env's own game clock, when its info has it
+    assert two.info_summary()["finish_game_time"] == 41.0
     assert EvalResult(returns=[1.0], lengths=[5], seed=0, scores=[1.0]).info_summary() == {}
 
 

@@ -1,9 +1,9 @@
 """``dqnlab play qwop``: a person runs the QWOP runner with the keyboard, in a pygame window.
 
 Q, W, O, P as in the game (hold any combination; it becomes the action of study 001's letter, A..P), R restarts,
-Esc or closing the window quits. The distance, the race clock (physics seconds) and the keys held are on screen;
-after a fall or the finish the runner stays down until R. One action every 0.08 s of physics (frame skip 2),
-drawn at ``fps`` frames a second (12.5 is real time).
+Esc or closing the window quits. The distance, the race clock (the game's: 1/30 s a physics step) and the keys
+held are on screen; after a fall or the finish the runner stays down until R. One action every 0.08 s of physics
+(frame skip 2), drawn at ``fps`` frames a second (12.5 is real time).
 """
 
 from __future__ import annotations
@@ -52,7 +52,8 @@ def play_qwop(seed: int | None = None, fps: float = 12.5, max_frames: int | None
         window = pygame.display.set_mode((frame.shape[1], frame.shape[0]))
         pygame.display.set_caption("dqnlab play qwop: Q W O P to run, R restarts, Esc quits")
         clock = pygame.time.Clock()
-        info, over, i = {"distance": 0.0, "time": 0.0, "fell": False, "finished": False}, False, 0
+        info = {"distance": 0.0, "time": 0.0, "game_time": 0.0, "fell": False, "finished": False}
+        over, i = False, 0
         running = True
         while running and (max_frames is None or i < max_frames):
             if before_frame is not None:
@@ -79,7 +80,7 @@ def play_qwop(seed: int | None = None, fps: float = 12.5, max_frames: int | None
             frame = env.render()
             surface = pygame.surfarray.make_surface(frame.swapaxes(0, 1))
             keys = "".join(k.upper() if held[k] else "." for k in KEYS)
-            hud = f"{info['distance']:6.1f} m   {info['time']:6.2f} s   keys {keys} ({LETTERS[action_of(held)]})"
+            hud = f"{info['distance']:6.1f} m   {info['game_time']:6.2f} s   keys {keys} ({LETTERS[action_of(held)]})"
             surface.blit(font.render(hud, True, (20, 20, 20)), (12, 10))
             if over:
                 end = "FINISHED 100 m!" if info["finished"] else "fell"

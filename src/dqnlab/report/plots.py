@@ -252,8 +252,9 @@ def mountaincar(run_dir: Path, out: Path) -> Path:
 
 def study1(run_dir: Path, out: Path) -> Path:
     """Study 001's figures, per training episode: action variability (the most common action's share, Figure
-    12) with the most common action's letter where it changes, actions executed (Figure 13), and the distance run
-    (QWOP's info; left out where the env has none)."""
+    12) with the most common action's letter where it changes, and beside it QWOP's variability over the 9 key
+    combinations that differ (J and N are one), actions executed (Figure 13), and the distance run (QWOP's info;
+    left out where the env has none)."""
     rows = metrics(run_dir)
     episode = _column(rows, "episode")
     distance = _column(rows, "distance")
@@ -268,6 +269,12 @@ def study1(run_dir: Path, out: Path) -> Path:
             if np.isfinite(t) and t != last and 0 <= t < len(letters):
                 axes[0].annotate(letters[int(t)], (e, v), fontsize=7, color="tab:red")
                 last = t
+        combination = _column(rows, "combination_variability")
+        if _has_data(combination):
+            axes[0].plot(episode, combination, color="tab:orange", lw=0.8, alpha=0.8,
+                         label="over the 9 key combinations")
+            axes[0].lines[0].set_label("over the 16 actions")
+            axes[0].legend(loc="best", fontsize="small")
     else:
         _no_data(axes[0], "metrics.csv has no variability")
     axes[0].set_ylabel("action variability")
@@ -289,7 +296,8 @@ def study1(run_dir: Path, out: Path) -> Path:
 
 def qwop_evals(run_dir: Path, out: Path, track: float = 100.0) -> Path:
     """QWOP's greedy evaluations against env steps: the distance run (mean and best of the evaluation's episodes;
-    the finish at ``track`` m) and, for evaluations whose episodes finished, the fastest race time."""
+    the finish at ``track`` m) and, for evaluations whose episodes finished, the fastest race time on the game's
+    clock (physics time / 1.2; a folder from before ``finish_game_time`` has its physics time converted)."""
     rows = evals(run_dir)
     step = _column(rows, "step")
     fig, (top, bottom) = _figure(rows=2, height=3.2)
@@ -304,13 +312,15 @@ def qwop_evals(run_dir: Path, out: Path, track: float = 100.0) -> Path:
     top.set_ylabel("greedy distance (m)")
     top.set_title(f"{run_title(run_dir)}: greedy evaluations")
     top.legend(loc="best", fontsize="small")
-    time = _column(rows, "finish_time")
+    time = _column(rows, "finish_game_time")
+    if not _has_data(time):
+        time = _column(rows, "finish_time") / 1.2
     if _has_data(time):
         bottom.plot(step, time, marker="o", ms=3, color="tab:purple", label="fastest finish")
         bottom.legend(loc="best", fontsize="small")
     else:
         _no_data(bottom, f"no evaluation finished {track:g} m yet")
-    bottom.set_ylabel("race time (s)")
+    bottom.set_ylabel("race time, game clock (s)")
     bottom.set_xlabel("env step")
     for ax in (top, bottom):
         ax.grid(alpha=0.3)
