@@ -196,6 +196,22 @@ def test_the_hurdle_at_50_m_is_knocked_over_and_a_static_one_stops_the_runner():
     assert bare.runner.hurdle == []
 
 
+def test_the_hurdle_is_drawn_behind_the_runner():
+    from dqnlab.envs.qwop.render import HURDLE_COLOUR, Rasteriser, full_view
+
+    raster = Rasteriser((84, 84))
+    for hurdle, drawn in (("game", True), ("static", True), ("none", False)):
+        env = make(hurdle=hurdle).unwrapped
+        env.reset(seed=0)
+        runner = env.runner
+        at_50_m = raster.indices(runner.poses(), full_view(500.0, (84, 84)), runner.hurdle_boxes())
+        assert ((at_50_m == HURDLE_COLOUR).sum() > 20) == drawn, hurdle
+        at_start = raster.indices(runner.poses(), full_view(runner.torso.position[0], (84, 84)),
+                                  runner.hurdle_boxes())
+        np.testing.assert_array_equal(at_start, raster.indices(runner.poses(), full_view(
+            runner.torso.position[0], (84, 84))))  # out of view: the frame of the runner alone
+
+
 def test_the_blended_start_keeps_dqnlabs_first_environment():
     """start="blended" (with the torso rule and no hurdle: dqnlab's first environment) lands 001's lunge on Q+P
     and stays up, and falls within a few seconds with no keys: the reverse of the game."""

@@ -371,6 +371,12 @@ class Runner:
             out[i] = (x, y, b.angle)
         return out
 
+    def hurdle_boxes(self) -> np.ndarray:
+        """(n, 5) float64: x, y, angle, half-width, half-height of the hurdle's bodies (none without one)."""
+        halves = (HURDLE_BAR[1], HURDLE_BASE[1])
+        return np.array([(*b.position, b.angle, *h) for b, h in zip(self.hurdle, halves, strict=False)],
+                        dtype=np.float64).reshape(-1, 5)
+
     def hip_centre(self) -> tuple[float, float]:
         """The midpoint of the two hip joints (the centre of 001's crop)."""
         (ax, ay), (bx, by) = self._hips[0].anchorA, self._hips[1].anchorA

@@ -252,7 +252,8 @@ class QWOPEnv(gym.Env):
         if self._render is None:
             self._render = Rasteriser(self.render_size)
         frame = self._render.rgb(self._runner.poses(), full_view(self._runner.torso.position[0], self.render_size,
-                                                                 width=self.render_size[1] / 10.0))
+                                                                 width=self.render_size[1] / 10.0),
+                                 self._runner.hurdle_boxes())
         if self.render_mode == "rgb_array":
             return frame
         self._show(frame)
@@ -294,9 +295,10 @@ class QWOPEnv(gym.Env):
                 view = full_view(runner.torso.position[0], self.pixel_size)
             else:
                 view = crop_view(runner.hip_centre(), self.pixel_size)
+            boxes = runner.hurdle_boxes()
             if self.pixel_color == "grey":
-                return self._pixels.grey(runner.poses(), view)
-            return np.ascontiguousarray(self._pixels.rgb(runner.poses(), view).transpose(2, 0, 1))
+                return self._pixels.grey(runner.poses(), view, boxes)
+            return np.ascontiguousarray(self._pixels.rgb(runner.poses(), view, boxes).transpose(2, 0, 1))
         s = runner.state()  # x, y (down), angle (clockwise), vx, vy (down), w
         tx = s[0, 0]
         out = np.empty((len(qb.PARTS), 5))

@@ -1,7 +1,8 @@
 """A NumPy rasteriser for the QWOP runner: rotated boxes filled straight into an array, no window, no display.
 
 Every frame is drawn at the size asked for (no resizing step): a view is a rectangle of the world (in game
-units, y down) mapped onto ``(height, width)`` pixels. Each of the 12 boxes is tested against the pixel centres
+units, y down) mapped onto ``(height, width)`` pixels. The hurdle's boxes are drawn first (behind the runner).
+Each of the 12 boxes is tested against the pixel centres
 of its own bounding box in a few broadcast NumPy operations, in the game's depth order, so where boxes overlap
 the one drawn last wins. The
 frame is first an image of palette indices, then looked up into RGB or grey, so grey frames cost no colour
@@ -20,7 +21,7 @@ import numpy as np
 from dqnlab.envs.qwop.body import FINISH_X, PARTS, TRACK_Y, UNITS_PER_METRE
 
 # Palette: 0 sky, 1 faint metre line, 2 ten-metre line, 3 finish line, 4 track, 5 track mark,
-# 6 far-side limbs (left), 7 torso, 8 head, 9 near-side limbs (right).
+# 6 far-side limbs (left), 7 torso, 8 head, 9 near-side limbs (right), 10 the hurdle.
 PALETTE_RGB = np.array(
     [
         (196, 222, 240),
@@ -33,6 +34,7 @@ PALETTE_RGB = np.array(
         (40, 90, 170),
         (230, 180, 140),
         (200, 140, 105),
+        (245, 245, 245),
     ],
     dtype=np.uint8,
 )
@@ -46,6 +48,7 @@ _ORDER = np.array([_INDEX[n] for n in DRAW_ORDER])
 _HALF = np.array([PARTS[i].half for i in _ORDER], dtype=np.float64)  # (12, 2) in draw order
 _COLOUR = np.array([7 if n == "torso" else 8 if n == "head" else 6 if n.startswith("left") else 9
                     for n in DRAW_ORDER], dtype=np.uint8)
+HURDLE_COLOUR = 10
 
 FULL_VIEW_WIDTH = 32.0  # units (3.2 m) across the full view; its height follows the aspect ratio
 FULL_VIEW_TRACK_AT = 0.8  # the track's top at this fraction of the full view's height
@@ -87,23 +90,32 @@ class Rasteriser:
         self._cols = np.arange(self.w, dtype=np.float64) + 0.5  # pixel centres
         self._rows = np.arange(self.h, dtype=np.float64) + 0.5
 
-    def indices(self, poses: np.ndarray, view: View) -> np.ndarray:
-        """(H, W) uint8 palette indices for the parts' ``poses`` (12, 3: x, y, angle, in PARTS order)."""
+    def indices(self, poses: np.ndarray, view: View, boxes: np.ndarray | None = None) -> np.ndarray:
+        """(H, W) uint8 palette indices for the parts' ``poses`` (12, 3: x, y, angle, in PARTS order), in front
+        of ``boxes`` (n, 5: x, y, angle, half-width, half-height: the hurdle) where given."""
         sx, sy = self.w / view.width, self.h / view.height
         xs = view.left + self._cols / sx  # world x of each column's centre
         ys = view.top + self._rows / sy  # world y of each row's centre
         img = self._background(xs, ys)
-        p = poses[_ORDER]
+        if boxes is not None and len(boxes):
+            self._fill(img, xs, ys, view, boxes[:, :3], boxes[:, 3:5], np.full(len(boxes), HURDLE_COLOUR))
+        self._fill(img, xs, ys, view, poses[_ORDER], _HALF, _COLOUR)
+        return img
+
+    def _fill(self, img: np.ndarray, xs: np.ndarray, ys: np.ndarray, view: View, p: np.ndarray,
+              half: np.ndarray, colour: np.ndarray) -> None:
+        """Paints the boxes ``p`` (k, 3: x, y, angle) of half-sizes ``half`` (k, 2) in order into ``img``."""
+        sx, sy = self.w / view.width, self.h / view.height
         cos, sin = np.cos(p[:, 2]), np.sin(p[:, 2])
         # Each box is tested only within its own axis-aligned bounding box, in draw order: a later box paints
         # over an earlier one, so where boxes overlap the last drawn wins (the game's depth order).
-        ext_x = np.abs(_HALF[:, 0] * cos) + np.abs(_HALF[:, 1] * sin)
-        ext_y = np.abs(_HALF[:, 0] * sin) + np.abs(_HALF[:, 1] * cos)
+        ext_x = np.abs(half[:, 0] * cos) + np.abs(half[:, 1] * sin)
+        ext_y = np.abs(half[:, 0] * sin) + np.abs(half[:, 1] * cos)
         c0s = np.maximum(0, np.floor((p[:, 0] - ext_x - view.left) * sx).astype(np.int64))
         c1s = np.minimum(self.w, np.ceil((p[:, 0] + ext_x - view.left) * sx).astype(np.int64) + 1)
         r0s = np.maximum(0, np.floor((p[:, 1] - ext_y - view.top) * sy).astype(np.int64))
         r1s = np.minimum(self.h, np.ceil((p[:, 1] + ext_y - view.top) * sy).astype(np.int64) + 1)
-        for k in range(len(_ORDER)):
+        for k in range(len(p)):
             c0, c1, r0, r1 = c0s[k], c1s[k], r0s[k], r1s[k]
             if c0 >= c1 or r0 >= r1:
                 continue
@@ -111,9 +123,8 @@ class Rasteriser:
             dy = ys[r0:r1, None] - p[k, 1]  # (h', 1)
             u = dx * cos[k] + dy * sin[k]  # box-local coordinates of every pixel centre
             v = dy * cos[k] - dx * sin[k]
-            inside = (np.abs(u) <= _HALF[k, 0]) & (np.abs(v) <= _HALF[k, 1])
-            img[r0:r1, c0:c1][inside] = _COLOUR[k]
-        return img
+            inside = (np.abs(u) <= half[k, 0]) & (np.abs(v) <= half[k, 1])
+            img[r0:r1, c0:c1][inside] = colour[k]
 
     def _background(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Sky with a faint line every metre and a stronger one every 10 m, the finish line, and the track with
@@ -133,10 +144,10 @@ class Rasteriser:
         img[mark_rows, :] = track_col
         return img
 
-    def rgb(self, poses: np.ndarray, view: View) -> np.ndarray:
+    def rgb(self, poses: np.ndarray, view: View, boxes: np.ndarray | None = None) -> np.ndarray:
         """(H, W, 3) uint8."""
-        return PALETTE_RGB[self.indices(poses, view)]
+        return PALETTE_RGB[self.indices(poses, view, boxes)]
 
-    def grey(self, poses: np.ndarray, view: View) -> np.ndarray:
+    def grey(self, poses: np.ndarray, view: View, boxes: np.ndarray | None = None) -> np.ndarray:
         """(H, W) uint8."""
-        return PALETTE_GREY[self.indices(poses, view)]
+        return PALETTE_GREY[self.indices(poses, view, boxes)]
