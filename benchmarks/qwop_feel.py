@@ -21,7 +21,7 @@ import dqnlab.envs  # noqa: F401 - registers dqnlab/QWOP-v0
 ENV_ID = "dqnlab/QWOP-v0"
 A, J = 0, 9  # no keys; Q+P
 # 16-action indices of single key combinations (bits Q, W, O, P)
-Q, W, O, P = 8, 4, 2, 1
+Q, W, O, P = 8, 4, 2, 1  # noqa: E741 - the keys' names
 
 
 def game_time(info: dict) -> float:

@@ -8,9 +8,10 @@ With ``--noise``: the run's final (or ``--best``) greedy policy from starts pert
 part's angular velocity uniform in +-noise rad/s), where training saw only the game's fixed start.
 
 Columns: env steps and wall seconds (summary.json), the best greedy distance (m) and the step of the first
-evaluation whose episodes all finished 100 m, the fastest greedy race time (physics seconds) and its step, the
-share of evaluations that finished, the last evaluation's distance and race time, and the training episodes that
-finished (count, fastest race time).
+evaluation whose episodes all finished 100 m, the fastest greedy race time and its step, the share of
+evaluations that finished, the last evaluation's distance and race time, and the training episodes that finished
+(count, fastest race time). Race times are on the game's clock (physics time / 1.2, the clock of the human record
+of 45.53 s); run folders from before ``game_time`` have their physics times converted.
 """
 
 from __future__ import annotations
@@ -28,15 +29,24 @@ def _f(value: str | None) -> float | None:
     return float(value) if value not in (None, "") else None
 
 
+def _game_clock(row: dict, game_key: str, physics_key: str) -> float | None:
+    """A race time on the game's clock: the row's own, or its physics time / 1.2 (an older run folder)."""
+    game = _f(row.get(game_key))
+    if game is not None:
+        return game
+    physics = _f(row.get(physics_key))
+    return None if physics is None else physics / 1.2
+
+
 def summarize(run_dir: Path) -> dict:
     summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
     evals = read_csv(run_dir / "evals.csv")
     episodes = read_csv(run_dir / "metrics.csv")
     finished = [e for e in evals if _f(e.get("finished")) == 1.0]
-    timed = [e for e in evals if _f(e.get("finish_time")) is not None]
-    fastest = min(timed, key=lambda e: float(e["finish_time"])) if timed else None
+    timed = [e for e in evals if _game_clock(e, "finish_game_time", "finish_time") is not None]
+    fastest = min(timed, key=lambda e: _game_clock(e, "finish_game_time", "finish_time")) if timed else None
     train_done = [r for r in episodes if r.get("finished") == "True"]
-    train_times = [float(r["time"]) for r in train_done if r.get("time")]
+    train_times = [t for r in train_done if (t := _game_clock(r, "game_time", "time")) is not None]
     last = evals[-1] if evals else {}
     return {
         "run": run_dir.name,
@@ -44,13 +54,13 @@ def summarize(run_dir: Path) -> dict:
         "wall_s": summary.get("wall_s"),
         "best_distance": max((_f(e.get("distance_max")) or 0.0 for e in evals), default=None),
         "first_finish_step": int(finished[0]["step"]) if finished else None,
-        "fastest_time": _f(fastest["finish_time"]) if fastest else None,
+        "fastest_game_s": _game_clock(fastest, "finish_game_time", "finish_time") if fastest else None,
         "fastest_step": int(fastest["step"]) if fastest else None,
         "evals_finished": f"{len(finished)}/{len(evals)}",
         "final_distance": _f(last.get("distance_mean")),
-        "final_time": _f(last.get("finish_time")),
+        "final_game_s": _game_clock(last, "finish_game_time", "finish_time"),
         "train_finished": len(train_done),
-        "train_fastest_time": min(train_times) if train_times else None,
+        "train_fastest_game_s": min(train_times) if train_times else None,
     }
 
 
@@ -59,7 +69,8 @@ def robustness(run_dir: Path, noises: list[float], episodes: int, best: bool) ->
 
     policy = load_policy(run_dir, best=best)
     print(f"{run_dir} ({'best' if best else 'final'} weights), {episodes} greedy episodes per row")
-    print("| reset_noise | finished | fell | mean distance (m) | min distance (m) | fastest (s) | mean finish (s) |")
+    print("| reset_noise | finished | fell | mean distance (m) | min distance (m) | fastest (s, game clock) | "
+          "mean finish (s, game clock) |")
     print("|---|---|---|---|---|---|---|")
     for noise in noises:
         env = policy.config.env.model_copy(update={"kwargs": {**policy.config.env.kwargs, "reset_noise": noise}})
@@ -69,7 +80,8 @@ def robustness(run_dir: Path, noises: list[float], episodes: int, best: bool) ->
         finally:
             evaluator.close()
         info = result.infos
-        done = [t for t, f in zip(info["time"], info["finished"], strict=True) if f]
+        clock = info["game_time"] if "game_time" in info else [t / 1.2 for t in info["time"]]
+        done = [t for t, f in zip(clock, info["finished"], strict=True) if f]
         mean_finish = f"{sum(done) / len(done):.1f}" if done else "-"
         print(f"| {noise:g} | {sum(info['finished'])}/{episodes} | {sum(info['fell'])}/{episodes} | "
               f"{sum(info['distance']) / episodes:.1f} | {min(info['distance']):.1f} | "

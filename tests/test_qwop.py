@@ -19,7 +19,7 @@ pytest.importorskip("Box2D")
 
 ENV_ID = "dqnlab/QWOP-v0"
 J = 9  # 001's letter J: Q+P
-Q, W, O, P = 8, 4, 2, 1  # the bits of an action's keys
+Q, W, O, P = 8, 4, 2, 1  # noqa: E741 - the bits of an action's keys (the keys' names)
 OLD_ENV = {"start": "blended", "fall_rule": "torso", "hurdle": "none"}  # dqnlab's first environment
 
 

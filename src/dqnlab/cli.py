@@ -198,10 +198,10 @@ def eval_(
     """Evaluate a trained run as its evaluations during training did (greedy, or at the run's
     explore.eval_epsilon; --epsilon overrides it): mean, std, min and max of the returns (and study 002's score,
     on MountainCar-v0), then the evaluation metrics of the env's metrics families, a line each (QWOP: distance, the
-    shares finished and fell, the fastest race time; dqnlab/CrowdNav-v0: success, collision and timeout rates,
-    mean time to goal, path length and discomfort frequency). Says which checkpoint and env step it used (--json:
-    "checkpoint", "step", "epsilon"). On a population folder: each member so, a line each, then the mean and IQM
-    of the members' means (--json: {"population", "members": [...], "pooled"})."""
+    shares finished and fell, the fastest race time on the game's clock; dqnlab/CrowdNav-v0: success, collision
+    and timeout rates, mean time to goal, path length and discomfort frequency). Says which checkpoint and env
+    step it used (--json: "checkpoint", "step", "epsilon"). On a population folder: each member so, a line each,
+    then the mean and IQM of the members' means (--json: {"population", "members": [...], "pooled"})."""
     _note_if_live(run_dir)
     from dqnlab.envs.metrics import eval_lines
     from dqnlab.population.folder import is_population

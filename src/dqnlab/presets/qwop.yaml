@@ -1,5 +1,6 @@
-description: dqnlab/QWOP-v0 on its state and distance reward - Double DQN, dueling head, 3-step returns; seed 0 first finishes 100 m after 120k env steps, and runs it in 54-58 s of race time by 1M (~27 min here)
-# Why these numbers (a tuning pass of 200k-step runs, seeds 0-1; benchmarks/TUNING-qwop.md, RESULTS.md):
+description: dqnlab/QWOP-v0 on its state and distance reward - Double DQN, dueling head, 3-step returns; measured on the old start (blended legs, torso fall rule, no hurdle), seed 0 first finished 100 m after 120k env steps, and ran it in 54-58 s of physics time (45-48 s on the game's clock) by 1M (~27 min here)
+# Why these numbers (a tuning pass of 200k-step runs, seeds 0-1, measured on the old start; benchmarks/TUNING-qwop.md,
+# RESULTS.md). The env is the game's now (its start, fall rule and 50 m hurdle): not retrained on it yet.
 # - state observations (64 floats: every part's position, angle and velocity, and the last keys) and the distance
 #   reward (metres per second forward, a small cost per action, +100 at 100 m, -20 for a fall): the return is
 #   about 12.5 per metre, and with gamma 0.99 the discounted value is about speed / (1 - gamma), so the greedy
@@ -16,7 +17,8 @@ description: dqnlab/QWOP-v0 on its state and distance reward - Double DQN, dueli
 # - epsilon 1.0 -> 0.05 over 50,000 env steps on 4 copies; a 300k buffer.
 # - the start is the same every episode (reset_noise 0, as in the game), so every greedy episode of an evaluation
 #   is the same one: one episode per evaluation, every 10,000 env steps. evals.csv records its distance, whether
-#   it finished and its race time (physics seconds).
+#   it finished and its race time (finish_game_time on the game's clock, the clock of the 45.53 s human record;
+#   finish_time in physics seconds).
 seed: 0
 env:
   id: dqnlab/QWOP-v0

@@ -8,7 +8,13 @@ description: study 001 on dqnlab/QWOP-v0 - pixels cropped to the lower torso and
 # in 001 too), a 50k replay with batch 32, a gradient step every 4 actions from step 1,000 (the Nature DQN's
 # cadence), a target copied every 1,000 gradient steps, plain DQN with MSE (001 describes no Double DQN), an
 # epsilon floor of 0.01. Records per episode what 001 plotted: actions executed, action variability, the most
-# common action (top_action: 0 = A ... 9 = J ... 15 = P), distance, fell (see dqnlab report).
+# common action (top_action: 0 = A ... 9 = J ... 15 = P), distance, fell (see dqnlab report), and the variability
+# over the 9 key combinations that differ (combination_variability, top_combination: J and N count as one).
+# The environment is the game's (001 played the game): its start pose, its fall rule (the head or an arm on the
+# track; 001's "any section of the upper torso" is env.kwargs.fall_rule=torso), its hurdle at 50 m, keys held
+# for the whole action (001 pressed keys through PyAutoGUI, so its J may have been a tap: env.kwargs.keys=tapped
+# presses them for the first tap_steps physics steps of the action only). Which of these reproduces 001's
+# convergence to J is open: not measured yet.
 seed: 0
 env:
   id: dqnlab/QWOP-v0

@@ -60,8 +60,9 @@ class EvalResult:
 
     def info_summary(self) -> dict[str, float | int | None]:
         """The evaluation metrics of the run's metrics families over the episodes (their evals.csv fields: QWOP's
-        mean and best distance, shares finished and fell, fastest race time; CrowdNav's rates, time to goal, path
-        length, discomfort); {} where the env reports none of their info."""
+        mean and best distance, shares finished and fell, fastest race time (on the game's clock and in physics
+        seconds); CrowdNav's rates, time to goal, path length, discomfort); {} where the env reports none of their
+        info."""
         return summarize(self.infos, self.lengths)
 
     def as_dict(self) -> dict:

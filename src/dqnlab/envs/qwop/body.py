@@ -101,9 +101,9 @@ JOINTS: tuple[Joint, ...] = (
 
 # dqnlab's first start (env option start="blended"): the game's stance with each leg turned STRIDE_BLEND of the
 # way toward where the other leg stands (a narrower stride, still one thigh forward and one back), then lowered so
-# that the feet keep the game's clearance above the track; the joints keep one anchor each. From it, holding Q+P lands a lunge that stays up and
-# holding no keys falls within a few seconds: the reverse of the game, whose exact stance stands with no keys and
-# falls back with Q+P.
+# that the feet keep the game's clearance above the track; the joints keep one anchor each. From it, holding Q+P
+# lands a lunge that stays up and holding no keys falls within a few seconds: the reverse of the game, whose
+# exact stance stands with no keys and falls back with Q+P.
 STRIDE_BLEND = 0.4
 LEGS = {side: ((f"{side}_hip", f"{side}_thigh", f"{side}_knee"), (f"{side}_knee", f"{side}_calf", f"{side}_ankle"),
                (f"{side}_ankle", f"{side}_foot", None)) for side in ("left", "right")}

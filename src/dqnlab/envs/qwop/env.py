@@ -69,8 +69,9 @@ free hinge, at rest until the runner touches the bar, which it can knock over; t
 
 Terminated with a fall when the head, an upper arm or a forearm touches the track (``fall_rule="game"``, the
 default, the game's rule), or also the torso (``fall_rule="torso"``: 001's "any section of the upper torso");
-terminated with success when a foot touches the track past 100 m (x 1000 units). Truncated after ``time_limit`` actions (default 1000; ``None`` for none). The episode stops on
-the physics step where it ends, even within a frame skip.
+terminated with success when a foot touches the track past 100 m (x 1000 units). Truncated after ``time_limit``
+actions (default 1000; ``None`` for none). The episode stops on the physics step where it ends, even within a
+frame skip.
 
 ## Arguments
 
@@ -78,8 +79,9 @@ the physics step where it ends, even within a frame skip.
 reward_type="distance", frame_skip=2, num_actions=16, fall_rule="game", start="game", hurdle="game",
 keys="held", tap_steps=1, time_limit=1000, step_cost=0.01, finish_bonus=100.0, fall_penalty=20.0,
 settle_steps=None, reset_noise=0.0, render_mode=None, render_size=(400, 640))``. dqnlab's first environment:
-``start="blended", fall_rule="torso", hurdle="none"``. ``render_mode="rgb_array"`` returns a ``render_size`` RGB frame of the full view;
-``"human"`` shows it in a pygame window (pygame imported only then) with the distance and the game's clock.
+``start="blended", fall_rule="torso", hurdle="none"``. ``render_mode="rgb_array"`` returns a ``render_size``
+RGB frame of the full view; ``"human"`` shows it in a pygame window (pygame imported only then) with the distance
+and the game's clock.
 
 ``info``: ``distance`` (the torso's x in metres, the game's score), ``time`` (race time in physics seconds,
 0.04 s a physics step), ``game_time`` (the race time on the game's clock, which counts 1/30 s a physics step:
