@@ -92,7 +92,7 @@ QWOP_BAD = [
     ("step_cost", NAN), ("step_cost", INF), ("step_cost", "0.01"), ("finish_bonus", NAN), ("fall_penalty", -INF),
     ("reset_noise", NAN), ("reset_noise", -0.1), ("reset_noise", INF), ("settle_steps", -1), ("settle_steps", 1.5),
     ("time_limit", 2.5), ("time_limit", 0), ("time_limit", True), ("time_limit", INF), ("fall_rule", "no"),
-    ("fall_rule", True), ("start", "exact"), ("hurdle", False), ("hurdle", "wall"), ("keys", "tap"),
+    ("fall_rule", True), ("start", "exact"), ("hurdle", False), ("hurdle", "wall"), ("keys", "tap"), ("track", "ps4"),
     ("tap_steps", 0), ("tap_steps", 3), ("tap_steps", 1.0), ("settle_steps", "10"), ("obs_type", "ram"),
     ("obs_type", 1), ("reward_type", "speed"),
     ("pixel_size", 4), ("pixel_size", (84.0, 84)), ("pixel_size", 84.5), ("render_size", True),

@@ -243,6 +243,20 @@ def test_the_game_start_is_the_games_pose_exactly():
         assert tuple(joint.anchorB) == pytest.approx(j.parent_anchor, abs=1e-6)
 
 
+def test_the_flash_track():
+    """track="flash": the 2008 Flash game's track (friction 1.0, restitution 0.2); the HTML5 game's by default."""
+    for track, values in (("html5", (0.2, 0.0)), ("flash", (1.0, 0.2))):
+        env = make(track=track).unwrapped
+        env.reset(seed=0)
+        fixture = env.runner.track.fixtures[0]
+        assert (fixture.friction, fixture.restitution) == pytest.approx(values)
+    a, *_ = run(make(track="flash"), [Q | P] * 20)
+    b, *_ = run(make(), [Q | P] * 20)
+    assert not np.array_equal(a, b)
+    with pytest.raises(ValueError, match=r"track = 'ps4': allowed are 'html5', 'flash'"):
+        make(track="ps4")
+
+
 def test_tapped_keys_go_up_after_tap_steps():
     """keys="tapped": an action's keys are down for tap_steps physics steps, then up (the motors brake); with
     tap_steps = frame_skip it is the held key."""

@@ -23,6 +23,8 @@ VEL_ITERS, POS_ITERS = 5, 5
 GRAVITY = 10.0
 TRACK_Y = 9.14275  # the track's top surface (y down): the game's track body at 10.74275 minus its half-height 1.6
 TRACK_FRICTION = 0.2
+# The track's (friction, restitution): the HTML5 game's, and the 2008 Flash game's (the one study 001 played).
+TRACKS = {"html5": (TRACK_FRICTION, 0.0), "flash": (1.0, 0.2)}
 UNITS_PER_METRE = 10.0
 FINISH_X = 1000.0  # 100 m
 HEAD_TORQUE_GAIN, HEAD_TORQUE_OFFSET = -4.0, 0.2
@@ -233,8 +235,9 @@ class _Contacts(Box2D.b2ContactListener):
 
 
 def _fixture(half: tuple[float, float], category: int, mask: int, friction: float = 0.2,
-             density: float = 1.0) -> Box2D.b2FixtureDef:
+             density: float = 1.0, restitution: float = 0.0) -> Box2D.b2FixtureDef:
     return Box2D.b2FixtureDef(shape=Box2D.b2PolygonShape(box=half), friction=friction, density=density,
+                              restitution=restitution,
                               filter=Box2D.b2Filter(groupIndex=0, categoryBits=category, maskBits=mask))
 
 
@@ -244,15 +247,17 @@ class Runner:
     ``start="game"``: the game's own pose, exactly (its positions, angles and each body's own joint anchors,
     created in the game's order); ``"blended"``: dqnlab's first start, the legs turned ``STRIDE_BLEND`` toward
     each other (``standing_pose``). ``hurdle``: ``"game"`` (two bodies on a hinge, knocked over by the runner),
-    ``"static"`` (the bar fixed to the track) or ``"none"``."""
+    ``"static"`` (the bar fixed to the track) or ``"none"``. ``track``: a key of ``TRACKS``."""
 
-    def __init__(self, init_angular_noise: np.ndarray | None = None, start: str = "game", hurdle: str = "game"):
+    def __init__(self, init_angular_noise: np.ndarray | None = None, start: str = "game", hurdle: str = "game",
+                 track: str = "html5"):
         self.world = Box2D.b2World(gravity=(0.0, GRAVITY), doSleep=False)
         self.contacts = _Contacts(len(PARTS))
         self.world.contactListener = self.contacts
         self.track = self.world.CreateStaticBody(
             position=(500.0, TRACK_Y + 50.0),
-            fixtures=_fixture((700.0, 50.0), _TRACK, 0xFFFF, friction=TRACK_FRICTION),
+            fixtures=_fixture((700.0, 50.0), _TRACK, 0xFFFF, friction=TRACKS[track][0],
+                              restitution=TRACKS[track][1]),
         )
         self.track.userData = "track"
         self.hurdle: list[Box2D.b2Body] = self._hurdle(hurdle)

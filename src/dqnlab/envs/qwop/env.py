@@ -63,7 +63,9 @@ starts uniform in +-reset_noise rad/s, drawn from the env's seeded ``np_random``
 
 The track has the game's hurdle at 50 m (``hurdle="game"``, default): a bar 0.77 m tall on a base, joined by a
 free hinge, at rest until the runner touches the bar, which it can knock over; touching it is not a fall.
-``hurdle="static"`` fixes the bar to the track (a wall to clear), ``"none"`` removes it.
+``hurdle="static"`` fixes the bar to the track (a wall to clear), ``"none"`` removes it. ``track="html5"``
+(default): the HTML5 game's track, friction 0.2, no bounce; ``"flash"``: the 2008 Flash game's (the one study
+001 played), friction 1.0 and restitution 0.2.
 
 ## Episode End
 
@@ -77,7 +79,7 @@ frame skip.
 
 ``gymnasium.make("dqnlab/QWOP-v0", obs_type="state", pixel_color="grey", pixel_view="full", pixel_size=84,
 reward_type="distance", frame_skip=2, num_actions=16, fall_rule="game", start="game", hurdle="game",
-keys="held", tap_steps=1, time_limit=1000, step_cost=0.01, finish_bonus=100.0, fall_penalty=20.0,
+track="html5", keys="held", tap_steps=1, time_limit=1000, step_cost=0.01, finish_bonus=100.0, fall_penalty=20.0,
 settle_steps=None, reset_noise=0.0, render_mode=None, render_size=(400, 640))``. dqnlab's first environment:
 ``start="blended", fall_rule="torso", hurdle="none"``. ``render_mode="rgb_array"`` returns a ``render_size``
 RGB frame of the full view; ``"human"`` shows it in a pygame window (pygame imported only then) with the distance
@@ -127,6 +129,7 @@ class QWOPEnv(gym.Env):
         fall_rule: str = "game",
         start: str = "game",
         hurdle: str = "game",
+        track: str = "html5",
         keys: str = "held",
         tap_steps: int = 1,
         time_limit: int | None = 1000,
@@ -156,6 +159,7 @@ class QWOPEnv(gym.Env):
         self.fall_rule = _choice(fall_rule, "fall_rule", tuple(qb.FALL_RULES))
         self.start = _choice(start, "start", qb.STARTS)
         self.hurdle = _choice(hurdle, "hurdle", qb.HURDLES)
+        self.track = _choice(track, "track", tuple(qb.TRACKS))
         self.keys = _choice(keys, "keys", ("held", "tapped"))
         self.tap_steps = checks.integer("tap_steps", tap_steps, 1, self.frame_skip)
         self.step_cost = checks.real("step_cost", step_cost)
@@ -197,7 +201,7 @@ class QWOPEnv(gym.Env):
         noise = None
         if self.reset_noise > 0:
             noise = self.np_random.uniform(-self.reset_noise, self.reset_noise, size=len(qb.PARTS))
-        self._runner = qb.Runner(noise, start=self.start, hurdle=self.hurdle)
+        self._runner = qb.Runner(noise, start=self.start, hurdle=self.hurdle, track=self.track)
         self._runner.settle(self.settle_steps)
         self._actions = 0
         self._keys = np.zeros(4, dtype=np.float32)
