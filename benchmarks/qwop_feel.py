@@ -3,6 +3,7 @@ soon random keys fall (median over seeds), and how far a simple alternating gait
 (physics time / 1.2) where the env reports it (``info["game_time"]``), else physics time / 1.2 computed here.
 
     .venv/bin/python benchmarks/qwop_feel.py [--seeds 20] [--cap 120] [--set start=blended ...]
+    .venv/bin/python benchmarks/qwop_feel.py --publish [--seeds 20] [--cap 200]   (every setting, to RESULTS.md)
 
 ``--set key=value`` passes env options (the value read as YAML: ``hurdle=none``, ``settle_steps=10``).
 """
@@ -71,24 +72,65 @@ GAIT = gait([(Q | P, 3), (W | P, 10)])
 GAIT_NAME = "Q+P x3, W+P x10"
 
 
+# The settings --publish compares: the game (the default), dqnlab's first environment, and 001's candidates.
+SETTINGS = (
+    ("the game (defaults)", {}),
+    ("dqnlab's first env (`start=blended fall_rule=torso hurdle=none`)",
+     {"start": "blended", "fall_rule": "torso", "hurdle": "none"}),
+    ("the Flash track (`track=flash`)", {"track": "flash"}),
+    ("tapped keys (`keys=tapped`, down 1 of 2 physics steps)", {"keys": "tapped"}),
+    ("tapped keys on the Flash track", {"keys": "tapped", "track": "flash"}),
+)
+SECTION = "## dqnlab/QWOP-v0: how it feels against the game"
+
+
+def episode(r: tuple[float, bool, float], cap_s: float) -> str:
+    end = "fell" if r[1] else "up" if r[0] >= cap_s else "finished"
+    return f"{end} at {r[0]:.1f} s, {r[2]:.1f} m"
+
+
+def publish_table(seeds: int, cap_s: float) -> None:
+    import platform
+    import sys
+    from datetime import date
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from _results import publish
+
+    lines = [SECTION, "",
+             f"Measured {date.today()} on {platform.machine()}; `python benchmarks/qwop_feel.py --publish --seeds "
+             f"{seeds} --cap {cap_s:g}`. Times on the game's clock (physics time / 1.2), each episode capped at "
+             f"{cap_s:g} s; random keys: the median over {seeds} seeds of the time to the fall (uniform over the 16 "
+             f"actions, frame skip 2). The gait: {GAIT_NAME}. The re-creations built from the game's code: no keys "
+             "stands for minutes, Q+P falls back within about 2 s of physics (1.7 s on the game's clock), random "
+             "keys fall after a median of 2.9 s of physics (2.4 s).", "",
+             "| env | no keys | Q+P held | random keys: median fall (fell) | gait |", "|---|---|---|---|---|"]
+    for name, kwargs in SETTINGS:
+        m = measure(kwargs, seeds, cap_s)
+        lines.append(f"| {name} | {episode(m['no_keys'], cap_s)} | {episode(m['q_p'], cap_s)} | "
+                     f"{m['random_median']:.2f} s ({m['random_fell']}/{seeds}) | {episode(m['gait'], cap_s)} |")
+    publish(SECTION, "\n".join(lines) + "\n")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--cap", type=float, default=120.0, help="game seconds at most per episode")
     parser.add_argument("--set", action="append", default=[], help="env option key=value")
+    parser.add_argument("--publish", action="store_true", help="measure every setting of SETTINGS and write the "
+                        "table to benchmarks/RESULTS.md")
     args = parser.parse_args()
+    if args.publish:
+        publish_table(args.seeds, args.cap)
+        return
     kwargs = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in args.set)}
     m = measure(kwargs, args.seeds, args.cap)
-
-    def episode(r: tuple[float, bool, float]) -> str:
-        end = "fell" if r[1] else "up" if r[0] >= args.cap else "finished"
-        return f"{end} at {r[0]:.1f} s game time, {r[2]:.1f} m"
-
     print(f"env options: {kwargs or 'defaults'}; cap {args.cap:g} s game time")
-    print(f"no keys: {episode(m['no_keys'])}")
-    print(f"Q+P held: {episode(m['q_p'])}")
+    print(f"no keys: {episode(m['no_keys'], args.cap)}")
+    print(f"Q+P held: {episode(m['q_p'], args.cap)}")
     print(f"random keys: median fall at {m['random_median']:.2f} s game time ({m['random_fell']}/{args.seeds} fell)")
-    print(f"gait {GAIT_NAME}: {episode(m['gait'])}")
+    print(f"gait {GAIT_NAME}: {episode(m['gait'], args.cap)}")
 
 
 if __name__ == "__main__":
