@@ -435,6 +435,24 @@ def test_evaluations_report_distance_race_time_fell_finished():
     assert EvalResult(returns=[1.0], lengths=[5], seed=0, scores=[1.0]).info_summary() == {}
 
 
+def test_the_report_states_race_times_on_the_games_clock(tmp_path):
+    """The report's race times are the game's clock: evals.csv's finish_game_time, or an older folder's physics
+    finish_time / 1.2; the panel is drawn from either."""
+    from dqnlab.report import plots
+
+    new = [{"step": "10", "finish_game_time": "45.5", "finish_time": "54.6"}, {"step": "20", "finish_time": ""}]
+    old = [{"step": "10", "finish_time": "54.6"}, {"step": "20", "finish_time": ""}]
+    np.testing.assert_allclose(plots.game_clock_finish_times(new), [45.5, np.nan])
+    np.testing.assert_allclose(plots.game_clock_finish_times(old), [45.5, np.nan])
+    for name, rows in (("new", new), ("old", old)):
+        run_dir = tmp_path / name
+        run_dir.mkdir()
+        cols = ["step", "distance_mean", "distance_max", "finish_game_time", "finish_time"]
+        (run_dir / "evals.csv").write_text("\n".join([",".join(cols), *(",".join(
+            {**r, "distance_mean": "100.1", "distance_max": "100.1"}.get(c, "") for c in cols) for r in rows)]) + "\n")
+        assert plots.qwop_evals(run_dir, run_dir / "q.png").stat().st_size
+
+
 def test_qwop_preset_trains_and_evaluates_distance(tmp_path):
     """The tuned preset end to end for a few hundred actions: state observations, the distance reward, Double
     DQN with a dueling head and n-step returns; its evaluation writes the greedy distance to evals.csv."""
@@ -450,9 +468,10 @@ def test_qwop_preset_trains_and_evaluates_distance(tmp_path):
     assert s["status"] == "finished" and s["gradient_steps"] > 0
     (row,) = read_csv(tmp_path / "run" / "evals.csv")
     assert -5 < float(row["distance_mean"]) <= float(row["distance_max"]) < 100
-    assert row["finished"] == "0" and row["finish_time"] == ""
+    assert row["finished"] == "0" and row["finish_time"] == row["finish_game_time"] == ""
     for r in read_csv(tmp_path / "run" / "metrics.csv"):
         assert 0 < float(r["time"]) <= 50 * cfg.env.kwargs.get("frame_skip", 2) * 0.04 + 1e-6
+        assert float(r["game_time"]) == pytest.approx(float(r["time"]) / 1.2, abs=1e-4)
     from dqnlab.report.html import write_report
 
     html = write_report(tmp_path / "run").read_text()  # the greedy distance and race time against env steps

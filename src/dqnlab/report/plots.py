@@ -294,6 +294,13 @@ def study1(run_dir: Path, out: Path) -> Path:
     return _save(fig, out)
 
 
+def game_clock_finish_times(rows: list[dict[str, str]]) -> np.ndarray:
+    """Each evaluation's fastest finish on the game's clock (NaN where none finished): ``finish_game_time``, or
+    in a run folder from before it, the physics ``finish_time`` / 1.2."""
+    time = _column(rows, "finish_game_time")
+    return time if _has_data(time) else _column(rows, "finish_time") / 1.2
+
+
 def qwop_evals(run_dir: Path, out: Path, track: float = 100.0) -> Path:
     """QWOP's greedy evaluations against env steps: the distance run (mean and best of the evaluation's episodes;
     the finish at ``track`` m) and, for evaluations whose episodes finished, the fastest race time on the game's
@@ -312,9 +319,7 @@ def qwop_evals(run_dir: Path, out: Path, track: float = 100.0) -> Path:
     top.set_ylabel("greedy distance (m)")
     top.set_title(f"{run_title(run_dir)}: greedy evaluations")
     top.legend(loc="best", fontsize="small")
-    time = _column(rows, "finish_game_time")
-    if not _has_data(time):
-        time = _column(rows, "finish_time") / 1.2
+    time = game_clock_finish_times(rows)
     if _has_data(time):
         bottom.plot(step, time, marker="o", ms=3, color="tab:purple", label="fastest finish")
         bottom.legend(loc="best", fontsize="small")
