@@ -21,10 +21,10 @@ and O over P, so only 9 differ: ``num_actions=9`` keeps those, the first letter 
 ``frame_skip`` physics steps (default 2, 0.08 s); ``keys="held"`` (default) holds its keys through them,
 ``keys="tapped"`` presses them for the first ``tap_steps`` physics steps (default 1, at most ``frame_skip``) and
 releases them for the rest, as a script that taps keys would (``tap_steps = frame_skip`` is the same as held).
-Keys act as in the game: Q sets the right hip motor to +2.5
-rad/s, the left to -2.5 and the shoulders to -2 / +2, W the mirror, neither 0 (the motors brake); O sets the
-knees to +2.5 / -2.5 and the hip limits to L -1..1, R -1.3..0.7, P the mirror with L -1.5..0.5, R -0.8..1.2,
-neither stops the knees and keeps the hip limits the last O or P set (as the game does).
+Keys act as in the game: Q sets the right hip motor to +2.5 rad/s, the left to -2.5 and the shoulders to -2 / +2,
+W the mirror, neither 0 (the motors brake); O sets the knees to +2.5 / -2.5 and the hip limits to L -1..1,
+R -1.3..0.7, P the mirror with L -1.5..0.5, R -0.8..1.2, neither stops the knees and keeps the hip limits the last
+O or P set (as the game does).
 
 ## Observation Space
 
