@@ -13,8 +13,10 @@ description: study 001 on dqnlab/QWOP-v0 - pixels cropped to the lower torso and
 # The environment is the game's (001 played the game): its start pose, its fall rule (the head or an arm on the
 # track; 001's "any section of the upper torso" is env.kwargs.fall_rule=torso), its hurdle at 50 m, keys held
 # for the whole action (001 pressed keys through PyAutoGUI, so its J may have been a tap: env.kwargs.keys=tapped
-# presses them for the first tap_steps physics steps of the action only). Which of these reproduces 001's
-# convergence to J is open: not measured yet.
+# presses them for the first tap_steps physics steps of the action only). Measured (RESULTS.md, "how it feels
+# against the game"): holding J falls back at 1.7 s of the game's clock with held keys, 8.0 s on the Flash track
+# (env.kwargs.track=flash), and stands 200 s with tapped keys. Which reproduces 001's convergence to J in training
+# is not measured yet.
 seed: 0
 env:
   id: dqnlab/QWOP-v0
