@@ -71,7 +71,7 @@ class PopulationLoop:
     its own: prioritized replay, frame-stored pixels)."""
 
     def __init__(self, members: list[Member], agent: Any, shared: Any, clock: Clock, progress: Any,
-                 on_checkpoint: Any, evaluate_many: Any = None):
+                 on_checkpoint: Any, evaluate_many: Any = None, on_eval: Any = None):
         self.members, self.agent, self.shared, self.clock = members, agent, shared, clock
         self.active = [m for m in members if m.status == "running"]
         self.tc = members[0].parts.cfg.train
@@ -81,6 +81,7 @@ class PopulationLoop:
         self.saved_clock = replace(clock)  # the clock of the members' checkpoints that population.json names
         self.evaluate_many = evaluate_many
         self.with_values = bool(self.tc.record_values)
+        self.on_eval = on_eval  # training.loop.OnEval: (population step, the members' means) -> a stop reason
 
     # ------------------------------------------------------------------ the loop
 
@@ -112,6 +113,7 @@ class PopulationLoop:
                     while self.clock.next_eval_at <= self.clock.steps:
                         self.clock.next_eval_at += self.tc.eval_every
                     self._evaluate(list(self.active))
+                    self._ask_on_eval()
                 self._finish_stopped()
                 if self._checkpoint_due:
                     self._checkpoint_due = False
@@ -243,6 +245,16 @@ class PopulationLoop:
             means = [m.parts.c.last_eval_mean for m in done]
             self.progress.message(f"eval at population step {self.clock.steps}: {len(done)} members, mean return "
                                   f"median {np.median(means):.1f} (min {min(means):.1f}, max {max(means):.1f})")
+
+    def _ask_on_eval(self) -> None:
+        """After an evaluation: a stop reason ``on_eval`` gives stops every member still training (finished)."""
+        evaluated = [m for m in self.active if m.parts.c.last_eval_step == m.parts.c.env_steps]
+        if self.on_eval is None or not evaluated:
+            return
+        reason = self.on_eval(self.clock.steps, [m.parts.c.last_eval_mean for m in evaluated])
+        if reason:
+            for m in self.active:
+                m.parts.judge.stop_requested(reason)
 
     def _greedy(self, slots: list[int], obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Greedy actions [M, copies] of the stack's members at ``slots`` for obs [M, copies, ...], among the

@@ -59,11 +59,12 @@ def member_dirs(folder: Path, cfgs: list[RunConfig]) -> list[Path]:
 
 
 def train_population(cfgs: list[RunConfig], out_dir: str | Path, *, dirs: list[str | Path] | None = None,
-                     progress: bool = True, overwrite: bool = False, pause_at: int | None = None
-                     ) -> PopulationResult:
+                     progress: bool = True, overwrite: bool = False, pause_at: int | None = None,
+                     on_eval: Any = None) -> PopulationResult:
     """Train ``cfgs`` as one population into ``out_dir``: population.json there, and the member run folders
     ``dirs`` (relative to ``out_dir``, or absolute; by default ``seed_<s>`` under it).
-    ``pause_at``: stop once the shared clock reaches it, checkpointed, for ``resume_population``."""
+    ``pause_at``: stop once the shared clock reaches it, checkpointed, for ``resume_population``.
+    ``on_eval``: see ``training.loop.loop``; called with the population's clock and the members' means."""
     from dqnlab.training.run import check_config, prepare_folder
 
     check_members(cfgs)
@@ -84,7 +85,7 @@ def train_population(cfgs: list[RunConfig], out_dir: str | Path, *, dirs: list[s
             locks.enter_context(locked(d))
             prepare_folder(d, overwrite)
         members, shared = _assemble(cfgs, dirs)
-        return _train(folder, members, shared, _fresh_clock(cfgs[0]), progress, pause_at)
+        return _train(folder, members, shared, _fresh_clock(cfgs[0]), progress, pause_at, on_eval=on_eval)
 
 
 def resume_population(folder: str | Path, *, progress: bool = True, pause_at: int | None = None
@@ -153,7 +154,7 @@ def _assemble(cfgs: list[RunConfig], dirs: list[Path], statuses: list[str] | Non
 
 
 def _train(folder: Path, members: list[Any], shared: Any, clock: Any, progress: bool, pause_at: int | None,
-           note: str | None = None) -> PopulationResult:
+           note: str | None = None, on_eval: Any = None) -> PopulationResult:
     from dqnlab.population.loop import PopulationLoop
     from dqnlab.training.evaluate import evaluate_many
 
@@ -170,7 +171,7 @@ def _train(folder: Path, members: list[Any], shared: Any, clock: Any, progress: 
     def write_manifest(all_members: list[Any], saved_clock: Any) -> None:
         _write_manifest(folder, all_members, saved_clock)
 
-    runner = PopulationLoop(members, agent, shared, clock, bar, write_manifest, evaluate_many)
+    runner = PopulationLoop(members, agent, shared, clock, bar, write_manifest, evaluate_many, on_eval)
     runner.run(pause_at)
     return _result(folder, members, _write_manifest(folder, members, runner.saved_clock), note=note)
 

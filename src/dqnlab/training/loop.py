@@ -16,6 +16,7 @@ in ``run.py``. Each step of every environment copy:
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -29,10 +30,16 @@ from dqnlab.training.learn import Diverged
 from dqnlab.training.parts import Parts
 from dqnlab.training.records import Records, eval_row
 
+# An evaluation seam: (env step or population step, each member's mean return) -> a stop reason, or None.
+OnEval = Callable[[int, list[float]], str | None]
 
-def loop(run: Parts, pause_at: int | None = None) -> dict[str, Any]:
+
+def loop(run: Parts, pause_at: int | None = None, on_eval: OnEval | None = None) -> dict[str, Any]:
     """Run to the configured end (or an early stop) and return the summary. ``pause_at``: stop once this many env
-    steps are done, as an interruption would (checkpoint, status 'interrupted'), so that ``resume`` continues."""
+    steps are done, as an interruption would (checkpoint, status 'interrupted'), so that ``resume`` continues.
+    ``on_eval(env_step, [mean return])``: called after each evaluation of the loop (not the last one ``finish``
+    adds); a reason it returns stops the run there, finished, with that stop reason (a search's pruning). It
+    draws nothing, so a run with it is the run without it up to that stop."""
     cfg, tc, c = run.cfg, run.cfg.train, run.c
     collector, judge, stats = run.collector, run.judge, run.stats
     records = Records(run.run_dir, cfg, collector.num_envs, resumed=c.env_steps > 0)
@@ -64,6 +71,9 @@ def loop(run: Parts, pause_at: int | None = None) -> dict[str, Any]:
                     mean = evaluate(run, records)
                     scored = f", score {c.last_eval_score:.2f}" if stats.scored else ""
                     run.progress.message(f"eval at step {c.env_steps}: mean return {mean:.1f}{scored}")
+                    reason = on_eval(c.env_steps, [mean]) if on_eval is not None else None
+                    if reason:
+                        judge.stop_requested(reason)
                 if checkpoint_due:  # 8. record
                     checkpoint_due = False
                     run.save("running")

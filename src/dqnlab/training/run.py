@@ -31,7 +31,7 @@ from dqnlab.nets import build_qnet
 from dqnlab.training import checkpoint as ckpt
 from dqnlab.training import state
 from dqnlab.training.evaluate import read_run_config
-from dqnlab.training.loop import loop
+from dqnlab.training.loop import OnEval, loop
 from dqnlab.training.parts import assemble
 from dqnlab.training.records import truncate_to_checkpoint
 
@@ -98,16 +98,17 @@ def check_scan_layout(cfg: RunConfig, obs_shape: tuple[int, ...]) -> None:
 
 
 def run(config: RunConfig | str | Path, out_dir: str | Path | None = None, *, progress: bool = True,
-        overwrite: bool = False, pause_at: int | None = None) -> RunResult:
+        overwrite: bool = False, pause_at: int | None = None, on_eval: OnEval | None = None) -> RunResult:
     """Train a config (a RunConfig, preset name or YAML path) into ``out_dir`` (default ``runs/<name>``, or
     ``runs/<file stem>`` for a YAML path). Refuses (RunFolderError) a folder another process is writing.
-    ``pause_at``: stop after that many env steps, checkpointed, for ``resume`` to continue (train in chunks)."""
+    ``pause_at``: stop after that many env steps, checkpointed, for ``resume`` to continue (train in chunks).
+    ``on_eval``: see ``training.loop.loop`` (a search stops a hopeless run through it)."""
     cfg = config if isinstance(config, RunConfig) else load_config(config)
     check_config(cfg)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(config, cfg)
     with locked(run_dir):  # before --overwrite deletes anything: a folder still being written is refused
         prepare_folder(run_dir, overwrite)
-        return RunResult(run_dir, loop(assemble(cfg, run_dir, progress=progress), pause_at))
+        return RunResult(run_dir, loop(assemble(cfg, run_dir, progress=progress), pause_at, on_eval))
 
 
 # What a checkpoint's arrays are shaped by: a resume may not change them (the weights, the optimizer's state, the
