@@ -414,6 +414,121 @@ def _list_grid(spec, folder: Path, pool, fuse: str) -> None:
     typer.echo(f"{len(spec.trials)} trials; grid folder {folder}")
 
 
+@app.command()
+def tune(
+    config: Annotated[str, typer.Argument(help="the base: a preset name or a YAML file")],
+    space: Annotated[Path, typer.Option(help="the search space file (YAML: params, objective, budget, sampler, "
+                                        "pruner); shipped examples in dqnlab/spaces/")],
+    trials: Annotated[int, typer.Option(min=1, help="trials the study is to hold (those it holds count: the same "
+                                        "command with a larger number continues it)")] = 20,
+    workers: Annotated[int, typer.Option(min=1, help="Optuna workers on the shared study, each in a process "
+                                         "of its own (1: in this process)")] = 1,
+    backend: Annotated[str, typer.Option(help="where workers run: local (processes) or ray")] = "local",
+    address: Annotated[str | None, typer.Option(help="ray: the cluster to join (default: start a local Ray)")]
+    = None,
+    storage: Annotated[str | None, typer.Option(help="the study's database, any SQLAlchemy URL (default "
+                                                "sqlite:///OUT/tune.db); several machines may share one")] = None,
+    study: Annotated[str | None, typer.Option(help="the study's name in the storage (default: the --out "
+                                              "folder's name)")] = None,
+    out_dir: Annotated[Path | None, typer.Option("--out", help="tune folder (default runs/tune-<base name>)")]
+    = None,
+    timeout: Annotated[float | None, typer.Option(min=0.0, help="start no trial after this many seconds")] = None,
+    seed: Annotated[int | None, typer.Option(help="the base seed (a trial's seeds are it, +1, ...)")] = None,
+    set_: SetOpt = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress lines")] = False,
+) -> None:
+    """Search hyperparameters with Optuna: TPE by default, bad trials pruned from their evaluations. Each trial
+    is a run folder (a population folder for several seeds) under OUT/trials/; the study lives in a database,
+    so the same command again continues it (trials a killed process left running rerun). Writes OUT/best.yaml
+    (a preset: `dqnlab train OUT/best.yaml`), OUT/trials.csv, and `dqnlab report OUT` draws the search."""
+    from dqnlab.config import load_raw
+
+    try:
+        if backend not in ("local", "ray"):
+            raise ConfigError(f"--backend = {backend!r}: allowed are 'local', 'ray'")
+        if address and backend != "ray":
+            raise ConfigError("--address is for --backend ray; the local backend runs on this machine")
+        from dqnlab.tune.search import prepare
+
+        name = load_raw(config).get("name") if not Path(config).suffix else Path(config).stem
+        folder = out_dir if out_dir is not None else Path("runs") / f"tune-{name or 'run'}"
+        s = prepare(config, space, folder, overrides=set_ or [], storage=storage, study_name=study, seed=seed)
+    except ConfigError as e:
+        _fail(str(e))
+    held = s.study.get_trials(deepcopy=False)
+    if not quiet:
+        what = f"continues study {escape(s.study_name)!r} ({len(held)} trials)" if s.resumed else \
+            f"new study {escape(s.study_name)!r}"
+        out.print(f"tune {escape(str(s.out))}: {what}, {s.space.objective.direction} "
+                  f"{s.space.objective.metric}, {s.space.budget.seeds} seed(s) x {s.space.budget.total_steps} "
+                  f"env steps a trial, {workers} worker(s) ({backend})", highlight=False)
+        if s.recovered:
+            out.print(f"  trials {', '.join(map(str, s.recovered))} were left running by a process that is gone: "
+                      "failed, and their params enqueued again", highlight=False)
+    from dqnlab.tune.search import progress_counts, search
+
+    last: dict[str, object] = {}
+
+    def tick() -> None:
+        counts = progress_counts(s)
+        if counts != last.get("counts") and not quiet:
+            last["counts"] = counts
+            line = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()) if k != "counted")
+            out.print(f"  {counts['counted']}/{trials} trials: {line}", highlight=False)
+
+    def on_trial(t) -> None:
+        if quiet:
+            return
+        a = t.user_attrs
+        value = "-" if t.value is None else format(t.value, ".4g")
+        why = f": {escape(str(a['error']).splitlines()[0])}" if a.get("error") else ""
+        out.print(f"  trial {t.number}: {t.state.name.lower()}, value {value}, {a.get('env_steps', '-')} env steps"
+                  f"{why}", highlight=False)
+
+    try:
+        result = search(s, trials, workers=workers, backend=backend, address=address, timeout_s=timeout, tick=tick,
+                        on_trial=on_trial)
+    except ConfigError as e:
+        _fail(str(e))
+    _print_tune(result)
+    if result.interrupted:
+        out.print(f"interrupted: the same command again continues the study", highlight=False)
+        raise typer.Exit(130)
+
+
+def _print_tune(result) -> None:
+    """The trials as a table, then the best one and where best.yaml is."""
+    import csv as _csv
+
+    from rich.table import Table
+
+    s, r = result.search, result.outputs
+    rows = list(_csv.DictReader((s.out / "trials.csv").open()))
+    params = [c for c in (rows[0].keys() if rows else []) if c in s.space.params]
+    table = Table(title=f"study {s.study_name} ({len(rows)} trials)", title_justify="left")
+    for col in ("#", "state", "value", *params, "env steps"):
+        table.add_column(col, justify="left" if col == "state" else "right")
+
+    def num(v: str) -> str:
+        try:
+            return format(float(v), ".4g")
+        except ValueError:
+            return v or "-"
+
+    for row in rows:
+        table.add_row(row["number"], row["state"], num(row["value"]), *(num(row[p]) for p in params),
+                      row["env_steps"] or "-")
+    out.print(table)
+    counts = ", ".join(f"{n} {k}" for k, n in sorted(r["counts"].items()))
+    out.print(f"{counts or 'no trials'} in {result.wall_s:.1f} s; pruning left {r['steps_not_spent']} env steps "
+              f"unspent ({r['env_steps']} spent)", highlight=False)
+    if r.get("best"):
+        b = r["best"]
+        out.print(f"best: trial {b['number']}, {s.space.objective.metric} {b['value']:.4g}; "
+                  f"{escape(str(s.out / 'best.yaml'))} (dqnlab train {escape(str(s.out / 'best.yaml'))})",
+                  highlight=False)
+
+
 @app.command("report")
 def report_(
     folder: Annotated[Path, typer.Argument(help="a run folder, a grid folder or a population folder")],

@@ -15,6 +15,8 @@ Every image is embedded as a base64 ``data:`` URI, the CSS and the one script ar
   member's training curve and evaluations overlaid with the median over the members and its interquartile band,
   the members that failed with their errors, a row per member (the settings in which members differ, status,
   env steps, final and best evaluation, solved at, wall time) with links to their own reports where those exist.
+- A tune folder (it has ``tune.json``, from ``dqnlab tune``): the best trial and best.yaml, the optimisation
+  history, the parameter importances, a slice per parameter, and the trials (``report.tune``).
 
 The inline script sets ``document.body.dataset.images = "<loaded>/<total>"`` once the page's ``load`` event fires,
 counting the ``img`` elements that decoded (``complete`` and ``naturalWidth > 0``): a headless browser can check
@@ -54,6 +56,7 @@ from dqnlab.report.page import (
     text_cell,
 )
 from dqnlab.report.population import population_body
+from dqnlab.report.tune import is_tune_folder, tune_body
 
 PLOTS_DIR = "plots"
 FAILED_STATUSES = ("failed", "interrupted")
@@ -258,20 +261,22 @@ def _writer(window: int) -> Callable[[Path], Path]:
 
 
 def write_report(path: str | Path, *, window: int = 20, trial_reports: bool = False) -> Path:
-    """Write ``report.html`` into ``path``, a grid folder (``grid.json``), a population folder
+    """Write ``report.html`` into ``path``, a tune folder (``tune.json``), a grid folder (``grid.json``), a population folder
     (``population.json``) or a run folder (``config.yaml``), and return its path. ``trial_reports``: for a grid
     or a population, write each trial's (member's) own report first, so the page links them."""
     folder = Path(path)
     plots_dir = folder / PLOTS_DIR  # the PNGs stay beside the page, for papers and slides; the page embeds them
-    if (folder / "grid.json").exists():
+    if is_tune_folder(folder):
+        title, body = tune_body(folder, plots_dir)
+    elif (folder / "grid.json").exists():
         title, body = _grid_body(folder, plots_dir, window, trial_reports)
     elif (folder / MANIFEST).exists():
         title, body = population_body(folder, plots_dir, window, _writer(window) if trial_reports else None)
     elif (folder / "config.yaml").exists():
         title, body = _run_body(folder, plots_dir, window)
     else:
-        raise RunFolderError(f"{folder} is neither a run folder (no config.yaml), a grid folder (no grid.json) nor "
-                             f"a population folder (no {MANIFEST})")
+        raise RunFolderError(f"{folder} is neither a run folder (no config.yaml), a grid folder (no grid.json), "
+                             f"a population folder (no {MANIFEST}) nor a tune folder (no tune.json)")
     out = folder / REPORT_NAME
     atomic_write_text(out, page(title, body))
     return out

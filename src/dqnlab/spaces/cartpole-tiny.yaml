@@ -7,4 +7,4 @@ params:
 objective: {metric: best}
 budget: {total_steps: 3000, seeds: 1, eval_every: 1000}
 sampler: {name: tpe, seed: 0}
-pruner: {name: median, startup_trials: 2}
+pruner: {name: median, startup_trials: 2, warmup_steps: 2000}

@@ -104,9 +104,10 @@ def write_manifest(search: Search) -> None:
 
 
 def search(s: Search, trials: int, *, workers: int = 1, backend: str = "local", address: str | None = None,
-           timeout_s: float | None = None, tick: Any = None) -> SearchResult:
+           timeout_s: float | None = None, tick: Any = None, on_trial: Any = None) -> SearchResult:
     """Run the study until it holds ``trials`` trials (those it had count) or ``timeout_s`` has passed (no
-    trial starts after it), on ``workers`` workers; then write the outputs."""
+    trial starts after it), on ``workers`` workers; then write the outputs. ``tick()``: every few seconds while
+    worker processes run; ``on_trial(frozen trial)``: after each trial of a worker in this process."""
     from dqnlab.tune.outputs import write_outputs
 
     t0 = time.perf_counter()
@@ -116,7 +117,7 @@ def search(s: Search, trials: int, *, workers: int = 1, backend: str = "local", 
     interrupted = False
     try:
         if backend == "local" and workers == 1:
-            interrupted = worker({**spec, "worker": 0})["interrupted"]
+            interrupted = worker({**spec, "worker": 0}, on_trial)["interrupted"]
         else:
             from dqnlab.experiments.backends import make_backend
 

@@ -66,11 +66,13 @@ def open_storage(url: str) -> Any:
                           "installed)") from None
 
 
-def make_sampler(space: Any, worker: int = 0) -> Any:
+def make_sampler(space: Any, worker: int = 0, held: int = 0) -> Any:
+    """The space's sampler; with a seed, one of its own for each worker and for each start of the search (after
+    ``held`` trials), so that workers, and a continued study, do not propose the same points again."""
     import optuna
 
     name, seed = space.sampler.name, space.sampler.seed
-    seed = None if seed is None else seed + worker
+    seed = None if seed is None else (seed + 7_919 * worker + 104_729 * held) % 2**32
     startup = space.sampler.startup_trials
     if name == "tpe":
         return optuna.samplers.TPESampler(seed=seed, n_startup_trials=10 if startup is None else startup)
@@ -98,8 +100,9 @@ def make_pruner(space: Any) -> Any:
 def load_study(storage: Any, name: str, space: Any, worker: int = 0) -> Any:
     import optuna
 
-    return optuna.load_study(study_name=name, storage=storage, sampler=make_sampler(space, worker),
-                             pruner=make_pruner(space))
+    study = optuna.load_study(study_name=name, storage=storage, pruner=make_pruner(space))
+    study.sampler = make_sampler(space, worker, len(study.get_trials(deepcopy=False)))
+    return study
 
 
 def create_or_resume(storage: Any, name: str, space: Any, base_fingerprint: str) -> tuple[Any, bool]:
@@ -156,9 +159,10 @@ def counted(trials: list[Any]) -> int:
     return sum(1 for t in trials if t.number not in retried)
 
 
-def worker(spec: dict[str, Any]) -> dict[str, Any]:
+def worker(spec: dict[str, Any], on_trial: Any = None) -> dict[str, Any]:
     """One worker of a search (what a backend runs; plain data in and out): asks the study for trials until it
-    holds ``trials`` of them or the deadline has passed. Returns {"worker", "ran", "interrupted"}."""
+    holds ``trials`` of them or the deadline has passed. Returns {"worker", "ran", "interrupted"}.
+    ``on_trial(frozen trial)``: after each trial (in this process only)."""
     import optuna
 
     from dqnlab.tune.space import parse_space
@@ -199,4 +203,6 @@ def worker(spec: dict[str, Any]) -> dict[str, Any]:
         except Exception:  # noqa: BLE001, S110 - a failed trial: recorded in the study (its error attribute)
             pass
         ran += 1
+        if on_trial is not None and "trial" in current:
+            on_trial(study._storage.get_trial(current["trial"]._trial_id))
     return {"worker": spec.get("worker", 0), "ran": ran, "interrupted": interrupted}
