@@ -150,7 +150,8 @@ def tune_body(folder: Path, tmp: Path) -> tuple[str, str]:
             cell(best.get("number")), cell(best.get("value")), cell(best.get("params")),
             cell(best.get("folder"))]]))
         if (folder / "best.yaml").exists():
-            parts.append(f"<pre>{escape((folder / 'best.yaml').read_text())}</pre>")
+            parts.append(f'<p class="note">best.yaml, a preset: <code>dqnlab train {escape(str(folder / "best.yaml"))}'
+                         f'</code></p><pre>{escape((folder / "best.yaml").read_text())}</pre>')
     else:
         parts.append('<p class="note">no trial has completed yet</p>')
     parts.append(f'<p class="note">env steps spent {results.get("env_steps", "-")}; not spent thanks to pruning '

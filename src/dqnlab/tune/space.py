@@ -296,7 +296,6 @@ def check_space(space: Space, base: dict[str, Any], source: str = "space") -> Ru
         raise ConfigError(f"{source}: the objective reads evaluations, but train.eval_every = 0; set "
                           "budget.eval_every")
     data = budgeted.model_dump(mode="json")
-    space.order()
     for name, p in space.params.items():
         if name in BUDGET_FIELDS:
             raise ConfigError(f"{source}: params.{name}: the budget sets {name} (budget.total_steps, budget.seeds, "
@@ -334,6 +333,7 @@ def check_space(space: Space, base: dict[str, Any], source: str = "space") -> Ru
                 what = "choice" if p.type == "categorical" else ("low" if value == p.ends()[0] else "high")
                 raise ConfigError(f"{source}: params.{name}: {what} {value!r} does not fit the config: {detail}"
                                   ) from None
+    space.order()
     return budgeted
 
 

@@ -146,17 +146,18 @@ def recover(study: Any) -> list[int]:
     for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
         if t.user_attrs.get("host") != host or _alive(t.user_attrs.get("pid")):
             continue
+        storage.set_trial_system_attr(t._trial_id, "fail_reason", "its process is gone (killed)")
         if storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL):
-            storage.set_trial_system_attr(t._trial_id, "fail_reason", "its process is gone (killed)")
             requeue(study, t)
             done.append(t.number)
     return done
 
 
 def counted(trials: list[Any]) -> int:
-    """The trials that count toward --trials: all but the failed ones enqueued again."""
+    """The trials that count toward --trials: those started (running or ended), but the failed ones enqueued
+    again (their rerun counts instead, once it starts: a worker runs the enqueued trials first)."""
     retried = {t.user_attrs.get("retry_of") for t in trials}
-    return sum(1 for t in trials if t.number not in retried)
+    return sum(1 for t in trials if t.number not in retried and t.state.name != "WAITING")
 
 
 def worker(spec: dict[str, Any], on_trial: Any = None) -> dict[str, Any]:
