@@ -83,6 +83,7 @@ def test_the_same_command_continues_the_study_and_keeps_its_trials(tmp_path):
     assert trials[2].params != trials[0].params  # a new sampler seed for the continued study
 
 
+@pytest.mark.filterwarnings("ignore:Heartbeat of storage")  # the test asks for trials by hand, not optimize()
 def test_a_trial_left_running_by_a_killed_process_reruns_with_its_params(tmp_path):
     out, space = tmp_path / "search", write_space(tmp_path, TINY)
     s = prepare("cartpole", space, out, overrides=FAST)

@@ -62,6 +62,10 @@ def prepare(base_source: str, space_path: str | Path, out: Path, *, overrides: l
     words for any mistake, before a trial runs."""
     import yaml
 
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        raise ConfigError("dqnlab tune needs Optuna: pip install 'dqnlab[tune]'") from None
     from dqnlab.config import apply_overrides
     from dqnlab.envs import check_env_id
 
