@@ -260,3 +260,20 @@ def test_shipped_spaces_fit_their_presets():
     assert set(bases) <= set(names)
     for name in names:
         check_space(read_space(str(folder / name)), load_config(bases[name]).model_dump(mode="json"), name)
+
+
+def test_timeout_starts_no_trial_after_it(tmp_path):
+    out = tmp_path / "search"
+    result = search(prepare("cartpole", write_space(tmp_path, TINY), out, overrides=FAST), 5, timeout_s=0)
+    assert frozen(out) == [] and result.outputs["trials"] == 0 and not (out / "best.yaml").exists()
+
+
+def test_two_local_workers_share_one_study(tmp_path):
+    space = {**TINY, "budget": {"total_steps": 1000, "seeds": 1, "eval_every": 500}}
+    out = tmp_path / "search"
+    result = search(prepare("cartpole", write_space(tmp_path, space), out, overrides=FAST), 3, workers=2)
+    trials = frozen(out)
+    assert len(trials) >= 3 and all(t.state.name == "COMPLETE" for t in trials)
+    assert len({t.user_attrs["pid"] for t in trials}) == 2  # each worker a process of its own
+    assert len({t.params["agent.lr"] for t in trials}) == len(trials)  # workers sample apart
+    assert not result.interrupted

@@ -463,15 +463,16 @@ def tune(
                   f"{s.space.objective.metric}, {s.space.budget.seeds} seed(s) x {s.space.budget.total_steps} "
                   f"env steps a trial, {workers} worker(s) ({backend})", highlight=False)
         if s.recovered:
-            out.print(f"  trials {', '.join(map(str, s.recovered))} were left running by a process that is gone: "
-                      "failed, and their params enqueued again", highlight=False)
+            many = len(s.recovered) > 1
+            out.print(f"  trial{'s' if many else ''} {', '.join(map(str, s.recovered))} {'were' if many else 'was'} "
+                      "left running by a process that is gone: failed, its params enqueued again", highlight=False)
     from dqnlab.tune.search import progress_counts, search
 
     last: dict[str, object] = {}
 
     def tick() -> None:
         counts = progress_counts(s)
-        if counts != last.get("counts") and not quiet:
+        if counts != last.get("counts") and not quiet and counts["counted"]:
             last["counts"] = counts
             line = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()) if k != "counted")
             out.print(f"  {counts['counted']}/{trials} trials: {line}", highlight=False)
@@ -492,7 +493,7 @@ def tune(
         _fail(str(e))
     _print_tune(result)
     if result.interrupted:
-        out.print(f"interrupted: the same command again continues the study", highlight=False)
+        out.print("interrupted: the same command again continues the study", highlight=False)
         raise typer.Exit(130)
 
 

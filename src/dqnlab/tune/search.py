@@ -24,8 +24,7 @@ from typing import Any
 from dqnlab.config import ConfigError, is_file_source, load_raw, validate
 from dqnlab.io import atomic_write_json
 from dqnlab.tune.space import Space, check_space, read_space
-from dqnlab.tune.study import (counted, create_or_resume, default_storage, open_storage, recover, shown_url,
-                               worker)
+from dqnlab.tune.study import counted, create_or_resume, default_storage, open_storage, recover, shown_url, worker
 
 FORMAT = 1
 MANIFEST = "tune.json"
