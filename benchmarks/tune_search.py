@@ -122,8 +122,8 @@ def main() -> None:
              + (f" (threshold {space['objective']['threshold']:g})" if space["objective"].get("threshold") else "")
              + f", the IQM over {first['seeds']} seed(s) of {first['total_steps']:,} env steps each; sampler "
              f"{space['sampler']['name']}, pruner {space['pruner']['name']}; "
-             f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average {load:.1f} before the runs. The whole `dqnlab tune` command is "
-             "timed.", "",
+             f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average {load:.1f} before "
+             "the runs. The whole `dqnlab tune` command is timed.", "",
              "| backend | workers | trials | completed | pruned | failed | best value | env steps spent | "
              "not spent (pruning) | wall s |",
              "|---|---|---|---|---|---|---|---|---|---|",
