@@ -262,8 +262,9 @@ def _writer(window: int) -> Callable[[Path], Path]:
 
 def write_report(path: str | Path, *, window: int = 20, trial_reports: bool = False) -> Path:
     """Write ``report.html`` into ``path``, a tune folder (``tune.json``), a grid folder (``grid.json``), a
-    population folder (``population.json``) or a run folder (``config.yaml``), and return its path. ``trial_reports``: for a grid
-    or a population, write each trial's (member's) own report first, so the page links them."""
+    population folder (``population.json``) or a run folder (``config.yaml``), and return its path.
+    ``trial_reports``: for a grid or a population, write each trial's (member's) own report first, so the page
+    links them."""
     folder = Path(path)
     plots_dir = folder / PLOTS_DIR  # the PNGs stay beside the page, for papers and slides; the page embeds them
     if is_tune_folder(folder):
