@@ -277,3 +277,63 @@ def test_two_local_workers_share_one_study(tmp_path):
     assert len({t.user_attrs["pid"] for t in trials}) == 2  # each worker a process of its own
     assert len({t.params["agent.lr"] for t in trials}) == len(trials)  # workers sample apart
     assert not result.interrupted
+
+
+def test_the_curve_reports_each_objective_as_it_runs():
+    def curve(metric, **objective):
+        space = parse_space({**TINY, "objective": {"metric": metric, **objective},
+                             "budget": {"total_steps": 4000, "seeds": 2, "eval_every": 1000}})
+        from dqnlab.tune.trial import Curve
+
+        return Curve(space, 1000)
+
+    c = curve("final")
+    assert c.update([10.0, 30.0]) == (1000, 20.0)
+    assert c.update([5.0, None]) == (2000, 17.5)  # a seed not evaluated (stopped) holds its last value
+    c = curve("best")
+    c.update([10.0, 30.0])
+    assert c.update([5.0, 40.0]) == (2000, 25.0)
+    c = curve("auc")
+    c.update([10.0, 30.0])
+    assert c.update([20.0, 50.0]) == (2000, 27.5)
+    c = curve("steps_to", threshold=25.0)
+    assert c.update([10.0, 30.0]) == (1000, 2500.0)  # not reached yet: the budget, 4000
+    assert c.update([26.0, 0.0]) == (2000, 1500.0)  # reached at 2000 and at 1000; a later drop changes nothing
+
+
+def test_seed_values_read_the_run_folder(tmp_path):
+    from dqnlab.tune.trial import seed_value
+
+    (tmp_path / "summary.json").write_text(json.dumps({"final_eval_mean": 3.0, "best_eval_mean": 7.0}))
+    (tmp_path / "evals.csv").write_text("step,mean\n1000,1.0\n2000,7.0\n3000,3.0\n")
+
+    def value(metric, **objective):
+        return seed_value(tmp_path, parse_space({**TINY, "objective": {"metric": metric, **objective}}))
+
+    assert (value("final"), value("best"), value("auc")) == (3.0, 7.0, pytest.approx(11 / 3))
+    assert value("steps_to", threshold=5) == 2000 and value("steps_to", threshold=50) == 2000  # the budget
+
+
+def test_a_base_file_gives_a_best_file_in_full(tmp_path):
+    base = tmp_path / "mine.yaml"
+    base.write_text("extends: cartpole\nname: mine\nagent:\n  gamma: 0.97\n")
+    out = tmp_path / "search"
+    space = {**TINY, "budget": {"total_steps": 1000, "seeds": 1, "eval_every": 500}}
+    search(prepare(str(base), write_space(tmp_path, space), out, overrides=FAST), 1)
+    (t,) = frozen(out)
+    best = load_config(str(out / "best.yaml"))
+    assert best.agent.lr == t.params["agent.lr"] and best.agent.gamma == 0.97 and best.name == "mine-tuned"
+
+
+def test_seeds_the_stack_does_not_take_train_one_after_another(tmp_path):
+    space = {**TINY, "budget": {"total_steps": 1000, "seeds": 2, "eval_every": 500}}
+    out = tmp_path / "search"
+    search(prepare("cartpole", write_space(tmp_path, space), out, overrides=[*FAST, "net.noisy=true"]), 1)
+    (t,) = frozen(out)
+    folder = out / "trials" / "0000"
+    assert t.state.name == "COMPLETE" and t.user_attrs["kind"] == "runs"
+    assert not (folder / "population.json").exists()
+    assert all((folder / f"seed_{s}" / "summary.json").is_file() for s in (0, 1))
+    first = [float(r["mean"]) for r in _rows(folder / "seed_0" / "evals.csv")]
+    reported = list(t.intermediate_values.values())  # the first seed's best evaluation so far, as they came
+    assert reported and reported == pytest.approx([max(first[: k + 1]) for k in range(len(reported))], rel=1e-5)
