@@ -8,6 +8,7 @@ import csv
 import io
 import json
 import math
+import warnings
 from typing import Any
 
 import yaml
@@ -115,7 +116,9 @@ def importances(study: Any) -> dict[str, float] | None:
     if len(done) < 3:
         return None
     try:
-        got = optuna.importance.get_param_importances(study, evaluator=PedAnovaImportanceEvaluator())
+        with warnings.catch_warnings():  # a few trials: "importances will be equal", which the figure shows
+            warnings.simplefilter("ignore", UserWarning)
+            got = optuna.importance.get_param_importances(study, evaluator=PedAnovaImportanceEvaluator())
     except (ValueError, RuntimeError, ZeroDivisionError):
         return None
     return {k: float(v) for k, v in got.items() if math.isfinite(v)}
