@@ -235,7 +235,7 @@ def test_cli_tune_then_report_draws_the_search(tmp_path):
     runner = CliRunner()
     out = tmp_path / "search"
     shipped = resources.files("dqnlab") / "spaces" / "cartpole-tiny.yaml"
-    res = runner.invoke(app, ["tune", "cartpole", "--space", str(shipped), "--trials", "2", "--out", str(out),
+    res = runner.invoke(app, ["tune", "cartpole", "--space", "cartpole-tiny", "--trials", "2", "--out", str(out),
                               "--set", "train.eval_episodes=3"])
     assert res.exit_code == 0, res.output
     assert "trial 0: complete" in res.output and "best: trial" in res.output and "best.yaml" in res.output
@@ -246,7 +246,7 @@ def test_cli_tune_then_report_draws_the_search(tmp_path):
     html = (out / "report.html").read_text()
     assert "<h2>Search</h2>" in html and "parameter importances" in html and "best.yaml" in html
     bad = runner.invoke(app, ["tune", "cartpole", "--space", str(tmp_path / "none.yaml"), "--out", str(out)])
-    assert bad.exit_code == 2 and "no such file" in bad.output
+    assert bad.exit_code == 2 and "no such file" in bad.output and "lunarlander" in bad.output
     bad = runner.invoke(app, ["tune", "cartpole", "--space", str(shipped), "--backend", "slurm"])
     assert bad.exit_code == 2 and "'local', 'ray'" in bad.output
 

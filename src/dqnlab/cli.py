@@ -417,8 +417,8 @@ def _list_grid(spec, folder: Path, pool, fuse: str) -> None:
 @app.command()
 def tune(
     config: Annotated[str, typer.Argument(help="the base: a preset name or a YAML file")],
-    space: Annotated[Path, typer.Option(help="the search space file (YAML: params, objective, budget, sampler, "
-                                        "pruner); shipped examples in dqnlab/spaces/")],
+    space: Annotated[str, typer.Option(help="the search space: a YAML file (params, objective, budget, sampler, "
+                                       "pruner) or a shipped space: lunarlander, crowdnav, cartpole-tiny")],
     trials: Annotated[int, typer.Option(min=1, help="trials the study is to hold (those it holds count: the same "
                                         "command with a larger number continues it)")] = 20,
     workers: Annotated[int, typer.Option(min=1, help="Optuna workers on the shared study, each in a process "

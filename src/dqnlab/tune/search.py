@@ -23,7 +23,7 @@ from typing import Any
 
 from dqnlab.config import ConfigError, is_file_source, load_raw, validate
 from dqnlab.io import atomic_write_json
-from dqnlab.tune.space import Space, check_space, read_space
+from dqnlab.tune.space import Space, check_space, read_space, resolve_space
 from dqnlab.tune.study import counted, create_or_resume, default_storage, open_storage, recover, shown_url, worker
 
 FORMAT = 1
@@ -76,7 +76,7 @@ def prepare(base_source: str, space_path: str | Path, out: Path, *, overrides: l
     space = read_space(space_path)
     budgeted = check_space(space, cfg.model_dump(mode="json"), str(space_path))
     base = budgeted.model_dump(mode="json")
-    space_data = yaml.safe_load(Path(space_path).read_text())
+    space_data = yaml.safe_load(resolve_space(space_path).read_text())
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if (out / "config.yaml").exists() or (out / "grid.json").exists():

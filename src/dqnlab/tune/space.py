@@ -188,11 +188,30 @@ def _format(err: ValidationError, source: str) -> str:
     return f"{source}: invalid search space:\n  " + "\n  ".join(lines)
 
 
-def read_space(source: str | Path) -> Space:
-    """The space file at ``source``, its own shape validated (not yet against a config: ``check_space``)."""
+def space_names() -> list[str]:
+    """The shipped search spaces, by name (``dqnlab/spaces/<name>.yaml``)."""
+    from importlib import resources
+
+    folder = resources.files("dqnlab") / "spaces"
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def resolve_space(source: str | Path) -> Path:
+    """A space file's path: ``source`` itself, or the shipped space of that name."""
+    from importlib import resources
+
     path = Path(source)
-    if not path.is_file():
-        raise ConfigError(f"--space {source}: no such file")
+    if path.is_file():
+        return path
+    if str(source) in space_names():
+        return Path(str(resources.files("dqnlab") / "spaces" / f"{source}.yaml"))
+    raise ConfigError(f"--space {source}: no such file, nor a shipped space; shipped: {', '.join(space_names())}")
+
+
+def read_space(source: str | Path) -> Space:
+    """The space file at ``source`` (or the shipped space of that name), its own shape validated (not yet
+    against a config: ``check_space``)."""
+    path = resolve_space(source)
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as err:
