@@ -1,5 +1,5 @@
 # A tiny search on CartPole for tests and a first try: a few thousand env steps a trial.
-#   dqnlab tune cartpole --space src/dqnlab/spaces/cartpole-tiny.yaml --trials 4 --out runs/tune-tiny
+#   dqnlab tune cartpole --space cartpole-tiny --trials 4 --out runs/tune-tiny
 params:
   agent.lr: {type: float, low: 3.0e-4, high: 1.0e-2, log: true}
   agent.target: {type: categorical, choices: [td, nstep]}

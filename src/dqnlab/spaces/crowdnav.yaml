@@ -1,7 +1,7 @@
 # A search for the crowdnav preset (dqnlab/CrowdNav-v0, circle crossing among 5 pedestrians): the learner's
 # settings and how far the robot's LIDAR reaches, judged by the evaluation curve's mean return (area under it),
 # so that a setting that learns early and holds is preferred. 2 seeds a trial, 300k env steps each.
-#   dqnlab tune crowdnav --space crowdnav.yaml --trials 30 --workers 2 --out runs/tune-crowdnav
+#   dqnlab tune crowdnav --space crowdnav --trials 30 --workers 2 --out runs/tune-crowdnav
 params:
   agent.lr: {type: float, low: 1.0e-4, high: 2.0e-3, log: true}
   agent.gamma: {type: float, low: 0.95, high: 0.995}

@@ -2,7 +2,7 @@
 # greedy mean of 200 in the fewest env steps. Each trial trains 3 seeds (one population) for up to 200k env steps;
 # a seed that stops on the preset's rule (two evaluations in a row >= 200) stops early, and a trial whose seeds
 # are still below 200 when most earlier trials had reached it is pruned.
-#   dqnlab tune lunarlander --space lunarlander.yaml --trials 40 --workers 2 --out runs/tune-lunarlander
+#   dqnlab tune lunarlander --space lunarlander --trials 40 --workers 2 --out runs/tune-lunarlander
 params:
   agent.lr: {type: float, low: 2.0e-4, high: 3.0e-3, log: true}
   agent.gamma: {type: float, low: 0.98, high: 0.999}
