@@ -203,6 +203,8 @@ def test_the_on_eval_seam_changes_nothing_until_it_stops_a_run(tmp_path):
     ({"pruner": "hyperband"}, ["pruner = 'hyperband'", "median", "halving"]),
     ({"budget": {"total_steps": 0}}, ["budget.total_steps", "0"]),
     ({"surprise": 1}, ["unknown key 'surprise'"]),
+    ({"params": {"env.kwargs.gravity": {"type": "float", "low": 1.0, "high": 2.0}}},
+     ["params.env.kwargs.gravity", "low 1.0", "gravity"]),
 ])
 def test_bad_spaces_are_told_in_words_before_any_trial_runs(tmp_path, change, words):
     out = tmp_path / "search"

@@ -346,7 +346,11 @@ def check_space(space: Space, base: dict[str, Any], source: str = "space") -> Ru
         cond = conditions(space, name)
         for value in p.ends():
             try:
-                validate(_set(data, {**cond, name: value}))
+                cfg = validate(_set(data, {**cond, name: value}))
+                if name.startswith(("env.", "net.")):  # what only the env and the network can tell
+                    from dqnlab.training.run import check_config
+
+                    check_config(cfg)
             except ConfigError as err:
                 detail = str(err).removeprefix("invalid config:\n  ").replace("\n  ", "; ")
                 what = "choice" if p.type == "categorical" else ("low" if value == p.ends()[0] else "high")
