@@ -339,3 +339,21 @@ def test_seeds_the_stack_does_not_take_train_one_after_another(tmp_path):
     first = [float(r["mean"]) for r in _rows(folder / "seed_0" / "evals.csv")]
     reported = list(t.intermediate_values.values())  # the first seed's best evaluation so far, as they came
     assert reported and reported == pytest.approx([max(first[: k + 1]) for k in range(len(reported))], rel=1e-5)
+
+
+def test_the_on_eval_seam_of_a_population_stops_every_member(tmp_path):
+    from dqnlab.population.members import with_seeds
+    from dqnlab.population.run import train_population
+
+    cfg = load_config("cartpole", ["train.total_steps=2000", "train.eval_every=500", *FAST])
+    calls = []
+
+    def on_eval(step, means):
+        calls.append(means)
+        return "enough" if len(calls) == 2 else None
+
+    pop = train_population(with_seeds(cfg, [0, 1]), tmp_path / "pop", progress=False, on_eval=on_eval)
+    assert len(calls) == 2 and all(len(m) == 2 and None not in m for m in calls)
+    for m in pop.members:
+        assert m["summary"]["stop_reason"] == "enough" and m["summary"]["status"] == "finished"
+        assert m["summary"]["env_steps"] < 2000
