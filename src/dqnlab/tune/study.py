@@ -57,8 +57,10 @@ def open_storage(url: str) -> Any:
     try:
         with warnings.catch_warnings():  # heartbeats are marked experimental
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            return optuna.storages.RDBStorage(url, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S,
-                                              heartbeat_stale_trial_callback=requeue)
+            # SQLite: several worker processes wait for the file's lock (30 s) rather than fail at once
+            engine = {"connect_args": {"timeout": 30}} if url.startswith("sqlite") else None
+            return optuna.storages.RDBStorage(url, engine_kwargs=engine, heartbeat_interval=HEARTBEAT_S,
+                                              grace_period=GRACE_S, heartbeat_stale_trial_callback=requeue)
     except Exception as err:  # noqa: BLE001 - a driver missing, a server not there, a path not writable...
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ConfigError(f"--storage {shown_url(url)}: cannot open it as a study database: {first} (any "
