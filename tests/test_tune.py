@@ -347,13 +347,16 @@ def test_the_on_eval_seam_of_a_population_stops_every_member(tmp_path):
 
     cfg = load_config("cartpole", ["train.total_steps=2000", "train.eval_every=500", *FAST])
     calls = []
+    early = cfg.model_copy(update={"seed": 2, "train": cfg.train.model_copy(update={"total_steps": 500})})
 
     def on_eval(step, means):
         calls.append(means)
         return "enough" if len(calls) == 2 else None
 
-    pop = train_population(with_seeds(cfg, [0, 1]), tmp_path / "pop", progress=False, on_eval=on_eval)
-    assert len(calls) == 2 and all(len(m) == 2 and None not in m for m in calls)
-    for m in pop.members:
+    pop = train_population([*with_seeds(cfg, [0, 1]), early], tmp_path / "pop", progress=False, on_eval=on_eval)
+    assert len(calls) == 2 and [len(m) for m in calls] == [3, 3]
+    assert None not in calls[0] and None not in calls[1][:2] and calls[1][2] is None  # seed 2 ended at 500
+    for m in pop.members[:2]:
         assert m["summary"]["stop_reason"] == "enough" and m["summary"]["status"] == "finished"
         assert m["summary"]["env_steps"] < 2000
+    assert pop.members[2]["summary"]["stop_reason"] != "enough"

@@ -247,11 +247,14 @@ class PopulationLoop:
                                   f"median {np.median(means):.1f} (min {min(means):.1f}, max {max(means):.1f})")
 
     def _ask_on_eval(self) -> None:
-        """After an evaluation: a stop reason ``on_eval`` gives stops every member still training (finished)."""
+        """After an evaluation: ``on_eval`` gets each member's mean return, in the population's order (None for a
+        member not evaluated now: it has stopped); a stop reason it gives stops every member still training
+        (finished)."""
         evaluated = [m for m in self.active if m.parts.c.last_eval_step == m.parts.c.env_steps]
         if self.on_eval is None or not evaluated:
             return
-        reason = self.on_eval(self.clock.steps, [m.parts.c.last_eval_mean for m in evaluated])
+        reason = self.on_eval(self.clock.steps, [m.parts.c.last_eval_mean if m in evaluated else None
+                                                 for m in self.members])
         if reason:
             for m in self.active:
                 m.parts.judge.stop_requested(reason)

@@ -30,8 +30,9 @@ from dqnlab.training.learn import Diverged
 from dqnlab.training.parts import Parts
 from dqnlab.training.records import Records, eval_row
 
-# An evaluation seam: (env step or population step, each member's mean return) -> a stop reason, or None.
-OnEval = Callable[[int, list[float]], str | None]
+# An evaluation seam: (env step or population step, each member's mean return, None for a member not evaluated
+# then) -> a stop reason, or None.
+OnEval = Callable[[int, list[float | None]], str | None]
 
 
 def loop(run: Parts, pause_at: int | None = None, on_eval: OnEval | None = None) -> dict[str, Any]:
