@@ -44,14 +44,15 @@ def test_named_network_widths_are_the_studies():
     heads = NetConfig(name="study0-heads")
     assert heads.hidden == [10, 10] and heads.head == "per-action" and heads.head_hidden == [10]
     assert NetConfig(name="study3-lidar").hidden == [300, 300] and NetConfig(name="study3-lidar").weight_decay > 0
-    assert NetConfig(name="study2-b", hidden=[32]).hidden == [32], "fields beside the name override it"
+    b = NetConfig(name="study2-b", hidden=[32, 16])
+    assert b.hidden == [32, 16] and b.activations == ["linear", "relu"], "fields beside the name override it"
 
 
 def test_set_net_name_replaces_the_presets_network():
     cfg = load_config("cartpole", ["net.name=study2-b"])
     assert cfg.net.hidden == [24, 24] and cfg.net.name == "study2-b"
-    cfg = load_config("cartpole", ["net.name=study2-b", "net.hidden=[8]"])
-    assert cfg.net.hidden == [8]
+    cfg = load_config("cartpole", ["net.name=study2-b", "net.hidden=[8, 8]"])
+    assert cfg.net.hidden == [8, 8]
 
 
 def test_unknown_network_name_lists_the_allowed():

@@ -8,7 +8,7 @@ import pytest
 
 from dqnlab.config import ConfigError, EnvConfig, load_config
 from dqnlab.envs import families_for
-from dqnlab.envs.stats import FLAG_BONUS, SPEED_SCALE, EpisodeStats, study2_speed_reward
+from dqnlab.envs.stats import FLAG_BONUS, EpisodeStats, study2_speed_reward
 from dqnlab.training.evaluate import Evaluator
 from dqnlab.training.log import read_csv
 from dqnlab.training.run import run
@@ -26,7 +26,7 @@ def scripted_episode(seed: int, policy) -> tuple[list[float], bool, float]:
     speeds, top = [], -np.inf
     while True:
         obs, _, terminated, truncated, _ = env.step(int(policy(obs[None])[0]))
-        speeds.append(SPEED_SCALE * abs(float(obs[1])))
+        speeds.append(abs(float(obs[1])))
         top = max(top, float(obs[0]))
         if terminated or truncated:
             return speeds, bool(terminated), top
@@ -36,7 +36,8 @@ def scripted_episode(seed: int, policy) -> tuple[list[float], bool, float]:
 def test_reward_and_score_by_hand(policy, flag):
     speeds, reached, top = scripted_episode(3, policy)
     assert reached is flag  # pumping reaches the flag; doing nothing does not, and the episode runs 200 steps
-    expected_score = float(np.mean(speeds)) + (FLAG_BONUS if flag else 0.0)
+    # 002's score: the summed speed of the steps, the flag's step worth 10 in place of its speed
+    expected_score = float(np.sum(speeds[:-1])) + (FLAG_BONUS if flag else speeds[-1])
     env = gym.make("MountainCar-v0")
     obs, _ = env.reset(seed=3)
     stats = EpisodeStats(1, families_for(EnvConfig(id="MountainCar-v0")))
@@ -49,16 +50,19 @@ def test_reward_and_score_by_hand(policy, flag):
                              train_reward=r, next_obs=obs[None], terminated=np.array([terminated]))
         if terminated or truncated:
             break
-    # 200 |v| on every step, and 10 more on the step that reaches the flag
+    # |v| on every step, and 10 in its place on the step that reaches the flag
     assert shaped[:-1] == pytest.approx(speeds[:-1], rel=1e-6)
-    assert shaped[-1] == pytest.approx(speeds[-1] + (FLAG_BONUS if flag else 0.0), rel=1e-6)
+    assert shaped[-1] == pytest.approx(FLAG_BONUS if flag else speeds[-1], rel=1e-6)
     row = ended.rows()[0]
     assert row["return"] == -len(speeds)  # the environment's own reward: -1 a step
     assert row["train_return"] == pytest.approx(sum(shaped), rel=1e-6)
     assert row["score"] == pytest.approx(expected_score, rel=1e-6)
+    assert row["score"] == pytest.approx(row["train_return"], rel=1e-6), "the score is the shaped return"
     assert row["max_position"] == pytest.approx(top)
     if flag:
-        assert 10 < row["score"] < 10 + 6  # "around 6 at most" of speed, plus the flag
+        assert 10 + 2 < row["score"] < 10 + 6  # pumping: ~2-3 of summed speed in ~120 steps, plus the flag
+    else:
+        assert len(speeds) == 200 and 0 < row["score"] < 200 * 0.07  # no flag: the speed alone, under 14
 
 
 def test_evaluator_reports_score_beside_return():
@@ -70,7 +74,7 @@ def test_evaluator_reports_score_beside_return():
     for i in range(4):  # copy i starts from seed 100 + i
         speeds, reached, _ = scripted_episode(100 + i, pump)
         assert result.returns[i] == -len(speeds) and reached
-        assert result.scores[i] == pytest.approx(np.mean(speeds) + FLAG_BONUS, rel=1e-6)
+        assert result.scores[i] == pytest.approx(np.sum(speeds[:-1]) + FLAG_BONUS, rel=1e-6)
     d = result.as_dict()
     assert d["mean_score"] == pytest.approx(np.mean(result.scores)) and d["mean_return"] < 0
 
@@ -95,8 +99,8 @@ def test_shaped_run_keeps_reward_and_score_apart(tmp_path):
         length, ret, train, score = int(r["length"]), float(r["return"]), float(r["train_return"]), float(r["score"])
         flag = ret > -200
         assert train > 0 > ret  # it learned from speed; the logged return is the game's -1 a step
-        # score = mean speed + 10 on the flag; train_return = summed speed + 10 on the flag
-        assert score == pytest.approx((train - FLAG_BONUS * flag) / length + FLAG_BONUS * flag, rel=1e-4)
+        # both the score and train_return: the summed speed, 10 in place of the flag step's
+        assert score == pytest.approx(train, rel=1e-4) and (score >= FLAG_BONUS) == flag and length <= 200
         assert -1.2 <= float(r["max_position"]) <= 0.6
     evals = read_csv(tmp_path / "run" / "evals.csv")
     assert float(evals[-1]["score_mean"]) == pytest.approx(s["final_eval_score"], rel=1e-5)

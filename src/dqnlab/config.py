@@ -59,7 +59,12 @@ class EnvConfig(_Section):
         "or a list of actions")
     reward: Literal["env", "study2-speed"] = Field(
         "env", description="env: the environment's reward; study2-speed: study 002's MountainCar-v0 reward, "
-        "200 |velocity| per step plus 10 on the flag (the logged return stays the environment's)")
+        "|velocity| per step, and 10 in place of it on the step that reaches the flag (the logged return stays "
+        "the environment's)")
+    time_limit_terminal: bool = Field(
+        False, description="learn the time limit's truncation as a termination, without bootstrapping (old Gym's "
+        "done, as study 002's code had it); env.terminal_reward then applies on that step too. false: truncation "
+        "bootstraps from the last state")
 
     atari: AtariConfig | None = Field(
         None, description="Atari preprocessing for an ALE/... id (needs the atari extra: pip install "
@@ -94,10 +99,18 @@ NET_PRESETS: dict[str, dict[str, Any]] = {
     "study0-in-input": {"family": "mlp", "hidden": [10, 10, 10], "head": "action-in-input"},
     # study 000: state in, one output per action; same widths
     "study0-in-output": {"family": "mlp", "hidden": [10, 10, 10], "head": "shared"},
-    # study 002: networks A, B, C
-    "study2-a": {"family": "mlp", "hidden": [24], "head": "shared"},
-    "study2-b": {"family": "mlp", "hidden": [24, 24], "head": "shared"},
-    "study2-c": {"family": "mlp", "hidden": [12, 24, 48, 24, 12], "head": "shared", "dropout": 0.2},
+    # study 002's text: networks A, B, C; relu is named from the second hidden layer on, so the first is linear
+    # (A, of one hidden layer, is then a linear network); C with dropout 0.2 after each hidden layer
+    "study2-a": {"family": "mlp", "hidden": [24], "head": "shared", "activations": ["linear"]},
+    "study2-b": {"family": "mlp", "hidden": [24, 24], "head": "shared", "activations": ["linear", "relu"]},
+    "study2-c": {"family": "mlp", "hidden": [12, 24, 48, 24, 12], "head": "shared", "dropout": 0.2,
+                 "activations": ["linear", "relu", "relu", "relu", "relu"]},
+    # study 002's code (the commit of its result figures): the first hidden layer a Keras Dense without
+    # activation (linear) in every network; C as 24-36-48-36-24 with its dropout commented out
+    "study2code-a": {"family": "mlp", "hidden": [24], "head": "shared", "activations": ["linear"]},
+    "study2code-b": {"family": "mlp", "hidden": [24, 24], "head": "shared", "activations": ["linear", "relu"]},
+    "study2code-c": {"family": "mlp", "hidden": [24, 36, 48, 36, 24], "head": "shared",
+                     "activations": ["linear", "relu", "relu", "relu", "relu"]},
     # study 003: 100 LIDAR ranges -> 300 -> 300 -> 21, with L2 weight regularisation
     "study3-lidar": {"family": "mlp", "hidden": [300, 300], "head": "shared", "weight_decay": 1e-4},
     # Mnih et al. 2015 (Nature): 32 8x8/4, 64 4x4/2, 64 3x3/1, 512
@@ -117,7 +130,12 @@ class NetConfig(_Section):
     family: Literal["mlp", "cnn", "conv1d"] = Field("mlp", description="set by net.name")
     hidden: list[int] = Field(default_factory=lambda: [64, 64], description="hidden layer widths (mlp trunk; "
                               "conv1d: the dense layers after the convolutions)")
-    activation: Literal["relu", "tanh", "elu", "gelu", "silu"] = "relu"
+    activation: Literal["relu", "tanh", "elu", "gelu", "silu"] = Field(
+        "relu", description="the hidden layers' activation (and the heads'), unless net.activations says per layer")
+    activations: list[Literal["linear", "relu", "tanh", "elu", "gelu", "silu"]] | None = Field(
+        None, description="one activation per net.hidden layer, input side first (linear: none), e.g. [linear, "
+        "relu] for study 002's networks; null: net.activation for every layer. The heads' own hidden layers "
+        "(net.head_hidden) keep net.activation")
     head: Literal["shared", "per-action", "action-in-input", "dueling"] = Field(
         "shared", description="shared: one output per action; per-action: a hidden layer of its own per action "
         "(000); action-in-input: Q(s, a) from state and one-hot action (000); dueling: V(s) + A(s, a) - mean A")
@@ -155,6 +173,12 @@ class NetConfig(_Section):
         preset = NET_PRESETS.get(name, {"family": name})
         if "family" in data and data["family"] != preset["family"]:
             raise ValueError(f"net.family = {data['family']!r} contradicts net.name = {name!r}")
+        named = preset.get("activations")
+        hidden = data.get("hidden")
+        if named and "activations" not in data and isinstance(hidden, list) and len(hidden) != len(named):
+            raise ValueError(f"net.hidden = {hidden} has {len(hidden)} layers, and net.name = {name!r} gives "
+                             f"net.activations = {named} for {len(named)}: give net.activations as well (one per "
+                             "layer, e.g. [linear, relu, ...]), or null for net.activation everywhere")
         return {**preset, **data}
 
     @model_validator(mode="after")
@@ -173,10 +197,23 @@ class NetConfig(_Section):
             if channels < 1 or stride < 1 or kernel < 1 or kernel % 2 == 0:
                 raise ValueError(f"net.conv1d_layers: {list(layer)} must be (channels >= 1, an odd kernel >= 1, "
                                  f"stride >= 1); got {[list(x) for x in self.conv1d_layers]}")
+        if self.activations is not None:
+            if self.family == "cnn":
+                raise ValueError(f"net.activations = {self.activations} sets net.hidden's layers (mlp, conv1d); "
+                                 "net.family = 'cnn' has none: allowed with cnn: null")
+            if len(self.activations) != len(self.hidden):
+                raise ValueError(f"net.activations = {self.activations}: one per net.hidden layer, and net.hidden "
+                                 f"= {self.hidden} has {len(self.hidden)} (allowed: a list of {len(self.hidden)}, "
+                                 "or null)")
         if self.noisy and self.head not in ("shared", "dueling"):
             raise ValueError(f"net.noisy = true needs a head of linear layers: net.head = {self.head!r}; allowed "
                              "with noisy: 'shared', 'dueling'")
         return self
+
+    @property
+    def layer_activations(self) -> list[str]:
+        """The activation of each net.hidden layer, input side first."""
+        return list(self.activations) if self.activations is not None else [self.activation] * len(self.hidden)
 
 
 class AgentConfig(_Section):
@@ -193,7 +230,11 @@ class AgentConfig(_Section):
         "td", description="td: one-step Bellman target; nstep: n-step returns (agent.n_step); mc: the discounted "
         "return of the rest of the episode (study 000), stored when the episode ends")
     n_step: int = Field(3, ge=1, le=1000, description="nstep: the window")
-    target_update: Literal["hard", "polyak"] = "hard"
+    target_update: Literal["hard", "polyak", "episode"] = Field(
+        "hard", description="hard: copy the online weights every agent.target_update_interval gradient steps; "
+        "polyak: a soft step every gradient step (agent.tau); episode: copy them when a training episode ends "
+        "(study 002's code), after that step's gradient steps; with several env copies, once per vector step in "
+        "which any episode ended")
     target_update_interval: int = Field(
         500, ge=1, description="hard: copy the online weights every this many gradient steps"
     )
@@ -270,15 +311,16 @@ class ReplayConfig(_Section):
 class ExploreConfig(_Section):
     """Epsilon-greedy exploration and its schedule."""
 
-    schedule: Literal["linear", "per_episode", "per_update"] = Field(
+    schedule: Literal["linear", "per_episode", "per_update", "per_step"] = Field(
         "linear",
-        description="linear: start -> end over `steps` env steps; per_episode / per_update: times `decay` "
-        "after every episode / gradient step",
+        description="linear: start -> end over `steps` env steps; per_episode / per_update / per_step: times "
+        "`decay` after every episode / gradient step / env step (per_step from the first step, before learning "
+        "starts: study 002's code divides by 1.0003 per env step)",
     )
     start: float = Field(1.0, ge=0.0, le=1.0)
     end: float = Field(0.05, ge=0.0, le=1.0, description="the floor")
     steps: int = Field(10_000, ge=1, description="linear: env steps from start to end")
-    decay: float = Field(0.995, gt=0.0, le=1.0, description="per_episode / per_update: the factor")
+    decay: float = Field(0.995, gt=0.0, le=1.0, description="per_episode / per_update / per_step: the factor")
     eval_epsilon: float = Field(0.0, ge=0.0, le=1.0, description="epsilon while evaluating (0: greedy)")
 
     @model_validator(mode="after")
@@ -301,13 +343,20 @@ class TrainConfig(_Section):
     stop_threshold: float | None = Field(None, description="early stop once the stop metric reaches this")
     stop_metric: Literal["return", "score"] = Field(
         "return", description="what stop_threshold is compared with: the return, or the score (study 002's on "
-        "MountainCar-v0: mean scaled speed + 10 for the flag; the return elsewhere)")
+        "MountainCar-v0: summed |velocity| + 10 for the flag; the return elsewhere)")
     stop_after_evals: int | None = Field(
         None, ge=1, description="stop when stop_threshold holds for this many evaluations in a row"
     )
     stop_after_episodes: int | None = Field(
         None, ge=1, description="stop when stop_threshold holds for this many training episodes in a row"
     )
+    stop_mean_episodes: int | None = Field(
+        None, ge=1, le=100_000, description="stop when the mean stop metric of the last this many training "
+        "episodes reaches stop_threshold (study 002's code: the mean of the last 10 CartPole scores > 495); "
+        "judged once that many episodes have ended")
+    stop_strict: bool = Field(
+        False, description="the stop rules (and solved_at_step) ask for a stop metric above stop_threshold "
+        "(>) instead of at least it (>=)")
     checkpoint_every_episodes: int = Field(50, ge=0, description="0: only at the end")
     keep_checkpoints: int = Field(2, ge=1, description="checkpoints kept on disk (newest first)")
     save_replay: bool | None = Field(
@@ -322,8 +371,10 @@ class TrainConfig(_Section):
 
     @model_validator(mode="after")
     def _stop_needs_threshold(self) -> TrainConfig:
-        if (self.stop_after_evals or self.stop_after_episodes) and self.stop_threshold is None:
-            raise ValueError("stop_after_evals / stop_after_episodes need train.stop_threshold")
+        if (self.stop_after_evals or self.stop_after_episodes or self.stop_mean_episodes) \
+                and self.stop_threshold is None:
+            raise ValueError("stop_after_evals / stop_after_episodes / stop_mean_episodes need "
+                             "train.stop_threshold")
         if self.stop_after_evals and self.eval_every == 0:
             raise ValueError("stop_after_evals needs evaluations: train.eval_every must be > 0")
         return self

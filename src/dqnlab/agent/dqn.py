@@ -392,8 +392,16 @@ class DQNAgent:
         ops.fused_adam_(params, grads, exp_avgs, exp_avg_sqs, steps, group, scale)
 
     def _update_target(self) -> None:
-        """(Under no_grad.) Hard copy when due, or a Polyak step."""
-        if self.cfg.target_update == "polyak":
+        """(Under no_grad.) Hard copy when due, or a Polyak step (agent.target_update = 'episode': none here)."""
+        kind = self.cfg.target_update
+        if kind == "polyak":
             ops.lerp_(self._target_tensors, self._online_tensors, self.cfg.tau)
-        elif self.updates % self.cfg.target_update_interval == 0:
+        elif kind == "hard" and self.updates % self.cfg.target_update_interval == 0:
             ops.copy_(self._target_tensors, self._online_tensors)
+
+    def episodes_ended(self, count: int) -> None:
+        """``count`` training episodes ended in the last step (its gradient steps taken): with
+        agent.target_update = 'episode' the target network becomes a copy of the online one."""
+        if count and self.cfg.target_update == "episode":
+            with torch.no_grad():
+                ops.copy_(self._target_tensors, self._online_tensors)

@@ -19,14 +19,21 @@ def per_episode(cfg: ExploreConfig, steps: int, episodes: int, updates: int) -> 
 
 
 def per_update(cfg: ExploreConfig, steps: int, episodes: int, updates: int) -> float:
-    """``start * decay**updates`` with a floor (study 002: divided by 1.0005 per minibatch)."""
+    """``start * decay**updates`` with a floor (study 002's text: x0.9997 per minibatch)."""
     return max(cfg.end, cfg.start * cfg.decay**updates)
+
+
+def per_step(cfg: ExploreConfig, steps: int, episodes: int, updates: int) -> float:
+    """``start * decay**steps`` with a floor, from the first env step (study 002's code: divided by 1.0003 per
+    env step, learning or not)."""
+    return max(cfg.end, cfg.start * cfg.decay**steps)
 
 
 SCHEDULES: dict[str, Callable[[ExploreConfig, int, int, int], float]] = {
     "linear": linear,
     "per_episode": per_episode,
     "per_update": per_update,
+    "per_step": per_step,
 }
 
 

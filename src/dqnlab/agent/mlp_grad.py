@@ -4,10 +4,13 @@ For the small networks DQN uses on vector observations, autograd's bookkeeping c
 a 4-64-64-2 network spends most of a gradient step building and walking the graph. This module computes the same
 loss and the same parameter gradients with a dozen matrix products, no graph, and hands them to the optimizer as
 ``.grad``. ``tests/test_mlp_grad.py`` checks it against autograd, and ``DQNAgent`` uses it only where it applies
-(an MLPQNet with relu or tanh); every other network takes the autograd path.
+(an MLPQNet whose hidden layers are relu, tanh or linear, in any mix: net.activations); every other network takes
+the autograd path.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import torch
 import torch.nn.functional as F
@@ -15,13 +18,15 @@ import torch.nn.functional as F
 from dqnlab.agent import ops
 from dqnlab.agent.targets import elementwise_loss, loss_grad, td_target, weighted_loss
 from dqnlab.nets.mlp import MLPQNet
+from dqnlab.nets.mlp import linear as _identity
 
-SUPPORTED_ACTIVATIONS = {torch.relu: "relu", torch.tanh: "tanh"}
-_IN_PLACE = {torch.relu: torch.relu_, torch.tanh: torch.tanh_}  # the same numbers, one allocation less a layer
+SUPPORTED_ACTIVATIONS = ("relu", "tanh", "linear")
+# the same numbers as torch.relu / torch.tanh, one allocation less a layer
+_IN_PLACE = {"relu": torch.relu_, "tanh": torch.tanh_, "linear": _identity}
 
 
 def supports(net: torch.nn.Module) -> bool:
-    return type(net) is MLPQNet and net.activation in SUPPORTED_ACTIVATIONS
+    return type(net) is MLPQNet and all(name in SUPPORTED_ACTIVATIONS for name in net.activation_names)
 
 
 def layer_tensors(net: MLPQNet) -> list[tuple[torch.Tensor, torch.Tensor]]:
@@ -36,14 +41,13 @@ def linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.T
     return torch.baddbmm(bias.unsqueeze(-2), x, weight.transpose(-1, -2))
 
 
-def forward_keep(layers: list[tuple[torch.Tensor, torch.Tensor]], activation, x: torch.Tensor
+def forward_keep(layers: list[tuple[torch.Tensor, torch.Tensor]], kinds: Sequence[str], x: torch.Tensor
                  ) -> tuple[torch.Tensor, list[torch.Tensor]]:
-    """Q-values and the input of every layer (x, h1, h2, ...), post-activation. Shapes (B, ...) or, for stacked
-    weights, (K, B, ...)."""
+    """Q-values and the input of every layer (x, h1, h2, ...), post-activation; ``kinds``: each hidden layer's
+    activation (relu, tanh or linear). Shapes (B, ...) or, for stacked weights, (K, B, ...)."""
     inputs = [x]
-    activation = _IN_PLACE.get(activation, activation)
-    for weight, bias in layers[:-1]:
-        x = activation(linear(x, weight, bias))
+    for (weight, bias), kind in zip(layers[:-1], kinds, strict=True):
+        x = _IN_PLACE[kind](linear(x, weight, bias))
         inputs.append(x)
     return linear(x, *layers[-1]), inputs
 
@@ -51,19 +55,19 @@ def forward_keep(layers: list[tuple[torch.Tensor, torch.Tensor]], activation, x:
 def _forward_keep(net: MLPQNet, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
     """forward_keep of one network (F.linear on its layers straight: this runs every gradient step)."""
     inputs = [x]
-    act = _IN_PLACE[net.activation]
-    for layer in net.hidden:
-        x = act(F.linear(x, layer.weight, layer.bias))
+    for layer, kind in zip(net.hidden, net.activation_names, strict=True):
+        x = _IN_PLACE[kind](F.linear(x, layer.weight, layer.bias))
         inputs.append(x)
     return F.linear(x, net.out.weight, net.out.bias), inputs
 
 
 def mlp_grads(
-    layers: list[tuple[torch.Tensor, torch.Tensor]], relu: bool, inputs: list[torch.Tensor], n_rows: int,
+    layers: list[tuple[torch.Tensor, torch.Tensor]], kinds: Sequence[str], inputs: list[torch.Tensor], n_rows: int,
     dq: torch.Tensor,
 ) -> list[tuple[torch.Tensor, torch.Tensor]]:
     """(Under no_grad.) Backpropagate dL/dq (n_rows, A) through the layers whose inputs were kept: the (weight,
-    bias) gradients of every layer, input to output. With stacked weights every shape has a leading member axis.
+    bias) gradients of every layer, input to output; ``kinds``: each hidden layer's activation (relu, tanh or
+    linear). With stacked weights every shape has a leading member axis.
 
     ``inputs`` may hold more rows than ``n_rows`` (the next observations of a joint pass); only the first
     ``n_rows`` carry gradient."""
@@ -77,8 +81,12 @@ def mlp_grads(
         if i == 0:
             break
         g = torch.bmm(g, weight) if stacked else g.mm(weight)
-        # the derivative of the activation, from its output (relu: pass where the output is > 0, in one op)
-        g = ops.relu_backward(g, a) if relu else g * (1 - a * a)
+        # the derivative of hidden layer i-1's activation, from its output a (relu: pass where a > 0, in one op)
+        kind = kinds[i - 1]
+        if kind == "relu":
+            g = ops.relu_backward(g, a)
+        elif kind == "tanh":
+            g = g * (1 - a * a)
     grads.reverse()
     return grads
 
@@ -89,7 +97,7 @@ def set_mlp_grads(
     """(Under no_grad.) Backpropagate dL/dq (n_rows, A) through the layers whose inputs were kept, writing
     each parameter's .grad."""
     layers = [*net.hidden, net.out]
-    grads = mlp_grads([(m.weight, m.bias) for m in layers], net.activation is torch.relu, inputs, n_rows, dq)
+    grads = mlp_grads([(m.weight, m.bias) for m in layers], net.activation_names, inputs, n_rows, dq)
     for layer, (gw, gb) in zip(layers, grads, strict=True):
         layer.weight.grad = gw
         layer.bias.grad = gb

@@ -1,12 +1,15 @@
 """MountainCar-v0's metrics (study 002): the score of an episode and its highest car position.
 
-Study 002's MountainCar: "the score of a game was the average overall speed of the car plus [10] if it made it to
-the top of the mountain", with the speed scaled so that "the maximum average speed the car could acquire through a
-game was around 6". dqnlab scales |velocity| by ``SPEED_SCALE`` = 200 (MountainCar's top speed is 0.07; the
-energy-pumping policy, push the way the car moves, averages 4.5 over its ~120-step episodes, at most 5.6 over 20
-seeds: "around 6"; 002's learned A and B scored 13.8 and 13.3, i.e. 3.3-3.8 of speed plus the flag), and adds
-``FLAG_BONUS`` = 10 on the step that reaches the flag. The shaped reward (``env.reward = study2-speed``) is the
-same per-step quantity: 200 |v| on every step, plus 10 on the flag.
+Study 002 reshaped MountainCar's reward "to encourage speed": the reward of a step is the car's speed |velocity|
+after it, and the step that reaches the flag is worth ``FLAG_BONUS`` = 10 instead ("the maximum average speed the
+car could acquire through a game was around 6, so we defined the reward to get to the top of the hill to be 10":
+the flag outweighs a whole game's speed). 002's code does exactly this (``reward = |v|``, then ``reward = 10`` where
+the position reaches 0.5), and its score of a game is the sum of those rewards: the episode's summed |velocity|
+(the flag step's left out) plus 10 for the flag. MountainCar's top speed is 0.07, so the summed speed of a
+200-step game stays under 14; the energy-pumping policy (push the way the car moves) gathers 2.2 to 3.1 of it in
+its 114 to 124 steps (seeds 0-9), scoring 12.2 to 13.1. A score of 10 or more means the flag (002's A and B: 13.79,
+13.29; C, 1.78, mostly missed it).
+The shaped reward (``env.reward = study2-speed``) is the same per-step quantity, so the score is the shaped return.
 """
 
 from __future__ import annotations
@@ -16,34 +19,35 @@ import numpy as np
 from dqnlab.envs.family import EnvIdIs, MetricsFamily, Panel, StepData
 
 ENV_ID = "MountainCar-v0"
-SPEED_SCALE = 200.0
 FLAG_BONUS = 10.0
 
 
 def study2_speed_reward(next_obs: np.ndarray, terminated: np.ndarray) -> np.ndarray:
-    """Study 002's MountainCar reward per step: 200 |velocity| after the step, plus 10 on reaching the flag."""
-    return (SPEED_SCALE * np.abs(next_obs[:, 1]) + FLAG_BONUS * terminated).astype(np.float32)
+    """Study 002's MountainCar reward per step: |velocity| after the step, or 10 on the step that reaches the
+    flag."""
+    return np.where(terminated, FLAG_BONUS, np.abs(next_obs[:, 1])).astype(np.float32)
 
 
 class MountainCarTally:
-    """Each copy's summed scaled speed and highest car position in its current episode."""
+    """Each copy's study-002 score so far (summed |velocity|, 10 for the flag step) and highest car position in
+    its current episode."""
 
-    arrays = ("speed_sums", "max_positions")
+    arrays = ("score_sums", "max_positions")
 
     def __init__(self, num_envs: int, n_actions: int = 0):
-        self.speed_sums = np.zeros(num_envs, dtype=np.float64)
+        self.score_sums = np.zeros(num_envs, dtype=np.float64)
         self.max_positions = np.full(num_envs, -np.inf)
 
     def add(self, valid: np.ndarray, step: StepData) -> None:
         obs = step.next_obs
-        self.speed_sums += np.where(valid, SPEED_SCALE * np.abs(obs[:, 1]), 0.0)
+        flag = np.zeros(len(obs), dtype=bool) if step.terminated is None else np.asarray(step.terminated)
+        speed = np.abs(obs[:, 1]).astype(np.float64)
+        self.score_sums += np.where(valid, np.where(flag, FLAG_BONUS, speed), 0.0)
         self.max_positions = np.where(valid, np.maximum(self.max_positions, obs[:, 0]), self.max_positions)
 
     def end(self, index: np.ndarray, lengths: np.ndarray, step: StepData) -> dict[str, np.ndarray]:
-        flag = np.asarray(step.terminated)[index]
-        out = {"score": self.speed_sums[index] / np.maximum(lengths, 1) + FLAG_BONUS * flag,
-               "max_position": self.max_positions[index].copy()}
-        self.speed_sums[index] = 0.0
+        out = {"score": self.score_sums[index].copy(), "max_position": self.max_positions[index].copy()}
+        self.score_sums[index] = 0.0
         self.max_positions[index] = -np.inf
         return out
 

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dqnlab.envs.metrics import MetricsFamily, StepData, Tally, episode_info_keys
-from dqnlab.envs.mountaincar import FLAG_BONUS, SPEED_SCALE, study2_speed_reward
+from dqnlab.envs.mountaincar import FLAG_BONUS, study2_speed_reward
 
-__all__ = ["EpisodeStats", "Ended", "FLAG_BONUS", "SPEED_SCALE", "study2_speed_reward"]
+__all__ = ["EpisodeStats", "Ended", "FLAG_BONUS", "study2_speed_reward"]
 
 
 @dataclass

@@ -59,8 +59,9 @@ def _build(cfg: NetConfig, obs_shape: tuple[int, ...], n_actions: int) -> nn.Mod
         return TrunkHeadQNet(trunk, _head(cfg, trunk.out_features, n_actions))
     in_features = math.prod(obs_shape)
     if cfg.head == "action-in-input":
-        return ActionInInputQNet(in_features, n_actions, list(cfg.hidden), cfg.activation, cfg.dropout)
+        return ActionInInputQNet(in_features, n_actions, list(cfg.hidden), cfg.layer_activations,
+                                 cfg.dropout)
     if cfg.head == "shared" and cfg.dropout == 0 and not cfg.noisy:
-        return MLPQNet(in_features, list(cfg.hidden), n_actions, cfg.activation)
-    trunk = MLPTrunk(in_features, list(cfg.hidden), cfg.activation, cfg.dropout)
+        return MLPQNet(in_features, list(cfg.hidden), n_actions, cfg.layer_activations)
+    trunk = MLPTrunk(in_features, list(cfg.hidden), cfg.layer_activations, cfg.dropout)
     return TrunkHeadQNet(trunk, _head(cfg, trunk.out_features, n_actions))

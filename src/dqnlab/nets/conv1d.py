@@ -62,7 +62,8 @@ class Conv1dTrunk(nn.Module):
             channels, length = out, (length - 1) // stride + 1  # "same" padding for an odd kernel
         self.activation = ACTIVATIONS[cfg.activation]
         self.conv_features = channels * length
-        self.dense = MLPTrunk(self.conv_features + self.extra, list(cfg.hidden), cfg.activation, cfg.dropout)
+        self.dense = MLPTrunk(self.conv_features + self.extra, list(cfg.hidden), cfg.layer_activations,
+                              cfg.dropout)
         self.out_features = self.dense.out_features
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:

@@ -150,8 +150,8 @@ class ImplicitQuantileQNet(nn.Module):
             x = obs.float() / 255.0 if obs.dtype == torch.uint8 else obs.float()
             return t.convs(x.unsqueeze(1) if x.dim() == 3 else x)
         x = obs.float().flatten(1)
-        for layer in list(t.layers)[:-1]:
-            x = t.dropout(t.activation(layer(x)))
+        for layer, act in zip(list(t.layers)[:-1], t.activations, strict=False):
+            x = t.dropout(act(layer(x)))
         return x
 
     def _last(self, x: torch.Tensor) -> torch.Tensor:
@@ -159,7 +159,7 @@ class ImplicitQuantileQNet(nn.Module):
         if isinstance(t, CNNTrunk):
             return t.dense(x)
         if len(t.layers):
-            x = t.dropout(t.activation(t.layers[-1](x)))
+            x = t.dropout(t.activations[-1](t.layers[-1](x)))
         return x
 
     def dist(self, obs: torch.Tensor, taus: torch.Tensor) -> torch.Tensor:
@@ -191,7 +191,7 @@ def build_distributional(cfg: NetConfig, agent: AgentConfig, obs_shape: tuple[in
                              "the conv1d trunk does not expose: allowed with net.family = 'conv1d': 'c51', 'qr'")
         trunk = Conv1dTrunk(cfg, obs_shape)
     else:
-        trunk = MLPTrunk(math.prod(obs_shape), list(cfg.hidden), cfg.activation, cfg.dropout)
+        trunk = MLPTrunk(math.prod(obs_shape), list(cfg.hidden), cfg.layer_activations, cfg.dropout)
     if kind == "c51":
         return CategoricalQNet(trunk, dist_head(cfg, trunk.out_features, n_actions, agent.atoms), agent.atoms,
                                agent.v_min, agent.v_max)

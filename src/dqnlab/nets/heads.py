@@ -12,24 +12,26 @@ import math
 import torch
 from torch import nn
 
-from dqnlab.nets.mlp import ACTIVATIONS
+from dqnlab.nets.mlp import ACTIVATIONS, per_layer
 
 
 class MLPTrunk(nn.Module):
-    """Linear + activation (+ dropout) per hidden width; features[B, hidden[-1]] (the flat input if no layers)."""
+    """Linear + activation (+ dropout) per hidden width; features[B, hidden[-1]] (the flat input if no layers).
+    ``activation``: one name for every layer, or a list of one per layer."""
 
-    def __init__(self, in_features: int, hidden: list[int], activation: str, dropout: float):
+    def __init__(self, in_features: int, hidden: list[int], activation: str | list[str], dropout: float):
         super().__init__()
         widths = [in_features, *hidden]
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(widths[:-1], widths[1:], strict=True))
-        self.activation = ACTIVATIONS[activation]
+        self.activation_names = per_layer(activation, len(hidden))
+        self.activations = [ACTIVATIONS[name] for name in self.activation_names]
         self.dropout = nn.Dropout(dropout) if dropout > 0 else nn.Identity()
         self.out_features = widths[-1]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         x = obs.float().flatten(1)
-        for layer in self.layers:
-            x = self.dropout(self.activation(layer(x)))
+        for layer, act in zip(self.layers, self.activations, strict=True):
+            x = self.dropout(act(layer(x)))
         return x
 
 
@@ -102,7 +104,8 @@ class ActionInInputQNet(nn.Module):
     """Study 000: Q(s, a) = f([s, one_hot(a)]), one value out. All actions are evaluated in one pass: the state is
     tiled over the actions inside, so to the agent it is a network like any other, obs[B, ...] -> q[B, A]."""
 
-    def __init__(self, in_features: int, n_actions: int, hidden: list[int], activation: str, dropout: float):
+    def __init__(self, in_features: int, n_actions: int, hidden: list[int], activation: str | list[str],
+                 dropout: float):
         super().__init__()
         self.n_actions = n_actions
         self.body = MLPTrunk(in_features + n_actions, hidden, activation, dropout)

@@ -102,9 +102,12 @@ class PopulationLoop:
                         m.parts.judge.stop_requested(reason)
                     self._end(list(self.active), "interrupted")
                     break
+                episodes_before = [m.parts.c.episodes for m in self.active]
+                stack = list(self.active)
                 epsilons = self._act_and_collect()
                 self.clock.steps += self.copies
                 self._learn()
+                self._episodes_ended(stack, episodes_before)
                 now = time.perf_counter()
                 for m in self.active:
                     m.parts.c.train_wall_s += now - t_mark
@@ -164,6 +167,12 @@ class PopulationLoop:
             if due and m is lead:
                 self._checkpoint_due = True
         return epsilons
+
+    def _episodes_ended(self, stack: list[Member], episodes_before: list[int]) -> None:
+        """Tell the stacked agent how many episodes each member still in it ended this step (after the step's
+        gradient steps, as a single run does): agent.target_update = episode copies those members' targets."""
+        before = dict(zip(map(id, stack), episodes_before, strict=True))
+        self.agent.episodes_ended([m.parts.c.episodes - before[id(m)] for m in self.active])
 
     def _learn(self) -> None:
         """The gradient steps the shared clock owes, one batched step of every member each."""

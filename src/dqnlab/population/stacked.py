@@ -60,7 +60,10 @@ def _net_signature(net: nn.Module) -> list[tuple[str, str]]:
     for name, module in net.named_modules():
         act = getattr(module, "activation", None)
         desc = type(module).__name__
-        if act is not None:
+        names = getattr(module, "activation_names", None)
+        if names is not None:
+            desc += f" activations={list(names)}"
+        elif act is not None:
             desc += f" activation={getattr(act, '__name__', repr(act))}"
         if isinstance(module, nn.Dropout):
             desc += f" p={module.p}"
@@ -83,7 +86,7 @@ def _check_compatible(facts0: dict, agent: DQNAgent, k: int) -> None:
         if what0 != what or desc0 != desc:
             raise ConfigError(
                 f"members of a population must share the network (net.hidden, net.head, net.head_hidden, "
-                f"net.activation, net.dropout, net.family, the observation shape): member 0 has {what0}: "
+                f"net.activation, net.activations, net.dropout, net.family, the observation shape): member 0 has {what0}: "
                 f"{desc0}, member {k} has {what}: {desc}")
     if len(sig) != len(sig0):
         raise ConfigError(f"members of a population must share the network: member 0's has {len(sig0)} "
@@ -122,7 +125,7 @@ class PopulationAgent:
         self._net.requires_grad_(False)
         self._has_modes = any(isinstance(m, nn.Dropout) for m in self._net.modules())
         self._closed_form = mlp_grad.supports(self._net) and not self._has_modes
-        self._relu = self._closed_form and self._net.activation is torch.relu
+        self._kinds = list(self._net.activation_names) if self._closed_form else None  # each hidden layer's
         self._layout = [(name, tuple(p.shape), p.numel()) for name, p in first.online.named_parameters()]
         self._size = sum(n for _, _, n in self._layout)
         self._slot_keys = ("exp_avg", "exp_avg_sq") if self.optimizer_kind == "adam" else ("square_avg",)
@@ -170,6 +173,7 @@ class PopulationAgent:
         norms = [np.inf if c.max_grad_norm is None else c.max_grad_norm for c in cfgs]
         self._max_norm = col(norms) if any(c.max_grad_norm is not None for c in cfgs) else None
         self._polyak = np.array([c.target_update == "polyak" for c in cfgs])
+        self._hard = np.array([c.target_update == "hard" for c in cfgs])
         self._tau = np.array([c.tau for c in cfgs], dtype=np.float32)
         self._interval = np.array([c.target_update_interval for c in cfgs], dtype=np.int64)
         double = [c.double for c in cfgs]
@@ -272,7 +276,7 @@ class PopulationAgent:
 
     def _q(self, flat: torch.Tensor, layers, x: torch.Tensor) -> torch.Tensor:
         if self._closed_form:
-            return mlp_grad.forward_keep(layers, self._net.activation, x.float().flatten(2))[0]
+            return mlp_grad.forward_keep(layers, self._kinds, x.float().flatten(2))[0]
         return self._forward(self._views(flat), x)
 
     @torch.no_grad()
@@ -380,7 +384,7 @@ class PopulationAgent:
         """mlp_grad.mlp_dqn_step on stacked weights: (loss [K], td [K, B], gradient [K, P])."""
         K, n = action.shape
         x, nx = obs.float().flatten(2), next_obs.float().flatten(2)
-        act, layers = self._net.activation, self._online_layers
+        act, layers = self._kinds, self._online_layers
         if self._double != "none":
             q_all, inputs = mlp_grad.forward_keep(layers, act, torch.cat([x, nx], dim=1))
             q, next_q_online = q_all[:, :n], q_all[:, n:]
@@ -399,7 +403,7 @@ class PopulationAgent:
         per = self._per_sample_loss(q_taken, y)
         dlast = self._loss_grad(q_taken, y)
         dq = torch.zeros_like(q).scatter_(-1, idx, (dlast * weights).unsqueeze(-1).div_(n))
-        grads = mlp_grad.mlp_grads(layers, self._relu, inputs, n, dq)
+        grads = mlp_grad.mlp_grads(layers, act, inputs, n, dq)
         grad = torch.cat([g.reshape(K, -1) for pair in grads for g in pair], dim=1)
         return weighted_loss(per, weights), y - q_taken, grad
 
@@ -481,9 +485,21 @@ class PopulationAgent:
 
     def _update_target(self) -> None:
         """(Under no_grad.) Per member: a hard copy when its interval divides its update count, a Polyak step with
-        its tau, or nothing; one lerp for all (weight 1 copies exactly, weight 0 leaves the target as it is)."""
-        due = ~self._polyak & (self.updates % self._interval == 0)
+        its tau, or nothing (target_update 'episode': ``episodes_ended`` copies); one lerp for all (weight 1
+        copies exactly, weight 0 leaves the target as it is)."""
+        due = self._hard & (self.updates % self._interval == 0)
         if not due.any() and not self._polyak.any():
             return
         w = np.where(self._polyak, self._tau, due.astype(np.float32)).astype(np.float32)
         self.target.lerp_(self.online, torch.from_numpy(w).to(self.device).unsqueeze(1))
+
+    @torch.no_grad()
+    def episodes_ended(self, counts) -> None:
+        """``counts[k]``: the training episodes member k ended in the last step (its gradient steps taken);
+        members with agent.target_update = 'episode' and an episode ended get a copy of their online weights, as
+        ``DQNAgent.episodes_ended``."""
+        rows = [k for k, (n, c) in enumerate(zip(counts, self.cfgs, strict=True))
+                if n and c.target_update == "episode"]
+        if rows:
+            idx = torch.tensor(rows, device=self.device)
+            self.target.index_copy_(0, idx, self.online.index_select(0, idx))

@@ -50,14 +50,31 @@ class Judge:
         if len(c.recent_returns) > 200:
             del c.recent_returns[:100]
         if tc.stop_threshold is not None and tc.stop_after_episodes:
-            won = row[tc.stop_metric] >= tc.stop_threshold
+            won = self.reaches(row[tc.stop_metric])
             c.episode_streak = c.episode_streak + 1 if won else 0
             if c.episode_streak >= tc.stop_after_episodes:
-                c.stop_reason = (f"{tc.stop_metric} >= {tc.stop_threshold} for {c.episode_streak} episodes "
+                c.stop_reason = (f"{tc.stop_metric} {self.op} {tc.stop_threshold} for {c.episode_streak} episodes "
                                  "in a row")
+        if tc.stop_threshold is not None and tc.stop_mean_episodes:
+            window = c.stop_window
+            window.append(float(row[tc.stop_metric]))
+            del window[:-tc.stop_mean_episodes]
+            mean = sum(window) / len(window)
+            if len(window) == tc.stop_mean_episodes and self.reaches(mean) and c.stop_reason is None:
+                c.stop_reason = (f"mean {tc.stop_metric} of the last {len(window)} episodes {mean:g} {self.op} "
+                                 f"{tc.stop_threshold}")
         if tc.max_episodes is not None and c.episodes >= tc.max_episodes:
             c.stop_reason = c.stop_reason or f"reached train.max_episodes = {tc.max_episodes}"
         return bool(tc.checkpoint_every_episodes) and c.episodes % tc.checkpoint_every_episodes == 0
+
+    @property
+    def op(self) -> str:
+        return ">" if self.tc.stop_strict else ">="
+
+    def reaches(self, value: float) -> bool:
+        """Whether ``value`` meets train.stop_threshold (above it with train.stop_strict, else at least it)."""
+        threshold = self.tc.stop_threshold
+        return value > threshold if self.tc.stop_strict else value >= threshold
 
     def evaluation(self, mean: float, score: float, worst: float) -> Judged:
         """An evaluation at the current env step: its mean return, mean score and worst episode's return."""
@@ -71,14 +88,14 @@ class Judge:
             c.best_eval_mean, c.best_eval_score, c.best_eval_step = mean, score, c.env_steps
         threshold = tc.stop_threshold
         if threshold is not None:
-            if value >= threshold:
+            if self.reaches(value):
                 c.eval_streak += 1
                 if c.solved_at_step is None:
                     c.solved_at_step, c.solved_at_train_s = c.env_steps, round(c.train_wall_s, 3)
             else:
                 c.eval_streak = 0
             if tc.stop_after_evals and c.eval_streak >= tc.stop_after_evals:
-                c.stop_reason = (f"eval mean {tc.stop_metric} >= {threshold} for {c.eval_streak} "
+                c.stop_reason = (f"eval mean {tc.stop_metric} {self.op} {threshold} for {c.eval_streak} "
                                  "evaluations in a row")
         return Judged(best, value)
 

@@ -8,7 +8,8 @@ in ``run.py``. Each step of every environment copy:
   3. learned   the reward and terminal the agent learns from (rewards.py: shaping, clipping, life loss)
   4. store     the valid transitions go into the replay, through the n-step folder where there is one
   5. episodes  the episodes that ended are counted, judged (streaks) and written to metrics.csv
-  6. learn     the gradient steps owed by now (learn.py)
+  6. learn     the gradient steps owed by now (learn.py); then the agent hears of the episodes that ended
+               (agent.target_update = episode copies the target network)
   7. judge     an evaluation when due: best weights, solved, the stop (judge.py), a row of evals.csv
   8. record    a checkpoint when due, the progress line
 """
@@ -51,6 +52,7 @@ def loop(run: Parts, pause_at: int | None = None) -> dict[str, Any]:
                     break
                 eps = epsilon_at(cfg.explore, c.env_steps, c.episodes, run.agent.updates)  # 1. act
                 actions, q_taken = collector.act(eps)
+                episodes_before = c.episodes
                 checkpoint_due |= collect(run, records, actions, q_taken, eps,  # 2.-5.
                                           c.wall_s + time.perf_counter() - t_start)
                 try:  # 6. learn
@@ -58,6 +60,7 @@ def loop(run: Parts, pause_at: int | None = None) -> dict[str, Any]:
                 except Diverged as d:
                     run.try_summary("diverged")
                     raise diverged(run.run_dir, d.loss, c.env_steps, d.updates, d.advice) from None
+                run.agent.episodes_ended(c.episodes - episodes_before)  # agent.target_update = episode
                 now = time.perf_counter()
                 c.train_wall_s += now - t_mark
                 if judge.eval_due():  # 7. judge

@@ -3,8 +3,10 @@
 Each transform maps (reward, terminated, step) -> (reward, terminated) and leaves the environment's own episode
 and its logged return alone: the records still show the game, the learner sees the shaped signal.
 ``make_transform(env_config)`` picks them from the config, in this order:
-  env.reward = study2-speed          study 002's MountainCar reward: 200 |velocity| per step, plus 10 on the flag
-  env.terminal_reward = R           the reward of a terminating step is R
+  env.time_limit_terminal           the time limit's truncation is learned as a termination (old Gym's done)
+  env.reward = study2-speed          study 002's MountainCar reward: |velocity| per step, 10 on the flag step
+  env.terminal_reward = R           the reward of a step learned as terminal is R (so the time limit's too, with
+                                    env.time_limit_terminal)
   env.atari.clip_rewards            the reward's sign (-1, 0, 1)
   env.atari.terminal_on_life_loss   a lost life is learned as a terminal (the game goes on)
 """
@@ -28,12 +30,18 @@ def speed_reward(reward: np.ndarray, terminated: np.ndarray, step: Any) -> Array
     return study2_speed_reward(step.next_obs, step.terminated), terminated
 
 
+def time_limit_terminal(reward: np.ndarray, terminated: np.ndarray, step: Any) -> Arrays:
+    """The time limit's truncation learned as a termination: no bootstrap from the last state (old Gym's done,
+    which did not tell the two apart)."""
+    return reward, terminated | step.truncated
+
+
 def terminal_reward(value: float) -> Transform:
-    """A terminating step is rewarded ``value`` (e.g. a penalty for falling)."""
+    """A step learned as terminal is rewarded ``value`` in place of its own (e.g. a penalty for falling)."""
     r = np.float32(value)
 
     def apply(reward: np.ndarray, terminated: np.ndarray, step: Any) -> Arrays:  # noqa: ARG001
-        return np.where(step.terminated, r, reward), terminated
+        return np.where(terminated, r, reward), terminated
 
     return apply
 
@@ -64,6 +72,8 @@ class LifeLossTerminal:
 def transforms_for(env: EnvConfig) -> list[Transform]:
     """The config's transforms, in the order they apply."""
     chosen: list[Transform] = []
+    if env.time_limit_terminal:
+        chosen.append(time_limit_terminal)
     if env.reward == "study2-speed":
         chosen.append(speed_reward)
     if env.terminal_reward is not None:

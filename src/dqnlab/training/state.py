@@ -47,6 +47,7 @@ class Counters:
     skipped_updates: int = 0  # gradient steps not taken while the buffer was too small to sample
     stop_reason: str | None = None
     recent_returns: list[float] = field(default_factory=list)
+    stop_window: list[float] = field(default_factory=list)  # the last train.stop_mean_episodes stop metrics
 
 
 @dataclass
