@@ -1,8 +1,8 @@
 """A reference for the stacked population agent: the members' own DQNAgents, called one after another.
 
-It has PopulationAgent's interface (act, q_values, learn, export_member, import_member, keep, updates, K), so the
-population loop can run on it: the loop's bookkeeping is then tested apart from the stacked maths, and the stacked
-agent is tested against it."""
+It has PopulationAgent's interface (act, q_values, learn, episodes_ended, export_member, import_member, keep,
+updates, K), so the population loop can run on it: the loop's bookkeeping is then tested apart from the stacked
+maths, and the stacked agent is tested against it."""
 
 from __future__ import annotations
 
@@ -47,6 +47,10 @@ class LoopedAgents:
                                    "indices")}))
                  for j, a in enumerate(self.agents)]
         return Info(torch.stack([i.loss_tensor for i in infos]), torch.stack([i.td_error for i in infos]))
+
+    def episodes_ended(self, counts):
+        for agent, count in zip(self.agents, counts, strict=True):
+            agent.episodes_ended(count)
 
     def export_member(self, k, agent):
         assert agent is self.agents[k]

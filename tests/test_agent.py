@@ -34,6 +34,25 @@ def test_hard_target_copy_every_n_updates():
     assert not torch.equal(_flat(agent.target), _flat(agent.online))
 
 
+def test_episode_target_copy_when_an_episode_ends_only():
+    """agent.target_update = episode (study 002's code): gradient steps never copy; an ended episode does."""
+    torch.manual_seed(0)
+    agent = DQNAgent(AgentConfig(target_update="episode", target_update_interval=1), NetConfig(hidden=[8]), (4,), 2)
+    start = _flat(agent.target)
+    for seed in range(3):
+        agent.learn(_batch(seed=seed))
+    assert torch.equal(_flat(agent.target), start), "no copy by gradient steps, whatever the interval"
+    agent.episodes_ended(0)
+    assert torch.equal(_flat(agent.target), start)
+    agent.episodes_ended(2)
+    assert torch.equal(_flat(agent.target), _flat(agent.online))
+    hard = DQNAgent(AgentConfig(target_update="hard", target_update_interval=100), NetConfig(hidden=[8]), (4,), 2)
+    hard.learn(_batch())
+    before = _flat(hard.target)
+    hard.episodes_ended(1)
+    assert torch.equal(_flat(hard.target), before), "the other rules ignore the episodes"
+
+
 def test_polyak_target_moves_by_tau():
     torch.manual_seed(0)
     agent = DQNAgent(AgentConfig(target_update="polyak", tau=0.25), NetConfig(hidden=[8]), (4,), 2)

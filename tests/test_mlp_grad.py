@@ -23,14 +23,25 @@ def _batch(n, d, a, seed):
     )
 
 
-@pytest.mark.parametrize("activation", ["relu", "tanh"])
+def _per_layer(activation, hidden):
+    """net.activations for the case: one name for all layers (None), study 002's linear first layer then relu,
+    or linear, tanh and relu in turn."""
+    if activation == "linear-first":
+        return ["linear"] + ["relu"] * (len(hidden) - 1)
+    if activation == "mixed":
+        return [("linear", "tanh", "relu")[i % 3] for i in range(len(hidden))]
+    return None
+
+
+@pytest.mark.parametrize("activation", ["relu", "tanh", "linear-first", "mixed"])
 @pytest.mark.parametrize("hidden", [[8], [16, 8], [32, 32, 16]])
 @pytest.mark.parametrize("loss", ["mse", "huber"])
 @pytest.mark.parametrize("double", [True, False])
 def test_closed_form_matches_autograd(activation, hidden, loss, double):
     torch.manual_seed(0)
-    agent = DQNAgent(AgentConfig(loss=loss, double=double, huber_delta=0.7), NetConfig(hidden=hidden,
-                     activation=activation), (5,), 3)
+    acts = _per_layer(activation, hidden)
+    net = NetConfig(hidden=hidden, activations=acts) if acts else NetConfig(hidden=hidden, activation=activation)
+    agent = DQNAgent(AgentConfig(loss=loss, double=double, huber_delta=0.7), net, (5,), 3)
     assert agent._closed_form
     with torch.no_grad():  # a target net apart from the online one
         for p in agent.target.parameters():
@@ -50,7 +61,9 @@ def test_closed_form_matches_autograd(activation, hidden, loss, double):
 
 def test_fast_path_only_where_it_applies():
     assert not DQNAgent(AgentConfig(), NetConfig(activation="elu"), (4,), 2)._closed_form
+    assert not DQNAgent(AgentConfig(), NetConfig(activations=["linear", "elu"]), (4,), 2)._closed_form
     assert DQNAgent(AgentConfig(), NetConfig(), (4,), 2)._closed_form
+    assert DQNAgent(AgentConfig(), NetConfig(name="study2code-c"), (4,), 2)._closed_form
 
 
 def _fast_step_with_grads(agent, ref, grads):

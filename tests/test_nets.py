@@ -119,3 +119,52 @@ def test_cnn_on_vector_observations_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match="image observations"):
         run(load_config("cartpole", ["net.name=nature-cnn"]), tmp_path / "r", progress=False)
     assert not (tmp_path / "r").exists()
+
+
+def _set(layer, weight, bias):
+    with torch.no_grad():
+        layer.weight.copy_(torch.tensor(weight))
+        layer.bias.copy_(torch.tensor(bias))
+
+
+@pytest.mark.parametrize("dropout", [0.0, 0.2])  # the plain MLP, and the trunk-and-head network (eval mode)
+def test_a_linear_first_layer_by_hand(dropout):
+    """2 inputs -> 2 -> 2 -> 1: h1 = W1 x + b1 (linear), h2 = relu(W2 h1 + b2), q = W3 h2 + b3."""
+    net = build_qnet(NetConfig(hidden=[2, 2], activations=["linear", "relu"], dropout=dropout), (2,), 1).eval()
+    layers = list(net.hidden) + [net.out] if dropout == 0 else list(net.trunk.layers) + [net.head.out]
+    _set(layers[0], [[1.0, -1.0], [2.0, 0.0]], [0.0, -3.0])  # x = (1, 2): h1 = (-1, -1), kept negative
+    _set(layers[1], [[-1.0, 0.0], [0.0, 1.0]], [0.5, 0.0])  # W2 h1 + b2 = (1.5, -1): relu -> (1.5, 0)
+    _set(layers[2], [[2.0, 5.0]], [1.0])  # q = 3 + 0 + 1
+    assert net(torch.tensor([[1.0, 2.0]])).item() == pytest.approx(4.0)
+    all_relu = build_qnet(NetConfig(hidden=[2, 2], dropout=dropout), (2,), 1).eval()
+    all_relu.load_state_dict(net.state_dict())
+    # relu on the first layer too: h1 = (0, 0), h2 = relu(0.5, 0) = (0.5, 0), q = 1 + 1
+    assert all_relu(torch.tensor([[1.0, 2.0]])).item() == pytest.approx(2.0)
+
+
+def test_study2s_networks_as_the_text_and_the_code_give_them():
+    a = NetConfig(name="study2-a")
+    assert a.hidden == [24] and a.layer_activations == ["linear"]  # one linear hidden layer: an affine network
+    net = build_qnet(a, (4,), 2)
+    x1, x2 = torch.randn(1, 4), torch.randn(1, 4)
+    torch.testing.assert_close(net(0.3 * x1 + 0.7 * x2), 0.3 * net(x1) + 0.7 * net(x2))
+    c = NetConfig(name="study2-c")
+    assert c.hidden == [12, 24, 48, 24, 12] and c.dropout == 0.2 and c.layer_activations[0] == "linear"
+    code_c = NetConfig(name="study2code-c")
+    assert code_c.hidden == [24, 36, 48, 36, 24] and code_c.dropout == 0.0
+    assert code_c.layer_activations == ["linear", "relu", "relu", "relu", "relu"]
+    assert NetConfig(name="study2code-b").layer_activations == ["linear", "relu"]
+    assert NetConfig(hidden=[8, 8], activation="tanh").layer_activations == ["tanh", "tanh"]
+
+
+def test_bad_activations_are_refused_in_words():
+    with pytest.raises(ValueError, match=r"net.activations = \['linear'\]: one per net.hidden layer.*has 2"):
+        NetConfig(hidden=[8, 8], activations=["linear"])
+    with pytest.raises(ValueError, match="net.family = 'cnn' has none"):
+        NetConfig(name="cnn", activations=["relu"], hidden=[8])
+    with pytest.raises(ConfigError, match=r"net.activations.0 = 'sigmoid'.*'linear'"):
+        load_config("cartpole", ["net.activations=[sigmoid, relu]"])
+    with pytest.raises(ConfigError, match=r"net.hidden = \[32\] has 1 layers, and net.name = 'study2-b' gives "
+                                          r"net.activations = \['linear', 'relu'\]"):
+        load_config("cartpole", ["net.name=study2-b", "net.hidden=[32]"])
+    assert load_config("cartpole", ["net.name=study2-b", "net.hidden=[32]", "net.activations=null"]).net.hidden == [32]

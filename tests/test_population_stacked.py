@@ -24,6 +24,9 @@ SETTINGS = [
 NETS = {
     "mlp": (dict(hidden=[16, 16]), (4,)),
     "mlp-tanh": (dict(hidden=[16], activation="tanh"), (4,)),
+    # study 002's networks: the first hidden layer linear (closed form), and with elu (autograd through vmap)
+    "mlp-linear-first": (dict(hidden=[16, 8, 8], activations=["linear", "relu", "tanh"]), (4,)),
+    "mlp-linear-elu": (dict(hidden=[16, 8], activations=["linear", "elu"]), (4,)),
     "per-action": (dict(hidden=[16], head="per-action", head_hidden=[8]), (4,)),
     "dueling": (dict(hidden=[16], head="dueling", head_hidden=[8]), (4,)),
     "action-in-input": (dict(hidden=[16, 8], head="action-in-input"), (4,)),
@@ -123,11 +126,34 @@ def _run_side_by_side(net_name, optimizer="adam", steps=6, B=16, settings=SETTIN
 @pytest.mark.parametrize("net_name", list(NETS))
 def test_members_learn_as_their_single_agents(net_name):
     singles, pop = _run_side_by_side(net_name)
-    assert pop._closed_form == (net_name in ("mlp", "mlp-tanh"))
+    assert pop._closed_form == (net_name in ("mlp", "mlp-tanh", "mlp-linear-first"))
     # the targets moved as each member's rule says: interval 2 and 3 after 6 steps copied, polyak in between
     for k in (0, 1):
         for p, t in zip(singles[k].online.parameters(), singles[k].target.parameters(), strict=True):
             assert torch.equal(p, t)
+
+
+def test_episode_target_copies_follow_each_members_episodes():
+    """agent.target_update = episode: a member's target is copied when it ended an episode, as its single
+    agent's; a hard-interval member beside it is left to its own rule."""
+    settings = [dict(target_update="episode"), dict(target_update="episode", double=False),
+                dict(target_update="hard", target_update_interval=1000)]
+    singles = _members("mlp-linear-first", settings=settings)
+    pop = PopulationAgent(_members("mlp-linear-first", settings=settings))
+    before = [torch.cat([t.reshape(-1) for t in a.target.parameters()]).clone() for a in singles]
+    rng = np.random.default_rng(3)
+    for counts in ([0, 0, 0], [1, 0, 1], [0, 2, 0], [0, 0, 0]):
+        b = _batch(rng, 3, 8, (4,))
+        pop.learn(b)
+        pop.episodes_ended(counts)
+        for k, single in enumerate(singles):
+            single.learn(_member_batch(b, k))
+            single.episodes_ended(counts[k])
+    for k, single in enumerate(singles):
+        _assert_same(single, pop, k)
+    after = [torch.cat([t.reshape(-1) for t in a.target.parameters()]) for a in singles]
+    assert not torch.equal(after[0], before[0]) and not torch.equal(after[1], before[1])
+    assert torch.equal(after[2], before[2]), "a hard-interval member ignores the episodes"
 
 
 # Munchausen members beside a plain one, each with its own alpha, tau and clip (Vieillard et al. 2020)

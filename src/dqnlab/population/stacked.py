@@ -61,7 +61,9 @@ def _net_signature(net: nn.Module) -> list[tuple[str, str]]:
         act = getattr(module, "activation", None)
         desc = type(module).__name__
         names = getattr(module, "activation_names", None)
-        if names is not None:
+        if names is not None and len(set(names)) == 1:
+            desc += f" activation={names[0]}"
+        elif names:
             desc += f" activations={list(names)}"
         elif act is not None:
             desc += f" activation={getattr(act, '__name__', repr(act))}"
