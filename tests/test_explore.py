@@ -29,3 +29,14 @@ def test_per_update_schedule_divides():
 def test_floor_above_start_is_rejected():
     with pytest.raises(ValueError, match="explore.end"):
         ExploreConfig(start=0.1, end=0.5)
+
+
+def test_per_step_schedule_decays_from_the_first_env_step():
+    # study 002's code: epsilon divided by 1.0003 after every env step, learning or not, floor 0.01
+    cfg = ExploreConfig(schedule="per_step", start=1.0, end=0.01, decay=1 / 1.0003)
+    assert epsilon(cfg, 0, 0, 0) == 1.0
+    assert epsilon(cfg, 1000, 3, 0) == pytest.approx(1.0003**-1000)  # 0.741 before the first gradient step
+    assert epsilon(cfg, 1000, 3, 0) == pytest.approx(0.7408, abs=1e-4)
+    assert epsilon(cfg, 1000, 500, 999) == epsilon(cfg, 1000, 0, 0), "episodes and updates do not count"
+    assert epsilon(cfg, 15_400, 0, 0) == 0.01  # 1.0003 ** -15,400 = 0.0098: floored
+    assert epsilon(cfg, 15_300, 0, 0) == pytest.approx(1.0003**-15_300) and epsilon(cfg, 15_300, 0, 0) > 0.01

@@ -87,3 +87,49 @@ def test_finish_names_the_step_limit_only_when_nothing_else_stopped_it():
     j.stop_requested("paused at env step 5")
     j.finish()
     assert j.stop_reason == "paused at env step 5"
+
+
+def test_stop_on_the_mean_of_the_last_episodes():
+    """Study 002's code on CartPole stops once the mean of the last 10 training scores is above 495; here a window
+    of 3 and a threshold of 496, by hand."""
+    j = judge("train.stop_threshold=496", "train.stop_mean_episodes=3", "train.stop_strict=true",
+              "train.stop_after_evals=null", "train.stop_after_episodes=null")
+    for ret, window, stopped in [
+        (500.0, [500.0], False), (500.0, [500.0, 500.0], False),  # the window is not full yet: mean 500, no stop
+        (488.0, [500.0, 500.0, 488.0], False),  # 1488 / 3 = 496: not above 496
+        (500.0, [500.0, 488.0, 500.0], False),  # the first 500 left: 496 again
+        (497.0, [488.0, 500.0, 497.0], False),  # 1485 / 3 = 495
+        (500.0, [500.0, 497.0, 500.0], True),  # the 488 left: 1497 / 3 = 499 > 496
+    ]:
+        j.episode({"return": ret, "score": ret})
+        assert j.c.stop_window == window and (j.stop_reason is not None) == stopped, (ret, window)
+    assert j.stop_reason == "mean return of the last 3 episodes 499 > 496.0"
+    # at least the threshold (the default): the mean of exactly 496 stops
+    k = judge("train.stop_threshold=496", "train.stop_mean_episodes=3", "train.stop_after_evals=null",
+              "train.stop_after_episodes=null")
+    for ret in (500.0, 500.0, 488.0):
+        k.episode({"return": ret, "score": ret})
+    assert k.stop_reason == "mean return of the last 3 episodes 496 >= 496.0"
+
+
+def test_stop_strict_applies_to_the_streaks_and_solved_too():
+    j = judge("train.stop_threshold=500", "train.stop_after_episodes=2", "train.stop_strict=true",
+              "train.stop_after_evals=2")
+    j.episode({"return": 500.0, "score": 500.0})
+    j.episode({"return": 500.0, "score": 500.0})
+    assert j.stop_reason is None and j.c.episode_streak == 0  # 500 is not above 500
+    j.c.env_steps = 10
+    j.evaluation(500.0, 500.0, 500.0)
+    assert j.c.solved_at_step is None and j.c.eval_streak == 0
+    j.evaluation(500.5, 500.5, 500.0)
+    assert j.c.solved_at_step == 10
+
+
+def test_stop_mean_episodes_needs_a_threshold():
+    import pytest
+
+    from dqnlab.config import ConfigError
+
+    with pytest.raises(ConfigError, match="stop_mean_episodes need train.stop_threshold"):
+        load_config("cartpole", ["train.stop_threshold=null", "train.stop_after_evals=null",
+                                 "train.stop_mean_episodes=10"])
