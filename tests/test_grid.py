@@ -54,13 +54,28 @@ def test_expansion_ids_labels_and_overrides(tmp_path):
 
 def test_preset_per_axis_value_and_shipped_grids():
     g = load_grid("study2")
-    assert len(g.trials) == 27 and g.trials[0].id == "CartPole-v1/study2-a/s0"
+    assert len(g.trials) == 4 * 3 * 10 and g.trials[0].id == "CartPole-v1/study2-a/s0"
     mc = next(t for t in g.trials if t.id == "MountainCar-v0/study2-c/s2").config
     assert (mc.env.reward, mc.train.stop_metric, mc.train.stop_threshold, mc.net.dropout) == \
         ("study2-speed", "score", 10, 0.2)
     assert (mc.replay.capacity, mc.replay.batch_size, mc.agent.gamma, mc.train.learning_starts,
             mc.train.max_episodes, mc.train.stop_after_episodes) == (2000, 10, 0.93, 1000, 1000, 20)
-    assert mc.explore.decay == pytest.approx(1 / 1.0005)
+    assert (mc.explore.schedule, mc.explore.decay) == ("per_update", 0.9997)
+    assert mc.net.layer_activations == ["linear", "relu", "relu", "relu", "relu"]
+    strict = next(t for t in g.trials if t.id == "Acrobot-v1-strict/study2-a/s9").config
+    assert (strict.env.id, strict.train.stop_threshold, strict.train.stop_after_episodes) == ("Acrobot-v1", -100, 20)
+    assert g.table.reference["Acrobot-v1-strict"] == {"study2-a": -108.7, "study2-b": -100.2, "study2-c": -97}
+    code = load_grid("study2code")
+    assert len(code.trials) == 3 * 3 * 10
+    cc = next(t for t in code.trials if t.id == "CartPole-v1/study2code-c/s0").config
+    assert (cc.net.hidden, cc.net.dropout, cc.agent.gamma, cc.agent.target_update, cc.explore.schedule) == \
+        ([24, 36, 48, 36, 24], 0.0, 0.99, "episode", "per_step")
+    assert (cc.env.terminal_reward, cc.env.time_limit_terminal, cc.train.stop_mean_episodes,
+            cc.train.stop_threshold, cc.train.stop_strict) == (-100, True, 10, 496, True)
+    assert load_grid("study2gamma").trials[0].config.agent.gamma == 0.93
+    # the classic grid keeps relu on every layer of 002's widths, as it was measured
+    classic = load_grid("classic")
+    assert {t.config.net.layer_activations[0] for t in classic.trials} == {"relu"}
     for name in grid_names():
         assert load_grid(name).trials
 
@@ -81,7 +96,7 @@ def test_bad_grids_name_the_trial_and_field(tmp_path, spec, message):
 
 def test_unknown_grid_names_the_shipped_ones():
     with pytest.raises(ConfigError, match=r"unknown grid 'nope': give a YAML file, or one of the shipped grids: "
-                                          r"classic, study0, study2"):
+                                          r"classic, study0, study2, study2code, study2gamma"):
         load_grid("nope")
 
 

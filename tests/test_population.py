@@ -135,6 +135,33 @@ def test_stacked_agent_trains_as_the_members_own_agents(monkeypatch, tmp_path):
         assert ep_s == ep_l
 
 
+def test_study2s_code_protocol_stacks_as_its_members_own_agents(monkeypatch, tmp_path):
+    """Study 002's code's options in a population: per-layer activations (a linear first layer), the target
+    copied at each member's episode ends (two copies, so some vector steps end an episode of one copy only),
+    epsilon per env step, the time limit terminal, the -100 and the stop on a mean: the stacked learner trains as
+    the members' own DQNAgents do."""
+    from dqnlab.population.members import unstacked
+
+    cfg = load_config("study2code-cartpole", ["env.num_envs=2", "train.total_steps=900", "train.learning_starts=100",
+                                              "train.eval_every=300", "train.eval_episodes=2",
+                                              "train.checkpoint_every_episodes=5", "train.stop_threshold=30"])
+    assert unstacked(cfg) is None
+    cfgs = [*with_seeds(cfg, [0]), cfg.model_copy(update={"seed": 1, "agent": cfg.agent.model_copy(
+        update={"target_update": "hard", "target_update_interval": 50})})]
+    prun.train_population(cfgs, tmp_path / "stacked", progress=False)
+    monkeypatch.setattr(prun, "AGENT", [LoopedAgents])
+    prun.train_population(cfgs, tmp_path / "looped", progress=False)
+    for folder in ("seed_0", "seed_1"):
+        stacked = rows(tmp_path / "stacked" / folder / "evals.csv")
+        looped = rows(tmp_path / "looped" / folder / "evals.csv")
+        assert [r["step"] for r in stacked] == [r["step"] for r in looped]
+        assert np.allclose([float(r["mean"]) for r in stacked], [float(r["mean"]) for r in looped], atol=1e-6)
+        assert rows(tmp_path / "stacked" / folder / "metrics.csv", drop=("wall_s", "loss")) == \
+            rows(tmp_path / "looped" / folder / "metrics.csv", drop=("wall_s", "loss"))
+        summary = json.loads((tmp_path / "stacked" / folder / "summary.json").read_text())
+        assert summary["episodes"] > 10
+
+
 @pytest.mark.parametrize("extra", [["replay.kind=prioritized"], ["agent.target=mc", "train.record_values=true"]])
 def test_members_sampled_one_by_one_or_with_values(monkeypatch, tmp_path, extra):
     """Prioritized replay (sampled member by member, priorities put back per member) and Monte-Carlo targets with

@@ -7,6 +7,10 @@ axes:
     Acrobot-v1: {preset: acrobot}
   net.name: [study2-a, study2-b, study2-c]
   seed: [0, 1, 2]
+# 002's widths with relu on every hidden layer, as this grid was measured (the named networks' per-layer
+# activations, the first layer linear, are 002's own protocols': the study2 and study2code grids)
+set:
+  net.activations: null
 # Per-cell settings where study 002's small networks need other ones than the presets' (tuned on 128-128 /
 # 64-64 nets); found on seed 0 (see benchmarks/RESULTS.md, "Grid classic"), the grid itself checks all 3 seeds.
 where:

@@ -8,6 +8,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+
 def linear(x: torch.Tensor) -> torch.Tensor:
     """No activation: a layer whose output goes on as it is (net.activations' 'linear')."""
     return x

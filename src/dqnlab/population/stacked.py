@@ -88,8 +88,8 @@ def _check_compatible(facts0: dict, agent: DQNAgent, k: int) -> None:
         if what0 != what or desc0 != desc:
             raise ConfigError(
                 f"members of a population must share the network (net.hidden, net.head, net.head_hidden, "
-                f"net.activation, net.activations, net.dropout, net.family, the observation shape): member 0 has {what0}: "
-                f"{desc0}, member {k} has {what}: {desc}")
+                f"net.activation, net.activations, net.dropout, net.family, the observation shape): member 0 has "
+                f"{what0}: {desc0}, member {k} has {what}: {desc}")
     if len(sig) != len(sig0):
         raise ConfigError(f"members of a population must share the network: member 0's has {len(sig0)} "
                           f"modules and parameters, member {k}'s {len(sig)}")
