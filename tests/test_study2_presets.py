@@ -106,3 +106,35 @@ def test_the_stop_on_the_mean_of_the_last_10_episodes_in_a_run(tmp_path):
     means = [np.mean(returns[k - 10:k]) for k in range(10, len(returns) + 1)]
     assert means[-1] > 20 and all(m <= 20 for m in means[:-1])
     assert s["stop_reason"] == f"mean return of the last 10 episodes {means[-1]:g} > 20.0"
+
+
+@pytest.mark.parametrize("preset", ["study2code-cartpole", "study2code-acrobot"])
+def test_the_codes_protocol_resumes_bit_for_bit(preset, tmp_path):
+    """Paused mid-run and resumed: the episode-end target copies, the per-step epsilon and the stop window come
+    back with the checkpoint, so the files and the last weights are the uninterrupted run's (on the environments
+    whose state a checkpoint holds whole: CartPole and Acrobot, not MountainCar)."""
+    from safetensors.torch import load_file
+
+    from dqnlab.training.run import resume
+
+    cfg = load_config(preset, ["train.total_steps=1500", "train.learning_starts=300", "train.eval_every=500",
+                               "train.eval_episodes=1", "train.checkpoint_every_episodes=3"])
+    whole = run(cfg, tmp_path / "whole", progress=False).run_dir
+    first = run(cfg, tmp_path / "parts", progress=False, pause_at=800)
+    assert first.summary["status"] == "interrupted"
+    parts = resume(tmp_path / "parts", progress=False).run_dir
+
+    def last_weights(d):
+        import json
+
+        latest = json.loads((d / "checkpoints" / "latest.json").read_text())["checkpoint"]
+        return load_file(str(d / "checkpoints" / latest / "weights.safetensors"))
+
+    a, b = last_weights(whole), last_weights(parts)
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+    def rows(d, name):
+        return [{k: v for k, v in r.items() if "wall" not in k} for r in read_csv(d / name)]
+
+    assert rows(whole, "metrics.csv") == rows(parts, "metrics.csv")
+    assert rows(whole, "evals.csv") == rows(parts, "evals.csv")
