@@ -17,7 +17,7 @@ where:
   - match: {game: MountainCar-v0, net.name: study2-a}   # a quicker target (every 100 gradient steps): the one
     set: {agent.target_update_interval: 100}          # setting that found the flag with 24 units on seed 0
   - match: {game: MountainCar-v0, net.name: study2-b}   # MSE: 002's score 14.4 on seed 0 against Huber's 1.4
-    set: {agent.loss: mse}
+    set: {agent.loss: mse}                            # (measured when the score was the mean of 200 |v| + 10)
   - match: {game: Acrobot-v1, net.name: study2-b}       # lr 1e-3: 2e-3 collapses the 24-24 net to -500
     set: {agent.lr: 0.001}
 table:
