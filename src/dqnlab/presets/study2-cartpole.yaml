@@ -2,7 +2,8 @@ description: study 002's text on CartPole-v1 (replay 2,000, batch 10, gamma 0.93
 # Study 002 ("Assessing DQN models"), as its text gives it: a replay deque of 2,000; a batch of min(10, stored)
 # (learning starts after 1,000 steps, so it is always 10); gamma 0.93; Adam 1e-3; epsilon 1.0 decayed by .9997,
 # the factor of the settings list of section V.A ("with these, the networks performed the best"), once per
-# minibatch, the unit of section IV.C (one minibatch per env step once learning starts). Section IV.C itself says
+# minibatch, the unit of section IV.C (one minibatch per env step once learning starts; once per game would keep
+# epsilon above 0.74 through all 1,000 games, 0.9997 ** 1000 = 0.741). Section IV.C itself says
 # "dividing epsilon by 1.0005 across every minibatch" (x0.99950025): the text contradicts itself, and this preset
 # follows the settings list (002's code divides by 1.0003 = x0.99970 on every env step from the first: the
 # study2code-* presets). A target network copied every tau steps; at most 1,000 games; stop once the game is
