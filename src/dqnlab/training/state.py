@@ -48,6 +48,7 @@ class Counters:
     fitted_episodes: int = 0  # train.update = 'episode_end': the episodes counted at the last fit
     stop_reason: str | None = None
     recent_returns: list[float] = field(default_factory=list)
+    stop_window: list[float] = field(default_factory=list)  # the last train.stop_mean_episodes stop metrics
 
 
 @dataclass
