@@ -11,8 +11,8 @@ description: study 000 on CartPole-v0 with its network study0-heads (a 10-10 tru
 # own Keras model and Adam state; dqnlab shuffles both actions' triplets into the same minibatches and keeps one
 # Adam (the loss still moves only the output of the action taken). 000's code drops the last step of each game,
 # which its text values at 0; dqnlab keeps it, as the text does. Old Gym ended a game at the 200-step limit like
-# a fall; Gymnasium truncates it, so those steps bootstrap from the target network (copied every 500 gradient
-# steps). The exploration schedule is not given (the code's agent takes an epsilon, 0.1 by default, that its
+# a fall, so a game's return stops there: env.time_limit_terminal true learns Gymnasium's truncation so (no
+# bootstrap; the last step's reward 0 there too). The exploration schedule is not given (the code's agent takes an epsilon, 0.1 by default, that its
 # driver sets): epsilon 1.0 times 0.99 per episode down to 0.01 is dqnlab's choice, as are no gradient clipping
 # (Keras clips nothing), 1,000 episodes or 200k env steps, and greedy evaluations of 10 episodes every 2,000 env
 # steps (000 had none). Every step's predicted Q of the action taken is recorded beside the observed return
@@ -23,6 +23,7 @@ env:
   id: CartPole-v0
   num_envs: 1
   terminal_reward: 0.0
+  time_limit_terminal: true
 net:
   name: study0-heads
 agent:
