@@ -1,0 +1,65 @@
+# The four studies' claims, each with what measures it in dqnlab and the rule of its verdict.
+# `dqnlab studies --run` runs the grids and presets named here; `dqnlab studies` tabulates what they left.
+#
+# A claim: id, quote (the study's words or number), source (where it says so), grid + cell (a shipped grid and
+# the labels of its trials, all seeds pooled) or preset (its seeds), metric + params (a function of one run folder,
+# dqnlab.studies.metrics.METRICS), statistic over the seeds (iqm, mean or median; with its 95% bootstrap interval),
+# target, rule (within: |statistic - target| <= tolerance; interval: the interval, widened by the tolerance, holds
+# the target; at_least / at_most: statistic >= target - tolerance / <= target + tolerance), tolerance, and why: the
+# measured reason, shown where the claim is not reproduced. Adding a cell is one line of flow-style YAML.
+#
+# Tolerances: CartPole's scores within 25 (5% of its 500-step cap); MountainCar's 002 score within 1.5 (about a
+# quarter of "around 6", the most a game's speed earns; the flag is worth 10, so a cell that reaches the flag
+# where 002's did not, or the reverse, is 10 off); Acrobot's within 15 (15 steps of -1); 002's stop episodes are
+# one training each, so the question is whether 002's episode lies within the spread of ours: the 95% interval of
+# the median over seeds, widened by about a quarter of 002's number.
+
+studies:
+  - study: "000"
+    title: "Hello DeepQ: Stick a Network in the Q-learning algorithm"
+    claims:
+      # value_pattern is 1 for a run with 000's four phases, else 0; its mean is the share of seeds that show it.
+      # 000: "The results are mixed it doesn't always seem to find a good strategy but when it does, I recognize
+      # an interesting pattern": reproduced when at least one seed in three shows it.
+      - {id: pattern, quote: "Initially, the algorithm is very good at predicting the value ... the sudden spike ... a brief moment of confusion but after a while it learns the correct action", source: "Some Results", grid: study0, cell: {network: study0-heads}, metric: value_pattern, statistic: mean, target: 0.33, rule: at_least}
+
+  - study: "001"
+    title: "Deep QWOP Learning"
+    claims:
+      # "pressing the same keys": the most common of the 9 key combinations that differ holds a majority of an
+      # episode's actions (001's action variability over its 16 indices counts J and N apart).
+      - {id: one-action-by-300, quote: "the Deep Q Learning agent learned to start pressing the same keys around episode 300", source: "Results, Figure 11", preset: study1-qwop, metric: dominant_action_share, params: {first: 301, last: 400}, target: 0.5, rule: at_least}
+      - {id: j-by-500, quote: "around episode 500, the key combination pressed converged to “J”", source: "Results", preset: study1-qwop, metric: top_action_share, params: {action: J, first: 501, last: 1000}, target: 0.5, rule: at_least}
+      - {id: survive-500, quote: "after 500 episodes, the agent was able to stay alive consistently through the 500 timesteps in each episode", source: "Results, Figure 13", preset: study1-qwop, metric: cap_share, params: {cap: 500, first: 501, last: 1000}, target: 0.5, rule: at_least}
+
+  - study: "002"
+    title: "Assessing Deep Q-Learning Models Through OpenAI Gym"
+    claims:
+      - {id: cartpole-a, quote: "CartPole A: 38.1", source: Table 1, grid: study2, cell: {game: CartPole-v1, net.name: study2-a}, metric: final_score, target: 38.1, rule: within, tolerance: 25}
+      - {id: cartpole-b, quote: "CartPole B: 500", source: Table 1, grid: study2, cell: {game: CartPole-v1, net.name: study2-b}, metric: final_score, target: 500, rule: within, tolerance: 25, why: "on the text's protocol (measured 2026-12-13, benchmarks/RESULTS.md, grid study2) no seed held 500 for 20 episodes in a row within 1,000 episodes: B reached 500 in single episodes (23 times on seed 0) but its last greedy policy ends near 137"}
+      - {id: cartpole-c, quote: "CartPole C: 500", source: Table 1, grid: study2, cell: {game: CartPole-v1, net.name: study2-c}, metric: final_score, target: 500, rule: within, tolerance: 25, why: "the text's network C, with dropout 0.2 after every layer, collapsed to a constant action (9.6) on every seed (measured 2026-12-13); 002's code ran C without dropout"}
+      - {id: mountaincar-a, quote: "MountainCar A: 13.79", source: Table 1, grid: study2, cell: {game: MountainCar-v0, net.name: study2-a}, metric: final_score, target: 13.79, rule: within, tolerance: 1.5}
+      - {id: mountaincar-b, quote: "MountainCar B: 13.29", source: Table 1, grid: study2, cell: {game: MountainCar-v0, net.name: study2-b}, metric: final_score, target: 13.29, rule: within, tolerance: 1.5}
+      - {id: mountaincar-c, quote: "MountainCar C: 1.78", source: Table 1, grid: study2, cell: {game: MountainCar-v0, net.name: study2-c}, metric: final_score, target: 1.78, rule: within, tolerance: 1.5, why: "C reaches the flag on some seeds and not on others (measured 2026-12-13: 14.23 on one seed, 1.67 and 1.82 on two): 002's 1.78 is one training that did not"}
+      - {id: acrobot-a, quote: "Acrobot A: -94", source: Table 1, grid: study2, cell: {game: Acrobot-v1, net.name: study2-a}, metric: final_score, target: -94, rule: within, tolerance: 15, why: "on the text's protocol no seed held better than -130 for 20 episodes (measured 2026-12-13), so each ran its 1,000 episodes and was scored on its last policy, not a good one"}
+      - {id: acrobot-b, quote: "Acrobot B: -161", source: Table 1, grid: study2, cell: {game: Acrobot-v1, net.name: study2-b}, metric: final_score, target: -161, rule: within, tolerance: 15, why: "on the text's protocol no seed held better than -130 for 20 episodes (measured 2026-12-13), so each ran its 1,000 episodes and was scored on its last policy, not a good one"}
+      - {id: acrobot-c, quote: "Acrobot C: -385", source: Table 1, grid: study2, cell: {game: Acrobot-v1, net.name: study2-c}, metric: final_score, target: -385, rule: within, tolerance: 15, why: "the text's dropout network C collapsed to a constant action (-500) on every seed (measured 2026-12-13)"}
+      # stopped: 1 where the run's stop (20 wins in a row) fired, else 0; its mean is the share of seeds that stopped
+      - {id: cartpole-a-never-stops, quote: "network A ... used all 1000 epochs of training but there was no amount of further training that would've allowed it to converge", source: "Results, Figure 11", grid: study2, cell: {game: CartPole-v1, net.name: study2-a}, metric: stopped, statistic: mean, target: 0, rule: at_most, tolerance: 0.34}
+      - {id: cartpole-b-stop, quote: "network B and C are able to converge to a final solution after approximately 100 and 250 steps respectively (B: ~100)", source: "Results, Figure 12", grid: study2, cell: {game: CartPole-v1, net.name: study2-b}, metric: stop_episode, statistic: median, target: 100, rule: interval, tolerance: 25}
+      - {id: cartpole-c-stop, quote: "network B and C are able to converge to a final solution after approximately 100 and 250 steps respectively (C: ~250)", source: "Results, Figure 13", grid: study2, cell: {game: CartPole-v1, net.name: study2-c}, metric: stop_episode, statistic: median, target: 250, rule: interval, tolerance: 60}
+      - {id: mountaincar-a-stop, quote: "It also took much more time to find a solution, approximately 175 games", source: "Results, Figure 14", grid: study2, cell: {game: MountainCar-v0, net.name: study2-a}, metric: stop_episode, statistic: median, target: 175, rule: interval, tolerance: 45}
+      - {id: mountaincar-b-stop, quote: "Network B ... converged quite quickly at about 65 games", source: "Results, Figure 15", grid: study2, cell: {game: MountainCar-v0, net.name: study2-b}, metric: stop_episode, statistic: median, target: 65, rule: interval, tolerance: 16}
+      - {id: mountaincar-c-never-stops, quote: "the deepest network, network C was unable to converge to a solution", source: "Results, Figure 16", grid: study2, cell: {game: MountainCar-v0, net.name: study2-c}, metric: stopped, statistic: mean, target: 0, rule: at_most, tolerance: 0.34}
+      - {id: acrobot-a-stop, quote: "Network A was able to do this in 126 epochs", source: "Results, Figure 23", grid: study2, cell: {game: Acrobot-v1, net.name: study2-a}, metric: stop_episode, statistic: median, target: 126, rule: interval, tolerance: 32}
+      - {id: acrobot-b-stop, quote: "Network B was able to reach the conditions set in 177 epochs", source: "Results, Figure 24", grid: study2, cell: {game: Acrobot-v1, net.name: study2-b}, metric: stop_episode, statistic: median, target: 177, rule: interval, tolerance: 44}
+
+  - study: "003"
+    title: "Path Planning Amidst Moving Obstacles"
+    claims:
+      - {id: rise-140, quote: "For the first 140 episodes ... the overall reward is increasing during the first 140 episodes", source: "Results, Figure 4", preset: study3-crowdnav, metric: return_rise, params: {early: [1, 40], late: [101, 140]}, target: 0, rule: at_least}
+      # "several": at least 2
+      - {id: goal-sometimes, quote: "On several episodes, it has also reached the goal state and is awarded with a big reward", source: "Results", preset: study3-crowdnav, metric: goal_episodes, params: {first: 1, last: 140}, target: 2, rule: at_least}
+      - {id: collapse-180, quote: "the average rewards received suddenly drop after the first 140 episodes and continue to be around -180", source: "Results, Figure 4", preset: study3-crowdnav, metric: window_mean_return, params: {first: 141}, target: -180, rule: within, tolerance: 40}
+      # staying near the start without colliding ends an episode at the time limit
+      - {id: stays-near-start, quote: "after 140 episodes, we observed that the turtlebot doesn't deviate much from the starting position", source: "Results", preset: study3-crowdnav, metric: window_mean, params: {column: timeout, first: 141}, target: 0.5, rule: at_least}
