@@ -414,6 +414,83 @@ def _list_grid(spec, folder: Path, pool, fuse: str) -> None:
     typer.echo(f"{len(spec.trials)} trials; grid folder {folder}")
 
 
+@app.command()
+def studies(
+    run: Annotated[bool, typer.Option("--run", help="first run the grids and presets the claims need (finished "
+                                      "trials are kept, so running again does only what is left)")] = False,
+    out_dir: Annotated[Path, typer.Option("--out", help="the studies folder: a grid folder per grid or preset, "
+                                          "STUDIES.md, studies.json")] = Path("runs/studies"),
+    seeds: Annotated[int | None, typer.Option(min=1, help="with --run: seeds 0..N-1 for every grid and preset "
+                                              "(default: each grid's own, 3 for a preset)")] = None,
+    workers: Annotated[int | None, typer.Option(min=1, help="trials at once (default: the CPU count)")] = None,
+    only: Annotated[str | None, typer.Option(help="these studies only, e.g. 000,002")] = None,
+    readme: Annotated[Path | None, typer.Option(help="rewrite the table between the file's "
+                                                "<!-- studies:begin --> and <!-- studies:end --> markers")] = None,
+    claims: Annotated[Path | None, typer.Option(help="a claims file (default: the shipped one)")] = None,
+    set_: SetOpt = None,
+    fuse: Annotated[str, typer.Option(help="with --run: as `dqnlab compare --fuse`")] = "auto",
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress line, no line per trial")] = False,
+) -> None:
+    """Each study's claims against dqnlab's results: STUDIES.md (study, the claim in its words, what measures it,
+    dqnlab's result with its 95% interval over seeds, the verdict, and why where it is not reproduced). Without
+    --run it tabulates what the studies folder holds (a claim whose trials have not finished: "not run")."""
+    from dqnlab.experiments.backends import make_backend
+    from dqnlab.experiments.fuse import check_fuse
+    from dqnlab.studies import load_claims
+    from dqnlab.studies import table as st
+    from dqnlab.studies.run import run_sources
+
+    try:
+        check_fuse(fuse)
+        spec = load_claims(claims)
+        chosen = spec.select([s.strip() for s in only.split(",") if s.strip()] if only else None)
+        if set_ and not run:
+            raise ConfigError("--set changes the runs: give it with --run")
+    except _user_errors() as e:
+        _fail(str(e))
+    interrupted = failed = False
+    if run:
+        def on_grid(name, grid) -> None:
+            if not quiet:
+                out.print(f"[bold]{escape(name)}[/]: {len(grid.trials)} trials into "
+                          f"{escape(str(out_dir / name))}", highlight=False)
+
+        def on_event(kind, trial, record) -> None:
+            if quiet or kind not in ("finished", "failed"):
+                return
+            what = "finished" if kind == "finished" else "[red]failed[/]"
+            out.print(f"  {escape(trial.id)}: {what}", highlight=False)
+
+        progress = None if quiet else _GridProgressLine()
+        try:
+            with progress or contextlib.nullcontext():
+                done = run_sources(chosen, out_dir, seeds=seeds, overrides=list(set_ or []),
+                                   backend=make_backend("local", workers), on_grid=on_grid, on_event=on_event,
+                                   on_progress=progress, fuse=fuse)
+        except _user_errors() as e:
+            _fail(str(e))
+        interrupted = any(r.interrupted for r in done)
+        failed = any(r.counts.get("failed") for r in done)
+    command = "dqnlab studies --run" + (f" --seeds {seeds}" if seeds else "") + (f" --only {only}" if only else "") \
+        + (f" --out {out_dir}" if out_dir != Path("runs/studies") else "")
+    rows = st.results(chosen, out_dir)
+    path = st.write(rows, out_dir, command)
+    sys.stdout.write(st.markdown_table(rows))
+    sys.stdout.flush()
+    out.print(f"written: {escape(str(path))}", highlight=False)
+    if readme is not None:
+        try:
+            st.rewrite_readme(readme, st.markdown_table(rows) + f"\nWritten by `{command}`.\n")
+        except ValueError as e:
+            _fail(str(e))
+        out.print(f"rewritten: the table in {escape(str(readme))}", highlight=False)
+    if interrupted:
+        out.print("interrupted: run the same command again to finish", highlight=False)
+        raise typer.Exit(130)
+    if failed:
+        raise typer.Exit(1)
+
+
 @app.command("report")
 def report_(
     folder: Annotated[Path, typer.Argument(help="a run folder, a grid folder or a population folder")],
