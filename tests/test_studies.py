@@ -20,7 +20,7 @@ from dqnlab.studies import load_claims
 from dqnlab.studies import metrics as m
 from dqnlab.studies import table as st
 from dqnlab.studies.run import grid_data, sources
-from dqnlab.studies.spec import Claim, Study, shipped_claims_path
+from dqnlab.studies.schema import Claim, Study, shipped_claims_path
 
 # metrics.csv's columns as the loop writes them (from tiny real runs of study1-qwop and study3-crowdnav)
 BASE = ["episode", "step", "return", "length", "epsilon", "loss", "wall_s", "score", "train_return", "variability",

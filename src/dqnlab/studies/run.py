@@ -18,7 +18,7 @@ import yaml
 
 from dqnlab.config import parse_override
 from dqnlab.io import atomic_write_text
-from dqnlab.studies.spec import Study
+from dqnlab.studies.schema import Study
 
 PRESET_SEEDS = 3  # a preset's seeds when --seeds is not given, as many as the shipped grids have
 
@@ -39,8 +39,9 @@ def grid_data(kind: str, name: str, seeds: int | None, overrides: list[str]) -> 
         if seeds is not None:
             data["axes"]["seed"] = list(range(seeds))
     else:
-        data = {"name": name, "description": f"the preset {name}, {seeds or PRESET_SEEDS} seeds, for the studies' "
-                "claims", "base": name, "axes": {"seed": list(range(seeds or PRESET_SEEDS))}}
+        n = seeds or PRESET_SEEDS
+        data = {"name": name, "description": f"the preset {name}, {n} seed{'s' if n != 1 else ''}, for the studies' "
+                "claims", "base": name, "axes": {"seed": list(range(n))}}
     if overrides:
         data["set"] = {**data.get("set", {}), **{".".join(k): v for k, v in map(parse_override, overrides)}}
     return data

@@ -20,7 +20,7 @@ import numpy as np
 from dqnlab.io import atomic_write_json, atomic_write_text
 from dqnlab.report.stats import MIN_VALUES_FOR_CI, bootstrap_ci, summarize
 from dqnlab.studies.metrics import NoValue, measure
-from dqnlab.studies.spec import Claim, Study
+from dqnlab.studies.schema import Claim, Study
 
 REPRODUCED, NOT_REPRODUCED, NOT_RUN = "reproduced", "not reproduced", "not run"
 FEW = "†"  # an interval from fewer than MIN_VALUES_FOR_CI seeds
