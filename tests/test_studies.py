@@ -334,10 +334,12 @@ def test_grid_data_seeds_and_overrides():
 
 
 def test_cli_tabulates_an_empty_folder_and_refuses_a_readme_without_markers(tmp_path):
-    result = CliRunner().invoke(app, ["studies", "--out", str(tmp_path / "s"), "--only", "002,003"])
+    result = CliRunner().invoke(app, ["studies", "--out", str(tmp_path / "s"), "--only", "2,003"])
     assert result.exit_code == 0, result.output
-    md = (tmp_path / "s" / "STUDIES.md").read_text()
-    assert "| 002 |" in md and "| 003 |" in md and "| 000 |" not in md and "0 reproduced, 0 not reproduced" in md
+    assert "| 002 |" in result.stdout and "| 003 |" in result.stdout and "| 000 |" not in result.stdout
+    md = (tmp_path / "s" / "STUDIES.md").read_text()  # every study, whatever --only printed
+    n = sum(len(s.claims) for s in load_claims().studies)
+    assert "| 000 |" in md and "| 001 |" in md and f"0 reproduced, 0 not reproduced, {n} not run" in md
     readme = tmp_path / "README.md"
     readme.write_text("no markers\n")
     result = CliRunner().invoke(app, ["studies", "--out", str(tmp_path / "s"), "--readme", str(readme)])

@@ -423,7 +423,8 @@ def studies(
     seeds: Annotated[int | None, typer.Option(min=1, help="with --run: seeds 0..N-1 for every grid and preset "
                                               "(default: each grid's own, 3 for a preset)")] = None,
     workers: Annotated[int | None, typer.Option(min=1, help="trials at once (default: the CPU count)")] = None,
-    only: Annotated[str | None, typer.Option(help="these studies only, e.g. 000,002")] = None,
+    only: Annotated[str | None, typer.Option(help="run and print these studies only, e.g. 000,002 (STUDIES.md and "
+                                             "the README still hold every study's claims)")] = None,
     readme: Annotated[Path | None, typer.Option(help="rewrite the table between the file's "
                                                 "<!-- studies:begin --> and <!-- studies:end --> markers")] = None,
     claims: Annotated[Path | None, typer.Option(help="a claims file (default: the shipped one)")] = None,
@@ -443,7 +444,8 @@ def studies(
     try:
         check_fuse(fuse)
         spec = load_claims(claims)
-        chosen = spec.select([s.strip() for s in only.split(",") if s.strip()] if only else None)
+        chosen = spec.select([f"{int(s):03d}" if s.strip().isdigit() else s.strip() for s in only.split(",")
+                              if s.strip()] if only else None)
         if set_ and not run:
             raise ConfigError("--set changes the runs: give it with --run")
     except _user_errors() as e:
@@ -471,11 +473,11 @@ def studies(
             _fail(str(e))
         interrupted = any(r.interrupted for r in done)
         failed = any(r.counts.get("failed") for r in done)
-    command = "dqnlab studies --run" + (f" --seeds {seeds}" if seeds else "") + (f" --only {only}" if only else "") \
+    command = "dqnlab studies --run" + (f" --seeds {seeds}" if seeds else "") \
         + (f" --out {out_dir}" if out_dir != Path("runs/studies") else "")
-    rows = st.results(chosen, out_dir)
+    rows = st.results(spec.studies, out_dir)  # STUDIES.md and the README hold every study; --only what is printed
     path = st.write(rows, out_dir, command)
-    sys.stdout.write(st.markdown_table(rows))
+    sys.stdout.write(st.markdown_table([r for r in rows if r.study in {s.study for s in chosen}]))
     sys.stdout.flush()
     out.print(f"written: {escape(str(path))}", highlight=False)
     if readme is not None:

@@ -29,6 +29,7 @@ studies:
       # "pressing the same keys": the most common of the 9 key combinations that differ holds a majority of an
       # episode's actions (001's action variability over its 16 indices counts J and N apart).
       - {id: one-action-by-300, quote: "the Deep Q Learning agent learned to start pressing the same keys around episode 300", source: "Results, Figure 11", preset: study1-qwop, metric: dominant_action_share, params: {first: 301, last: 400}, target: 0.5, rule: at_least}
+      - {id: one-action-by-300-of-16, quote: "the Deep Q Learning agent learned to start pressing the same keys around episode 300", source: "Results, Figure 11 (its count: the 16 indices)", preset: study1-qwop, metric: dominant_action_share, params: {first: 301, last: 400, over: actions}, target: 0.5, rule: at_least}
       - {id: j-by-500, quote: "around episode 500, the key combination pressed converged to “J”", source: "Results", preset: study1-qwop, metric: top_action_share, params: {action: J, first: 501, last: 1000}, target: 0.5, rule: at_least}
       - {id: survive-500, quote: "after 500 episodes, the agent was able to stay alive consistently through the 500 timesteps in each episode", source: "Results, Figure 13", preset: study1-qwop, metric: cap_share, params: {cap: 500, first: 501, last: 1000}, target: 0.5, rule: at_least}
 
