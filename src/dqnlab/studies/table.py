@@ -9,7 +9,6 @@ reproduced* by the claim's rule. ``STUDIES.md`` lays it out a row per claim; ``s
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -88,13 +87,15 @@ def decide(c: Claim, value: float, low: float, high: float) -> bool:
 
 
 def cell_trials(folder: Path, cell: dict[str, str]) -> list[dict[str, Any]] | None:
-    """The trials of a grid folder whose labels are ``cell``'s (grid.json's records), or None without a grid
-    folder there."""
+    """The trials of a grid folder whose labels are ``cell``'s (``experiments.table.trial_rows``: grid.json's
+    records joined with each finished trial's done.json), or None without a grid folder there."""
+    from dqnlab.experiments.table import trial_rows
+
     try:
-        grid = json.loads((folder / "grid.json").read_text())
-    except (OSError, ValueError):
+        _, rows = trial_rows(folder)
+    except (OSError, ValueError, KeyError):
         return None
-    return [t for t in grid.get("trials", []) if all(t["labels"].get(a) == lab for a, lab in cell.items())]
+    return [t for t in rows if all(t["labels"].get(a) == lab for a, lab in cell.items())]
 
 
 def pooled(values: list[float], statistic: str) -> tuple[float, float, float]:
@@ -118,7 +119,7 @@ def claim_result(study: Study, c: Claim, studies_dir: Path) -> ClaimResult:
     values = []
     for t in trials:
         run_dir = folder / t["run_dir"]
-        if read_done(run_dir) is None:
+        if read_done(run_dir) is None:  # done.json decides, as trial_status does (grid.json may lag)
             continue
         try:
             m = measure(c.metric, run_dir, c.params)
