@@ -474,7 +474,7 @@ def studies(
         interrupted = any(r.interrupted for r in done)
         failed = any(r.counts.get("failed") for r in done)
     command = "dqnlab studies --run" + (f" --seeds {seeds}" if seeds else "") \
-        + (f" --out {out_dir}" if out_dir != Path("runs/studies") else "")
+        + (f" --out {out_dir}" if out_dir != Path("runs/studies") else "") + "".join(f" --set {x}" for x in set_ or [])
     rows = st.results(spec.studies, out_dir)  # STUDIES.md and the README hold every study; --only what is printed
     path = st.write(rows, out_dir, command)
     sys.stdout.write(st.markdown_table([r for r in rows if r.study in {s.study for s in chosen}]))
