@@ -97,14 +97,15 @@ def test_shipped_claims_cover_the_four_studies_and_002s_table_1():
     assert [s.study for s in data.studies] == ["000", "001", "002", "003"]
     for s in data.studies:
         assert s.claims and all(c.quote for c in s.claims)
-    # the Table 1 claims say what the study2 grid's own reference says, cell by cell
-    ref = yaml.safe_load((shipped_claims_path().parent.parent / "grids" / "study2.yaml").read_text())
-    ref = ref["table"]["reference"]
-    table1 = {(c.cell["game"], c.cell["net.name"]): c.target for c in data.studies[2].claims
-              if c.source == "Table 1"}
-    assert table1 == {(g, n): v for g, row in ref.items() for n, v in row.items()}
+    # the final-score claims say what each study-2 grid's own reference says, cell by cell
+    for grid in ("study2", "study2code"):
+        ref = yaml.safe_load((shipped_claims_path().parent.parent / "grids" / f"{grid}.yaml").read_text())
+        ref = ref["table"]["reference"]
+        cells = {(c.cell["game"], c.cell["net.name"]): c.target for c in data.studies[2].claims
+                 if c.grid == grid and c.metric == "final_score"}
+        assert cells == {(g, n): v for g, row in ref.items() for n, v in row.items()}, grid
     assert sources(data.studies) == [("grid", "study0"), ("preset", "study1-qwop"), ("grid", "study2"),
-                                     ("preset", "study3-crowdnav")]
+                                     ("grid", "study2code"), ("preset", "study3-crowdnav")]
 
 
 # ---- metrics, against numbers by hand
@@ -324,7 +325,7 @@ def test_bad_claims_files_whole(tmp_path):
 def test_grid_data_seeds_and_overrides():
     g = grid_data("grid", "study2", 5, ["train.total_steps=300"])
     assert g["axes"]["seed"] == [0, 1, 2, 3, 4] and g["set"] == {"train.total_steps": 300}
-    assert list(g["axes"]["game"]) == ["CartPole-v1", "MountainCar-v0", "Acrobot-v1"]
+    assert list(g["axes"]["game"]) == ["CartPole-v1", "MountainCar-v0", "Acrobot-v1", "Acrobot-v1-strict"]
     assert grid_data("grid", "study0", None, [])["axes"]["seed"] == [0, 1, 2]
     p = grid_data("preset", "study1-qwop", None, [])
     assert (p["base"], p["axes"], "set" in p) == ("study1-qwop", {"seed": [0, 1, 2]}, False)
