@@ -171,7 +171,6 @@ def _cross(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 START_GAP_M = 2 * RADIUS_M + DISCOMFORT_M  # 0.8 m between any two starts and goals at a reset
-_CANDIDATE_ROUNDS = 100  # random candidates, 16 at a time, before the placement falls back to a fixed grid
 
 
 def _circle_grid() -> np.ndarray:
@@ -196,9 +195,55 @@ def _fits_circle(cand: np.ndarray, placed: np.ndarray) -> np.ndarray:
     """Which candidate starts ``cand (C,)`` (x + iy) are 0.8 m from every placed start and every placed goal; a
     goal is minus its start (the robot's too), so ``|c - p|`` checks start to start and goal to goal, ``|c + p|``
     start to goal and goal to start."""
-    rel = cand[:, None] - placed[None, :]
-    opp = cand[:, None] + placed[None, :]
-    return np.minimum(np.abs(rel), np.abs(opp)).min(axis=1) >= START_GAP_M
+    if cand.size * placed.size <= 1024:  # few: abs directly (fewer array operations)
+        return np.minimum(np.abs(cand[:, None] - placed[None, :]),
+                          np.abs(cand[:, None] + placed[None, :])).min(axis=1) >= START_GAP_M
+    # many: squared distances (plain products, several times cheaper than abs's hypot) decide every candidate but
+    # those within 1e-9 of the gap, which take abs: the same answers as abs alone
+    cx, cy = cand.real[:, None], cand.imag[:, None]
+    px, py = placed.real[None, :], placed.imag[None, :]
+    dx, dy = cx - px, cy - py
+    sq = dx * dx
+    sq += dy * dy
+    dx, dy = cx + px, cy + py
+    dx *= dx
+    dy *= dy
+    dx += dy
+    np.minimum(sq, dx, out=sq)
+    least = sq.min(axis=1)
+    gap2 = START_GAP_M * START_GAP_M
+    ok = least >= gap2 * (1.0 + 1e-9)
+    near = ~ok & (least > gap2 * (1.0 - 1e-9))
+    if near.any():
+        c = cand[near][:, None]
+        ok[near] = np.minimum(np.abs(c - placed[None, :]), np.abs(c + placed[None, :])).min(axis=1) >= START_GAP_M
+    return ok
+
+
+_GRID_ANGLES = 360  # the grid's rows: one per degree along the circle
+_GRID_REACH_M = START_GAP_M + np.sqrt(2.0) * CIRCLE_NOISE_M + 1e-6  # circle point to a candidate near p, at most
+
+
+def _exclude_near(free: np.ndarray, p: complex) -> None:
+    """Clear in ``free`` (one flag per ``_circle_grid`` candidate) the candidates closer than 0.8 m to ``p`` or to
+    ``-p`` (start to start, goal to goal; start to goal, goal to start), as ``_fits_circle`` decides them. Only the
+    grid's rows (degrees along the circle) whose circle point is within 0.8 m plus the largest offset of p are
+    tested: no candidate of the other rows can be that close."""
+    grid = _circle_grid().reshape(_GRID_ANGLES, -1)
+    rows_free = free.reshape(_GRID_ANGLES, -1)
+    for q in (p, -p):
+        r = abs(q)
+        # |R e^(it) - q| < reach  <=>  cos(t - arg q) > (R^2 + r^2 - reach^2) / (2 R r)
+        c = (CIRCLE_RADIUS_M ** 2 + r * r - _GRID_REACH_M ** 2) / (2 * CIRCLE_RADIUS_M * max(r, 1e-9))
+        if c >= 1.0:
+            continue
+        if c <= -1.0:
+            rows = np.arange(_GRID_ANGLES)
+        else:
+            centre, half = np.rad2deg(np.angle(q)), np.rad2deg(np.arccos(c))
+            lo, hi = int(np.floor(centre - half)) - 1, int(np.ceil(centre + half)) + 1
+            rows = np.arange(lo, hi + 1) % _GRID_ANGLES if hi - lo + 1 < _GRID_ANGLES else np.arange(_GRID_ANGLES)
+        rows_free[rows] &= np.abs(grid[rows] - q) >= START_GAP_M
 
 
 def _greedy_circle_starts() -> np.ndarray:
@@ -240,29 +285,57 @@ def max_circle_pedestrians() -> int:
     return len(_GREEDY_CIRCLE)
 
 
+_ROUND_CHUNKS = (1, 3, 8, 24, 64)  # the 100 rounds drawn and tested in these batches (each as the rounds one by one)
+
+
+def _first_fitting_candidate(rng: np.random.Generator, placed: np.ndarray) -> complex | None:
+    """The first of up to 100 rounds of 16 random candidates (a random angle, +-0.5 m of noise, drawn as
+    ``rng.random((3, 16))`` a round) that fits ``placed``: the first fitting candidate of the first round that has
+    one, or None when none does. The rounds are drawn and tested in batches (``_ROUND_CHUNKS``; one
+    ``rng.random((c, 3, 16))`` is the same numbers as c rounds one by one); when a batch fits before its last
+    round, the generator goes back to the batch's start and draws only the rounds used, so it ends exactly where
+    drawing and testing the rounds one at a time leaves it."""
+    bg = rng.bit_generator
+    for c in _ROUND_CHUNKS:
+        state = bg.state if c > 1 else None
+        u = rng.random((c, 3, 16))
+        cand = CIRCLE_RADIUS_M * np.exp(2j * np.pi * u[:, 0]) + (u[:, 1] - 0.5 + 1j * (u[:, 2] - 0.5)) * (
+            2 * CIRCLE_NOISE_M)
+        ok = _fits_circle(cand.ravel(), placed)
+        if ok.any():
+            first = int(np.argmax(ok))
+            used = first // 16 + 1
+            if used < c:
+                bg.state = state
+                rng.random((used, 3, 16))
+            return complex(cand.ravel()[first])
+    return None
+
+
 def circle_starts(num: int, rng: np.random.Generator) -> np.ndarray:
     """``num`` pedestrian starts (x + iy) for circle crossing, each 0.8 m from every other start and goal (the
     robot's at (0, -4) and (0, 4) included). Each is the first of 16 random candidates (a random angle, +-0.5 m
-    of noise) that fits, up to 100 rounds; then a random one of the fixed grid's candidates that fit; if none
-    does, the draws start over (up to 10 times), and at last the deterministic greedy placement is taken."""
+    of noise) that fits, up to 100 rounds (``_first_fitting_candidate``); then a random one of the fixed grid's
+    candidates that fit; if none does, the draws start over (up to 10 times), and at last the deterministic
+    greedy placement is taken."""
     for _ in range(10):
         placed = np.zeros(num + 1, dtype=np.complex128)
         placed[0] = -1j * CIRCLE_RADIUS_M
+        free, folded = None, 0  # the grid's candidates that fit the first ``folded`` placed, once it is needed
         for k in range(num):
-            for _ in range(_CANDIDATE_ROUNDS):
-                u = rng.random((3, 16))
-                cand = CIRCLE_RADIUS_M * np.exp(2j * np.pi * u[0]) + (u[1] - 0.5 + 1j * (u[2] - 0.5)) * (
-                    2 * CIRCLE_NOISE_M)
-                ok = np.flatnonzero(_fits_circle(cand, placed[:k + 1]))
-                if ok.size:
-                    placed[k + 1] = cand[ok[0]]
-                    break
-            else:
-                grid = _circle_grid()
-                ok = np.flatnonzero(_fits_circle(grid, placed[:k + 1]))
-                if not ok.size:
-                    break
-                placed[k + 1] = grid[ok[rng.integers(ok.size)]]
+            c = _first_fitting_candidate(rng, placed[:k + 1])
+            if c is not None:
+                placed[k + 1] = c
+                continue
+            if free is None:
+                free = np.ones(_circle_grid().size, dtype=bool)
+            for q in placed[folded:k + 1]:  # the grid's candidates that fit: those 0.8 m from every one placed
+                _exclude_near(free, q)
+            folded = k + 1
+            ok = np.flatnonzero(free)
+            if not ok.size:
+                break
+            placed[k + 1] = _circle_grid()[ok[rng.integers(ok.size)]]
         else:
             return placed[1:]
     max_circle_pedestrians()
