@@ -55,6 +55,7 @@ BODY_K = 1.2e5 / MASS_KG  # body force per unit mass and metre of overlap, s^-2
 FRICTION_KAPPA = 2.4e5 / MASS_KG  # sliding friction per unit mass, metre of overlap and m/s of sliding, 1/(m s)
 CONTACT_STEP_S = 0.025
 FRICTION_OVERLAP_MAX_M = 0.5 / (FRICTION_KAPPA * CONTACT_STEP_S)
+_DENSE_MAX = 4096  # pairs of all the worlds in contact: up to this many the micro-steps take all pairs
 
 
 def pedestrian_repulsion(pos: np.ndarray, others: np.ndarray, others_vel: np.ndarray, direction: np.ndarray,
@@ -62,6 +63,13 @@ def pedestrian_repulsion(pos: np.ndarray, others: np.ndarray, others_vel: np.nda
     """Sum over b of ``w f_ab``: ``pos (N, P, 2)`` the pedestrians pushed, ``others (N, Q, 2)`` and
     ``others_vel (N, Q, 2)`` the agents pushing (the pedestrians, and the robot when they see it),
     ``direction (N, P, 2)`` each one's desired direction; ``not_self (P, Q)`` float32, 0 where a is b, else 1."""
+    return _repulsion(pos, others, others_vel, direction, not_self)[0]
+
+
+def _repulsion(pos: np.ndarray, others: np.ndarray, others_vel: np.ndarray, direction: np.ndarray,
+               not_self: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``pedestrian_repulsion`` and the least centre distance between two pedestrians of each world (N,) float32
+    (the first P of the Q agents; within 1e-5 m)."""
     # x and y apart in (N, P, Q) float32 arrays (half the memory traffic of float64, and sqrt, unlike hypot, is
     # vectorised); Python-float constants keep them float32
     f32 = np.float32
@@ -90,19 +98,27 @@ def pedestrian_repulsion(pos: np.ndarray, others: np.ndarray, others_vel: np.nda
     out = np.empty(pos.shape)
     out[..., 0] = (scale * ux).sum(axis=2)
     out[..., 1] = (scale * uy).sum(axis=2)
-    return out
+    p = pos.shape[1]
+    least = (d[..., :p] + is_self[:, :p] * 1e3).min(axis=(1, 2))
+    return out, least
 
 
 def wall_repulsion(pos: np.ndarray, seg_a: np.ndarray, seg_d: np.ndarray, seg_dd: np.ndarray) -> np.ndarray:
     """Sum over segments of ``-grad U0 exp(-d/R)``: ``pos (N, P, 2)``, segments from ``seg_a (N, S, 2)`` along
     ``seg_d (N, S, 2)`` (end minus start), ``seg_dd (N, S)`` = |seg_d|^2."""
+    return _wall_repulsion(pos, seg_a, seg_d, seg_dd)[0]
+
+
+def _wall_repulsion(pos: np.ndarray, seg_a: np.ndarray, seg_d: np.ndarray, seg_dd: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """``wall_repulsion`` and the least distance from a pedestrian to a segment in each world (N,)."""
     rel = pos[:, :, None, :] - seg_a[:, None, :, :]  # (N, P, S, 2)
     u = np.einsum("npsk,nsk->nps", rel, seg_d) / seg_dd[:, None, :]
     np.clip(u, 0.0, 1.0, out=u)
     away = rel - u[..., None] * seg_d[:, None, :, :]
     d = np.hypot(away[..., 0], away[..., 1])
     scale = (U0_M2_S2 / R_M) * np.exp(-d / R_M) / np.maximum(d, 1e-9)
-    return np.einsum("nps,npsk->npk", scale, away)
+    return np.einsum("nps,npsk->npk", scale, away), d.min(axis=(1, 2))
 
 
 def body_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray,
@@ -111,28 +127,69 @@ def body_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray,
     docstring), as complex numbers x + iy: pedestrians ``pos``/``vel (N, P)`` complex against each other
     (``not_self (P, P)`` 0 where a is b) and against the ``walls`` (start, direction as complex ``(N, S)``,
     |direction|^2) when given."""
+    out = _pedestrian_contact(pos, vel, not_self)
+    if walls is not None:
+        out += _wall_contact(pos, vel, walls)
+    return out
+
+
+def _distance(r: np.ndarray) -> np.ndarray:
+    """|r| of complex ``r`` as sqrt(x^2 + y^2): correctly rounded element by element, so the same for any array
+    (NumPy's complex abs, multiply and divide round some elements of large arrays otherwise than of small ones,
+    and a world's numbers must not depend on how many worlds are stepped with it)."""
+    x, y = r.real, r.imag
+    return np.sqrt(x * x + y * y)
+
+
+def _contact_terms(r: np.ndarray, d: np.ndarray, g: np.ndarray, dv: np.ndarray) -> np.ndarray:
+    """Each pair's contact term ``n (k g + i kappa min(g, cap) slide)``, ``n = r / d``, ``slide = (v_b - v_a) . t``
+    (``dv`` = v_b - v_a), as complex numbers, computed in real arithmetic (see ``_distance``)."""
+    nx, ny = r.real / d, r.imag / d
+    slide = dv.imag * nx - dv.real * ny  # Im(dv conj(n))
+    push = g * BODY_K
+    rub = np.minimum(g, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA * slide
+    term = np.empty(r.shape, dtype=np.complex128)
+    term.real = nx * push - ny * rub
+    term.imag = nx * rub + ny * push
+    return term
+
+
+def _pedestrian_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray, in_order: bool = False
+                        ) -> np.ndarray:
+    """``body_contact``'s term of the pedestrians over all pairs; ``in_order``: each pedestrian's terms summed
+    one after another in the order of the others (as ``_pair_contact`` sums them), else by NumPy's pairwise sum."""
     r = pos[..., :, None] - pos[:, None, :]  # (N, P, P): r_a - r_b
-    d = np.abs(r) + (1.0 - not_self)
+    d = _distance(r) + (1.0 - not_self)
     g = np.maximum(2 * RADIUS_M - d, 0.0) * not_self
     out = np.zeros(pos.shape, dtype=np.complex128)
     if g.any():
-        n = r / d
         # the sliding (v_b - v_a) . t along t = i n, and the force n (k g + i kappa g slide)
-        slide = ((vel[:, None, :] - vel[..., :, None]) * np.conj(n)).imag
-        out += (n * (g * BODY_K + 1j * (np.minimum(g, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA) * slide)).sum(axis=2)
-    if walls is not None:
-        seg_a, seg_d, seg_dd = walls
-        rel = pos[:, :, None] - seg_a[:, None, :]  # (N, P, S)
-        u = np.clip((rel * np.conj(seg_d[:, None, :])).real / seg_dd[:, None, :], 0.0, 1.0)
-        away = rel - u * seg_d[:, None, :]
-        dw = np.maximum(np.abs(away), 1e-9)
-        gw = np.maximum(RADIUS_M - dw, 0.0)
-        if gw.any():
-            n = away / dw
-            vt = (vel[..., None] * np.conj(n)).imag  # v_a . t, t = i n
-            out += (n * (gw * BODY_K - 1j * (np.minimum(gw, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA) * vt)).sum(
-                axis=2)
+        term = _contact_terms(r, d, g, vel[:, None, :] - vel[..., :, None])
+        out += np.cumsum(term, axis=2)[..., -1] if in_order else term.sum(axis=2)
     return out
+
+
+def _wall_contact(pos: np.ndarray, vel: np.ndarray, walls: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """``body_contact``'s term of the walls (``pos``, ``vel`` (N, P) complex; the walls complex, as there), in
+    real arithmetic (see ``_distance``)."""
+    seg_a, seg_d, seg_dd = walls
+    rel = pos[:, :, None] - seg_a[:, None, :]  # (N, P, S)
+    sd = seg_d[:, None, :]
+    u = np.clip((rel.real * sd.real + rel.imag * sd.imag) / seg_dd[:, None, :], 0.0, 1.0)
+    ax, ay = rel.real - u * sd.real, rel.imag - u * sd.imag
+    dw = np.maximum(np.sqrt(ax * ax + ay * ay), 1e-9)
+    gw = np.maximum(RADIUS_M - dw, 0.0)
+    if not gw.any():
+        return np.zeros(pos.shape, dtype=np.complex128)
+    nx, ny = ax / dw, ay / dw
+    v = vel[..., None]
+    vt = v.imag * nx - v.real * ny  # v_a . t, t = i n
+    push = gw * BODY_K
+    rub = np.minimum(gw, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA * vt
+    term = np.empty(nx.shape, dtype=np.complex128)
+    term.real = nx * push + ny * rub  # n (push - i rub)
+    term.imag = ny * push - nx * rub
+    return term.sum(axis=2)
 
 
 def _touching(p0: np.ndarray, p1: np.ndarray, walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> np.ndarray:
@@ -158,6 +215,36 @@ def _touching(p0: np.ndarray, p1: np.ndarray, walls: tuple[np.ndarray, np.ndarra
     return touch
 
 
+def _contact_neighbours(p: np.ndarray, vmax: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pedestrians each one may touch within a sub-step of ``h``: those whose centre is nearer than two radii
+    plus what the two can close, ``h (vmax_a + vmax_b)`` (the micro-steps cap every speed, so none moves farther),
+    from positions ``p (K, P)`` complex and speed caps ``vmax (K, P)``. Returns their indices ``(K, P, M)`` in
+    increasing order, M the most any one has, and 1.0 where a slot is padding (it then holds the pedestrian
+    itself, whose contact term is zero as on the diagonal of the full pairwise arrays), else 0.0."""
+    k, n = p.shape
+    dist = _distance(p[..., :, None] - p[:, None, :])
+    near = dist < 2 * RADIUS_M + h * (vmax[..., :, None] + vmax[:, None, :]) + 1e-9
+    near[:, np.arange(n), np.arange(n)] = False
+    m = int(near.sum(axis=2).max())
+    order = np.argsort(~near, axis=2, kind="stable")[..., :m]
+    real = np.take_along_axis(near, order, axis=2)
+    order = np.where(real, order, np.arange(n)[None, :, None])
+    return order, (~real).astype(np.float64)
+
+
+def _pair_contact(pos: np.ndarray, vel: np.ndarray, nbr: np.ndarray, pad: np.ndarray, rows: np.ndarray
+                  ) -> np.ndarray:
+    """``body_contact``'s pedestrian term over the neighbour lists of ``_contact_neighbours`` (each pair's term
+    computed as there; the sum over a pedestrian's neighbours taken in order, so that padding adds exact zeros
+    and a world's result does not depend on the others stepped with it)."""
+    r = pos[..., :, None] - pos[rows, nbr]  # (K, P, M): r_a - r_b
+    d = _distance(r) + pad
+    g = np.maximum(2 * RADIUS_M - d, 0.0)
+    if not g.any():
+        return np.zeros(pos.shape, dtype=np.complex128)
+    return np.cumsum(_contact_terms(r, d, g, vel[rows, nbr] - vel[..., :, None]), axis=2)[..., -1]
+
+
 def integrate(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, v0: np.ndarray, walking: np.ndarray,
               dt: float, substeps: int, walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
               robot_pos: np.ndarray | None = None, robot_vel: np.ndarray | None = None) -> None:
@@ -165,7 +252,12 @@ def integrate(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, v0: np.ndarray
     ``v0 (N, P)`` desired speeds, ``walking (N, P)`` False for pedestrians standing at a final goal;
     ``walls`` = (start, direction, |direction|^2) of the segments or None; ``robot_pos``/``robot_vel (N, 2)``
     when the pedestrians see the robot (it is then one more agent that pushes them, as a pedestrian would; the
-    body contact is between pedestrians and against walls only)."""
+    body contact is between pedestrians and against walls only).
+
+    The contact test of a sub-step (``_touching``) runs only in the worlds where two bodies were closer at its
+    start than two radii plus what they can close in it (or a body that close to a wall); the micro-steps compute
+    each pedestrian's contact with the pedestrians it can reach in the sub-step (``_contact_neighbours``), not
+    with all of them: the same forces, as every other pair's is zero."""
     n_ped = pos.shape[1]
     if n_ped == 0:
         return
@@ -176,6 +268,7 @@ def integrate(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, v0: np.ndarray
     micro = max(1, int(np.ceil(h / CONTACT_STEP_S - 1e-9)))
     hc = h / micro
     desired_speed = (np.where(walking, v0, 0.0) / TAU_S)[..., None]
+    contacts = n_ped >= 2 or walls is not None
     for _ in range(substeps):
         to_goal = goal - pos
         direction = to_goal / np.maximum(np.hypot(to_goal[..., 0], to_goal[..., 1]), 1e-9)[..., None]
@@ -185,28 +278,55 @@ def integrate(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, v0: np.ndarray
         else:
             others = np.concatenate([pos, robot_pos[:, None, :]], axis=1)
             others_vel = np.concatenate([vel, robot_vel[:, None, :]], axis=1)
-        acc += pedestrian_repulsion(pos, others, others_vel, direction, not_self)
+        push, least = _repulsion(pos, others, others_vel, direction, not_self)
+        acc += push
         if walls is not None:
-            acc += wall_repulsion(pos, *walls)
-        p0, v0_ = pos.copy(), vel.copy()
+            push, least_wall = _wall_repulsion(pos, *walls)
+            acc += push
+        p0, v0_ = (pos.copy(), vel.copy()) if contacts else (pos, vel)
         vel += h * acc
         speed = np.hypot(vel[..., 0], vel[..., 1])
         vel *= np.minimum(1.0, vmax / np.maximum(speed, 1e-9))[..., None]
         pos += h * vel
-        if n_ped < 2 and walls is None:
+        if not contacts:
             continue
-        touch = _touching(p0, pos, walls)
-        if touch.any():  # those worlds again from the sub-step's start, in micro-steps with the contact force
-            idx = np.flatnonzero(touch)
-            p = p0[idx, :, 0] + 1j * p0[idx, :, 1]  # complex x + iy: half the array operations
-            v = v0_[idx, :, 0] + 1j * v0_[idx, :, 1]
-            a = acc[idx, :, 0] + 1j * acc[idx, :, 1]
-            cap = vmax[idx]
-            w = None if walls is None else (walls[0][idx, :, 0] + 1j * walls[0][idx, :, 1],
-                                            walls[1][idx, :, 0] + 1j * walls[1][idx, :, 1], walls[2][idx])
-            for _ in range(micro):
-                v += hc * (a + body_contact(p, v, not_self_peds, w))
-                v *= np.minimum(1.0, cap / np.maximum(np.abs(v), 1e-9))
-                p += hc * v
-            pos[idx, :, 0], pos[idx, :, 1] = p.real, p.imag
-            vel[idx, :, 0], vel[idx, :, 1] = v.real, v.imag
+        # a pair closes at most h (|v_a| + |v_b|) along the sub-step, a body nears a wall at most h |v_a|
+        reach = h * np.minimum(speed, vmax).max(axis=1) + 1e-3
+        maybe = least < 2 * (RADIUS_M + reach) if n_ped >= 2 else np.zeros(len(pos), dtype=bool)
+        if walls is not None:
+            maybe |= least_wall < RADIUS_M + reach
+        if not maybe.any():
+            continue
+        idx = np.flatnonzero(maybe)
+        w = None if walls is None else (walls[0][idx], walls[1][idx], walls[2][idx])
+        touch = _touching(p0[idx], pos[idx], w)
+        if not touch.any():
+            continue
+        # those worlds again from the sub-step's start, in micro-steps with the contact force
+        idx = idx[touch]
+        p = p0[idx, :, 0] + 1j * p0[idx, :, 1]  # complex x + iy: half the array operations
+        v = v0_[idx, :, 0] + 1j * v0_[idx, :, 1]
+        a = acc[idx, :, 0] + 1j * acc[idx, :, 1]
+        cap = vmax[idx]
+        w = None if walls is None else (walls[0][idx, :, 0] + 1j * walls[0][idx, :, 1],
+                                        walls[1][idx, :, 0] + 1j * walls[1][idx, :, 1], walls[2][idx])
+        # each pedestrian's contact terms summed in order, over the pedestrians it can reach in the sub-step
+        # (``_contact_neighbours``) where many worlds step together, else over all: the same numbers
+        lists = len(idx) * n_ped * n_ped > _DENSE_MAX
+        if lists:
+            nbr, pad = _contact_neighbours(p, cap, h)
+            rows = np.arange(len(idx))[:, None, None]
+        for _ in range(micro):
+            if not lists:
+                f = _pedestrian_contact(p, v, not_self_peds, in_order=True)
+            elif nbr.shape[2]:
+                f = _pair_contact(p, v, nbr, pad, rows)
+            else:
+                f = np.zeros(p.shape, dtype=np.complex128)
+            if w is not None:
+                f += _wall_contact(p, v, w)
+            v += hc * (a + f)
+            v *= np.minimum(1.0, cap / np.maximum(_distance(v), 1e-9))
+            p += hc * v
+        pos[idx, :, 0], pos[idx, :, 1] = p.real, p.imag
+        vel[idx, :, 0], vel[idx, :, 1] = v.real, v.imag
