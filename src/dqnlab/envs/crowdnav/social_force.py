@@ -157,16 +157,16 @@ def _contact_terms(r: np.ndarray, d: np.ndarray, g: np.ndarray, dv: np.ndarray) 
 def _pedestrian_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray, in_order: bool = False
                         ) -> np.ndarray:
     """``body_contact``'s term of the pedestrians over all pairs; ``in_order``: each pedestrian's terms summed
-    one after another in the order of the others (as ``_pair_contact`` sums them), else by NumPy's pairwise sum."""
+    one after another in the order of the others (as ``_pair_contact`` sums them), else by NumPy's pairwise sum.
+    ``not_self`` (P, P) 0 where a is b, else 1 (the diagonal, 1 m apart so, has no contact)."""
     r = pos[..., :, None] - pos[:, None, :]  # (N, P, P): r_a - r_b
     d = _distance(r) + (1.0 - not_self)
-    g = np.maximum(2 * RADIUS_M - d, 0.0) * not_self
-    out = np.zeros(pos.shape, dtype=np.complex128)
-    if g.any():
-        # the sliding (v_b - v_a) . t along t = i n, and the force n (k g + i kappa g slide)
-        term = _contact_terms(r, d, g, vel[:, None, :] - vel[..., :, None])
-        out += np.cumsum(term, axis=2)[..., -1] if in_order else term.sum(axis=2)
-    return out
+    g = np.maximum(2 * RADIUS_M - d, 0.0)
+    if not g.any():
+        return np.zeros(pos.shape, dtype=np.complex128)
+    # the sliding (v_b - v_a) . t along t = i n, and the force n (k g + i kappa g slide)
+    term = _contact_terms(r, d, g, vel[:, None, :] - vel[..., :, None])
+    return np.cumsum(term, axis=2)[..., -1] if in_order else term.sum(axis=2)
 
 
 def _wall_contact(pos: np.ndarray, vel: np.ndarray, walls: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
