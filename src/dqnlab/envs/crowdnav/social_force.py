@@ -31,6 +31,15 @@ drive, social and wall-potential accelerations held at their start; the overlap 
 ``FRICTION_OVERLAP_MAX_M`` (0.0067 m), where one explicit micro-step would reverse the sliding rather than stop
 it. Worlds where nothing touches keep the plain sub-step.
 
+What this costs is kept to what can touch: the contact test runs only in worlds where two bodies were nearer at
+the sub-step's start than two radii plus what they can close in it (h times the sum of their speeds), or a body
+that near a wall; and where many worlds are micro-stepped together, each pedestrian's contact is computed over the
+pedestrians it can reach in the sub-step (two radii plus h times the two speed caps: the micro-steps cap every
+speed, so no other pair can touch), not over all. Each pedestrian's contact terms are summed in the order of the
+others and written with no product of two complex arrays (NumPy rounds those otherwise in large arrays than in
+small ones), so a world's numbers are the same however many worlds are stepped with it: world i of a vector env
+is the single env seeded alike, at any crowd size.
+
 Integrated by semi-implicit Euler sub-steps (velocity first, capped, then position). Arrays carry a leading world
 dimension: positions ``(N, P, 2)``, walls ``(N, S, 2, 2)``; nothing loops over pedestrians or walls.
 """
@@ -134,24 +143,19 @@ def body_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray,
 
 
 def _distance(r: np.ndarray) -> np.ndarray:
-    """|r| of complex ``r`` as sqrt(x^2 + y^2): correctly rounded element by element, so the same for any array
-    (NumPy's complex abs, multiply and divide round some elements of large arrays otherwise than of small ones,
-    and a world's numbers must not depend on how many worlds are stepped with it)."""
-    x, y = r.real, r.imag
-    return np.sqrt(x * x + y * y)
+    """|r| of complex ``r``."""
+    return np.abs(r)
 
 
 def _contact_terms(r: np.ndarray, d: np.ndarray, g: np.ndarray, dv: np.ndarray) -> np.ndarray:
     """Each pair's contact term ``n (k g + i kappa min(g, cap) slide)``, ``n = r / d``, ``slide = (v_b - v_a) . t``
-    (``dv`` = v_b - v_a), as complex numbers, computed in real arithmetic (see ``_distance``)."""
-    nx, ny = r.real / d, r.imag / d
-    slide = dv.imag * nx - dv.real * ny  # Im(dv conj(n))
-    push = g * BODY_K
+    (``dv`` = v_b - v_a), as complex numbers. Written with no product of two complex arrays (nor a complex
+    division): NumPy rounds those otherwise in large arrays than in small ones, and a world's numbers must not
+    depend on how many worlds are stepped with it; a complex times a real, or times i, rounds each part once."""
+    n = r * (1.0 / d)
+    slide = dv.imag * n.real - dv.real * n.imag  # Im(dv conj(n))
     rub = np.minimum(g, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA * slide
-    term = np.empty(r.shape, dtype=np.complex128)
-    term.real = nx * push - ny * rub
-    term.imag = nx * rub + ny * push
-    return term
+    return n * (g * BODY_K) + (1j * n) * rub
 
 
 def _pedestrian_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray, in_order: bool = False
@@ -170,26 +174,22 @@ def _pedestrian_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray, 
 
 
 def _wall_contact(pos: np.ndarray, vel: np.ndarray, walls: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
-    """``body_contact``'s term of the walls (``pos``, ``vel`` (N, P) complex; the walls complex, as there), in
-    real arithmetic (see ``_distance``)."""
+    """``body_contact``'s term of the walls (``pos``, ``vel`` (N, P) complex; the walls complex, as there), with
+    no product of two complex arrays (``_contact_terms``)."""
     seg_a, seg_d, seg_dd = walls
     rel = pos[:, :, None] - seg_a[:, None, :]  # (N, P, S)
     sd = seg_d[:, None, :]
     u = np.clip((rel.real * sd.real + rel.imag * sd.imag) / seg_dd[:, None, :], 0.0, 1.0)
-    ax, ay = rel.real - u * sd.real, rel.imag - u * sd.imag
-    dw = np.maximum(np.sqrt(ax * ax + ay * ay), 1e-9)
+    away = rel - u * sd
+    dw = np.maximum(np.abs(away), 1e-9)
     gw = np.maximum(RADIUS_M - dw, 0.0)
     if not gw.any():
         return np.zeros(pos.shape, dtype=np.complex128)
-    nx, ny = ax / dw, ay / dw
+    n = away * (1.0 / dw)
     v = vel[..., None]
-    vt = v.imag * nx - v.real * ny  # v_a . t, t = i n
-    push = gw * BODY_K
+    vt = v.imag * n.real - v.real * n.imag  # v_a . t, t = i n
     rub = np.minimum(gw, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA * vt
-    term = np.empty(nx.shape, dtype=np.complex128)
-    term.real = nx * push + ny * rub  # n (push - i rub)
-    term.imag = ny * push - nx * rub
-    return term.sum(axis=2)
+    return (n * (gw * BODY_K) - (1j * n) * rub).sum(axis=2)
 
 
 def _touching(p0: np.ndarray, p1: np.ndarray, walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> np.ndarray:
