@@ -206,12 +206,22 @@ def _complex(path: np.ndarray) -> np.ndarray:
     return path[..., 0] + 1j * path[..., 1]
 
 
-@pytest.mark.parametrize(("n", "peds", "options"), [(1, 5, {}), (12, 5, {}), (16, 20, {}),
-                                                    (4, 6, {"scenario": "room"})])
-def test_each_step_is_the_micro_stepped_one_within_rounding(n, peds, options):
+@pytest.mark.parametrize(("n", "peds", "options"), [(1, 5, {}), (12, 5, {}), (6, 9, {}), (2, 10, {}),
+                                                    (4, 10, {"scenario": "room"})])
+def test_up_to_ten_pedestrians_the_contact_is_the_micro_stepped_one_to_the_bit(n, peds, options):
+    w = _crowd(n, peds, **options)
+    reference = _paths(_reference_integrate, w, 60)
+    np.testing.assert_array_equal(_paths(sf.integrate, w, 60), reference)
+    gaps = np.abs(_complex(reference)[..., :, None] - _complex(reference)[..., None, :])
+    gaps[..., np.arange(peds), np.arange(peds)] = np.inf
+    assert gaps.min() < 2 * RADIUS_M  # the scenes have contacts: the micro-steps ran
+
+
+@pytest.mark.parametrize(("n", "peds", "options"), [(16, 20, {}), (1, 11, {}), (4, 14, {"scenario": "room"})])
+def test_larger_crowds_step_as_the_micro_stepped_one_within_rounding(n, peds, options):
     # along the first integration's own path, a step of this one from the same state: 1e-12 m and m/s at most
-    # (real arithmetic and in-order sums where it had NumPy's complex products and pairwise sums); a crowd in
-    # contact is chaotic, so whole episodes part after some seconds
+    # (in-order sums and no complex-by-complex products where it had NumPy's); a crowd in contact is chaotic
+    # (rounding differences grow about tenfold a step), so whole episodes part after some seconds
     w = _crowd(n, peds, **options)
     walls = (w.seg_a, w.seg_d, w.seg_dd) if w.s.num_segments else None
     pos, vel = w.ped.copy(), w.ped_vel.copy()
@@ -223,7 +233,7 @@ def test_each_step_is_the_micro_stepped_one_within_rounding(n, peds, options):
         worst = max(worst, np.abs(mine_pos - pos).max(), np.abs(mine_vel - vel).max())
         gaps = np.abs(_complex(pos)[..., :, None] - _complex(pos)[..., None, :])
         gaps[..., np.arange(peds), np.arange(peds)] = np.inf
-        touched |= gaps.min() < 2 * RADIUS_M + 0.01
+        touched |= gaps.min() < 2 * RADIUS_M
     assert touched  # the scenes have contacts: the micro-steps ran
     assert worst < 1e-12
 
@@ -267,7 +277,10 @@ def test_the_contact_test_is_skipped_only_where_nothing_can_touch():
         ref_pos, ref_vel = pos.copy(), vel.copy()
         sf.integrate(pos, vel, goal, v0, walking, 0.125, 1)
         _reference_integrate(ref_pos, ref_vel, goal, v0, walking, 0.125, 1)
-        np.testing.assert_allclose(pos, ref_pos, rtol=0, atol=1e-12)
+        if peds <= sf._FIRST_FORM_MAX:
+            np.testing.assert_array_equal(pos, ref_pos)
+        else:
+            np.testing.assert_allclose(pos, ref_pos, rtol=0, atol=1e-12)
 
 
 def test_a_dense_crowd_of_twenty_does_not_pass_through_itself():
@@ -302,20 +315,28 @@ def test_the_vector_env_of_twenty_pedestrians_plays_the_single_envs():
             done[i] = term or trunc
 
 
-def test_the_contact_force_is_the_first_one_within_rounding_and_the_same_for_any_number_of_worlds():
-    # NumPy's complex products of large arrays round otherwise than of small ones (the first contact force
-    # parted a world stepped with 40 or more others from the same world alone); real arithmetic does not
+def test_the_large_crowd_contact_is_the_first_within_rounding_and_the_same_for_any_number_of_worlds():
+    # NumPy's complex products of large arrays round otherwise than of small ones: the first form parts a world
+    # of 40 or more stepped together from the same world alone; the large-crowd form does not
     rng = np.random.default_rng(6)
-    for k, peds in ((1, 5), (3, 12), (40, 20), (64, 20)):
+    parted = 0
+    for k, peds in ((1, 11), (3, 12), (40, 20), (64, 20)):
         pos = (rng.random((k, peds)) + 1j * rng.random((k, peds))) * np.sqrt(peds) * 0.55
         vel = rng.normal(size=(k, peds)) + 1j * rng.normal(size=(k, peds))
         seg = rng.normal(size=(k, 4)) + 1j * rng.normal(size=(k, 4))
         walls = (pos[:, :4] + 0.1, seg, np.abs(seg) ** 2)
         not_self = 1.0 - np.eye(peds)
-        mine = sf.body_contact(pos, vel, not_self, walls)
+        mine = sf._pedestrian_contact(pos, vel, not_self) + sf._wall_contact(pos, vel, walls)
+        first = _reference_body_contact(pos, vel, not_self, walls)
         assert np.abs(mine).max() > 1.0  # bodies in contact
-        np.testing.assert_allclose(mine, _reference_body_contact(pos, vel, not_self, walls), rtol=1e-12,
-                                   atol=1e-9)
+        np.testing.assert_allclose(mine, first, rtol=1e-12, atol=1e-9)
         for i in range(k):
             one = (walls[0][i:i + 1], walls[1][i:i + 1], walls[2][i:i + 1])
-            np.testing.assert_array_equal(mine[i], sf.body_contact(pos[i:i + 1], vel[i:i + 1], not_self, one)[0])
+            alone = sf._pedestrian_contact(pos[i:i + 1], vel[i:i + 1], not_self) + sf._wall_contact(
+                pos[i:i + 1], vel[i:i + 1], one)
+            np.testing.assert_array_equal(mine[i], alone[0])
+            parted += not np.array_equal(first[i], _reference_body_contact(pos[i:i + 1], vel[i:i + 1], not_self,
+                                                                           one)[0])
+    assert parted > 0  # the first form's numbers did depend on the batch here
+
+

@@ -33,12 +33,14 @@ it. Worlds where nothing touches keep the plain sub-step.
 
 What this costs is kept to what can touch: the contact test runs only in worlds where two bodies were nearer at
 the sub-step's start than two radii plus what they can close in it (h times the sum of their speeds), or a body
-that near a wall; and where many worlds are micro-stepped together, each pedestrian's contact is computed over the
-pedestrians it can reach in the sub-step (two radii plus h times the two speed caps: the micro-steps cap every
-speed, so no other pair can touch), not over all. Each pedestrian's contact terms are summed in the order of the
-others and written with no product of two complex arrays (NumPy rounds those otherwise in large arrays than in
-small ones), so a world's numbers are the same however many worlds are stepped with it: world i of a vector env
-is the single env seeded alike, at any crowd size.
+that near a wall. Up to ``_FIRST_FORM_MAX`` (10) pedestrians the micro-steps take the contact force as it was first
+written (``body_contact``: the numbers of every scenario's default crowd stay what they were). Larger crowds take
+it over the pedestrians each one can reach in the sub-step (two radii plus h times the two speed caps: the
+micro-steps cap every speed, so no other pair can touch) where many worlds are micro-stepped together, each
+one's terms summed in the order of the others and written with no product of two complex arrays: NumPy rounds
+those otherwise in large arrays than in small ones (the first form parted world i of a vector env of 64 worlds
+of 20 pedestrians from the single env seeded alike within a few steps), and this form gives a world the same
+numbers however many worlds are stepped with it.
 
 Integrated by semi-implicit Euler sub-steps (velocity first, capped, then position). Arrays carry a leading world
 dimension: positions ``(N, P, 2)``, walls ``(N, S, 2, 2)``; nothing loops over pedestrians or walls.
@@ -64,6 +66,7 @@ BODY_K = 1.2e5 / MASS_KG  # body force per unit mass and metre of overlap, s^-2
 FRICTION_KAPPA = 2.4e5 / MASS_KG  # sliding friction per unit mass, metre of overlap and m/s of sliding, 1/(m s)
 CONTACT_STEP_S = 0.025
 FRICTION_OVERLAP_MAX_M = 0.5 / (FRICTION_KAPPA * CONTACT_STEP_S)
+_FIRST_FORM_MAX = 10  # pedestrians: up to this many the contact force as first written (``body_contact``)
 _DENSE_MAX = 4096  # pairs of all the worlds in contact: up to this many the micro-steps take all pairs
 
 
@@ -135,16 +138,32 @@ def body_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray,
     """The contact accelerations ``(N, P)`` of Helbing, Farkas and Vicsek (2000), per unit mass (the module's
     docstring), as complex numbers x + iy: pedestrians ``pos``/``vel (N, P)`` complex against each other
     (``not_self (P, P)`` 0 where a is b) and against the ``walls`` (start, direction as complex ``(N, S)``,
-    |direction|^2) when given."""
-    out = _pedestrian_contact(pos, vel, not_self)
+    |direction|^2) when given. This is the contact force as first written (complex products, NumPy's pairwise
+    sums), which the micro-steps use for crowds of up to ``_FIRST_FORM_MAX`` pedestrians (their numbers as
+    before); larger crowds use ``_pedestrian_contact`` and ``_wall_contact``, the same force in a form whose
+    numbers do not depend on how many worlds are stepped together."""
+    r = pos[..., :, None] - pos[:, None, :]  # (N, P, P): r_a - r_b
+    d = np.abs(r) + (1.0 - not_self)
+    g = np.maximum(2 * RADIUS_M - d, 0.0) * not_self
+    out = np.zeros(pos.shape, dtype=np.complex128)
+    if g.any():
+        n = r / d
+        # the sliding (v_b - v_a) . t along t = i n, and the force n (k g + i kappa g slide)
+        slide = ((vel[:, None, :] - vel[..., :, None]) * np.conj(n)).imag
+        out += (n * (g * BODY_K + 1j * (np.minimum(g, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA) * slide)).sum(axis=2)
     if walls is not None:
-        out += _wall_contact(pos, vel, walls)
+        seg_a, seg_d, seg_dd = walls
+        rel = pos[:, :, None] - seg_a[:, None, :]  # (N, P, S)
+        u = np.clip((rel * np.conj(seg_d[:, None, :])).real / seg_dd[:, None, :], 0.0, 1.0)
+        away = rel - u * seg_d[:, None, :]
+        dw = np.maximum(np.abs(away), 1e-9)
+        gw = np.maximum(RADIUS_M - dw, 0.0)
+        if gw.any():
+            n = away / dw
+            vt = (vel[..., None] * np.conj(n)).imag  # v_a . t, t = i n
+            out += (n * (gw * BODY_K - 1j * (np.minimum(gw, FRICTION_OVERLAP_MAX_M) * FRICTION_KAPPA) * vt)).sum(
+                axis=2)
     return out
-
-
-def _distance(r: np.ndarray) -> np.ndarray:
-    """|r| of complex ``r``."""
-    return np.abs(r)
 
 
 def _contact_terms(r: np.ndarray, d: np.ndarray, g: np.ndarray, dv: np.ndarray) -> np.ndarray:
@@ -158,24 +177,23 @@ def _contact_terms(r: np.ndarray, d: np.ndarray, g: np.ndarray, dv: np.ndarray) 
     return n * (g * BODY_K) + (1j * n) * rub
 
 
-def _pedestrian_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray, in_order: bool = False
-                        ) -> np.ndarray:
-    """``body_contact``'s term of the pedestrians over all pairs; ``in_order``: each pedestrian's terms summed
-    one after another in the order of the others (as ``_pair_contact`` sums them), else by NumPy's pairwise sum.
-    ``not_self`` (P, P) 0 where a is b, else 1 (the diagonal, 1 m apart so, has no contact)."""
+def _pedestrian_contact(pos: np.ndarray, vel: np.ndarray, not_self: np.ndarray) -> np.ndarray:
+    """``body_contact``'s term of the pedestrians over all pairs, each pedestrian's terms summed one after another
+    in the order of the others (as ``_pair_contact`` sums them). ``not_self`` (P, P) 0 where a is b, else 1 (the
+    diagonal, 1 m apart so, has no contact)."""
     r = pos[..., :, None] - pos[:, None, :]  # (N, P, P): r_a - r_b
-    d = _distance(r) + (1.0 - not_self)
+    d = np.abs(r) + (1.0 - not_self)
     g = np.maximum(2 * RADIUS_M - d, 0.0)
     if not g.any():
         return np.zeros(pos.shape, dtype=np.complex128)
     # the sliding (v_b - v_a) . t along t = i n, and the force n (k g + i kappa g slide)
     term = _contact_terms(r, d, g, vel[:, None, :] - vel[..., :, None])
-    return np.cumsum(term, axis=2)[..., -1] if in_order else term.sum(axis=2)
+    return np.cumsum(term, axis=2)[..., -1]
 
 
 def _wall_contact(pos: np.ndarray, vel: np.ndarray, walls: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
     """``body_contact``'s term of the walls (``pos``, ``vel`` (N, P) complex; the walls complex, as there), with
-    no product of two complex arrays (``_contact_terms``)."""
+    no product of two complex arrays (``_contact_terms``); for crowds of more than ``_FIRST_FORM_MAX``."""
     seg_a, seg_d, seg_dd = walls
     rel = pos[:, :, None] - seg_a[:, None, :]  # (N, P, S)
     sd = seg_d[:, None, :]
@@ -222,7 +240,7 @@ def _contact_neighbours(p: np.ndarray, vmax: np.ndarray, h: float) -> tuple[np.n
     increasing order, M the most any one has, and 1.0 where a slot is padding (it then holds the pedestrian
     itself, whose contact term is zero as on the diagonal of the full pairwise arrays), else 0.0."""
     k, n = p.shape
-    dist = _distance(p[..., :, None] - p[:, None, :])
+    dist = np.abs(p[..., :, None] - p[:, None, :])
     near = dist < 2 * RADIUS_M + h * (vmax[..., :, None] + vmax[:, None, :]) + 1e-9
     near[:, np.arange(n), np.arange(n)] = False
     m = int(near.sum(axis=2).max())
@@ -238,7 +256,7 @@ def _pair_contact(pos: np.ndarray, vel: np.ndarray, nbr: np.ndarray, pad: np.nda
     computed as there; the sum over a pedestrian's neighbours taken in order, so that padding adds exact zeros
     and a world's result does not depend on the others stepped with it)."""
     r = pos[..., :, None] - pos[rows, nbr]  # (K, P, M): r_a - r_b
-    d = _distance(r) + pad
+    d = np.abs(r) + pad
     g = np.maximum(2 * RADIUS_M - d, 0.0)
     if not g.any():
         return np.zeros(pos.shape, dtype=np.complex128)
@@ -310,23 +328,28 @@ def integrate(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, v0: np.ndarray
         cap = vmax[idx]
         w = None if walls is None else (walls[0][idx, :, 0] + 1j * walls[0][idx, :, 1],
                                         walls[1][idx, :, 0] + 1j * walls[1][idx, :, 1], walls[2][idx])
-        # each pedestrian's contact terms summed in order, over the pedestrians it can reach in the sub-step
-        # (``_contact_neighbours``) where many worlds step together, else over all: the same numbers
-        lists = len(idx) * n_ped * n_ped > _DENSE_MAX
+        # up to _FIRST_FORM_MAX pedestrians the contact force as first written; more: each one's terms summed in
+        # order, over the pedestrians it can reach in the sub-step (``_contact_neighbours``) where many worlds
+        # step together, else over all (the same numbers)
+        first = n_ped <= _FIRST_FORM_MAX
+        lists = not first and len(idx) * n_ped * n_ped > _DENSE_MAX
         if lists:
             nbr, pad = _contact_neighbours(p, cap, h)
             rows = np.arange(len(idx))[:, None, None]
         for _ in range(micro):
-            if not lists:
-                f = _pedestrian_contact(p, v, not_self_peds, in_order=True)
-            elif nbr.shape[2]:
-                f = _pair_contact(p, v, nbr, pad, rows)
+            if first:
+                f = body_contact(p, v, not_self_peds, w)
             else:
-                f = np.zeros(p.shape, dtype=np.complex128)
-            if w is not None:
-                f += _wall_contact(p, v, w)
+                if not lists:
+                    f = _pedestrian_contact(p, v, not_self_peds)
+                elif nbr.shape[2]:
+                    f = _pair_contact(p, v, nbr, pad, rows)
+                else:
+                    f = np.zeros(p.shape, dtype=np.complex128)
+                if w is not None:
+                    f += _wall_contact(p, v, w)
             v += hc * (a + f)
-            v *= np.minimum(1.0, cap / np.maximum(_distance(v), 1e-9))
+            v *= np.minimum(1.0, cap / np.maximum(np.abs(v), 1e-9))
             p += hc * v
         pos[idx, :, 0], pos[idx, :, 1] = p.real, p.imag
         vel[idx, :, 0], vel[idx, :, 1] = v.real, v.imag
