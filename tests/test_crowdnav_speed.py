@@ -10,7 +10,6 @@ import pytest
 from gymnasium.utils import seeding
 
 import dqnlab.envs  # noqa: F401 - registers dqnlab/CrowdNav-v0
-
 from dqnlab.envs.crowdnav import social_force as sf
 from dqnlab.envs.crowdnav import world
 from dqnlab.envs.crowdnav.world import (

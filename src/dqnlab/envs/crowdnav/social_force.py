@@ -273,9 +273,10 @@ def integrate(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, v0: np.ndarray
     body contact is between pedestrians and against walls only).
 
     The contact test of a sub-step (``_touching``) runs only in the worlds where two bodies were closer at its
-    start than two radii plus what they can close in it (or a body that close to a wall); the micro-steps compute
-    each pedestrian's contact with the pedestrians it can reach in the sub-step (``_contact_neighbours``), not
-    with all of them: the same forces, as every other pair's is zero."""
+    start than two radii plus what they can close in it (or a body that close to a wall). In crowds of more than
+    ``_FIRST_FORM_MAX``, when many worlds are micro-stepped together, each pedestrian's contact is computed with
+    the pedestrians it can reach in the sub-step (``_contact_neighbours``), not with all: the same forces, as every
+    other pair's is zero (the module's docstring)."""
     n_ped = pos.shape[1]
     if n_ped == 0:
         return
