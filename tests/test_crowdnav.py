@@ -194,6 +194,22 @@ def test_study3_reward_pays_for_turning_one_way():
     assert env.step(20)[1] == pytest.approx((0.3 - 1.0) * 15)
 
 
+def test_study3_collision_step_pays_minus_200_alone():
+    """003: the step formula applies while stepping; the collision's reward "is set to -200" (not added to it)."""
+    env = gym.make(ENV_ID, scenario="room", reward_type="study3", num_beams=100, angular_velocity_max_rad_s=0.3,
+                   robot_speed_m_s=1.0)
+    ends = []
+    for seed in range(3):
+        env.reset(seed=seed)
+        for _ in range(200):
+            _, reward, terminated, truncated, info = env.step(0)  # w = -0.3: the step formula pays 9
+            if terminated or truncated:
+                ends.append((reward, info))
+                break
+            assert reward == pytest.approx(9.0)
+    assert ends and all(info["collision"] and reward == -200.0 for reward, info in ends)
+
+
 # ---------------------------------------------------------------- the Gymnasium API
 
 

@@ -10,8 +10,8 @@ description: study 003 on dqnlab/CrowdNav-v0 - the room, the 100 LIDAR ranges al
 # L2 1e-4), gamma 0.99, lr 0.00025, epsilon 1.0 times 0.995 after every episode, one gradient step per env step on
 # a uniformly sampled minibatch (its Algorithm 1), plain DQN (003: "a single DQN model", no Double).
 # 003 says the step equation "only applies while the steps are being taken" and the collision's reward "is set to
-# -200": read literally, the collision and goal steps pay -200 and +500 alone; reward_type study3 adds them to that
-# step's (0.3 - w) x 15 (0 to 9 more).
+# -200": so reward_type study3 pays -200 and +500 alone on the collision and goal steps (not added to that step's
+# (0.3 - w) x 15).
 # 003 reports its curve over the first ~140 episodes and that "the curve looks essentially the same onward"; it
 # gives no total. dqnlab's: 1,000 episodes (epsilon reaches its floor at episode ~600) or 60k env steps, whichever
 # comes first.

@@ -26,7 +26,7 @@ SCENARIOS = ("circle_crossing", "square_crossing", "room")
 PEDESTRIAN_MODELS = ("social_force", "orca")
 REWARD_TYPES = ("crowdnav", "study3")
 GOAL_REWARD, COLLISION_REWARD, DISCOMFORT_SCALE = 1.0, -0.25, 0.5  # reward_type="crowdnav"
-# reward_type="study3" (study 003): per step (turn reference - w) * scale, and the collision and goal rewards
+# reward_type="study3" (study 003): per step (turn reference - w) * scale; a collision or the goal pays its own alone
 STUDY3_TURN_REF, STUDY3_TURN_SCALE, STUDY3_COLLISION, STUDY3_GOAL = 0.3, 15.0, -200.0, 500.0
 GOAL_SCALE_M = 10.0  # the goal distance is observed in units of 10 m
 GOAL_OBS_MAX = 4.0  # ... clipped to 40 m (farther than any episode can take the robot)
@@ -576,8 +576,10 @@ class CrowdWorld:
         progress = self.goal_distance - goal_distance
         self.goal_distance = goal_distance
         if s.reward_type == "study3":
-            reward = ((STUDY3_TURN_REF - w) * STUDY3_TURN_SCALE + STUDY3_COLLISION * collision
-                      + STUDY3_GOAL * self.success)
+            # 003: (0.3 - w) x 15 "only applies while the steps are being taken"; a collision's reward "is set
+            # to -200" and the goal's to +500: those steps pay that alone
+            reward = np.where(collision, STUDY3_COLLISION,
+                              np.where(self.success, STUDY3_GOAL, (STUDY3_TURN_REF - w) * STUDY3_TURN_SCALE))
         else:
             reward = s.progress_reward * progress
             if near.any():
