@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 import pytest
-import torch
 from typer.testing import CliRunner
 
 from dqnlab.cli import app
@@ -19,8 +18,9 @@ from dqnlab.replay import UniformReplay
 from dqnlab.report import plots
 from dqnlab.training.learn import Diverged, Learner
 from dqnlab.training.log import read_csv
-from dqnlab.training.run import resume, run
+from dqnlab.training.run import run
 from dqnlab.training.state import Counters
+from resume_check import assert_same_records, assert_same_tensors, whole_and_resumed
 
 
 class Recorder:
@@ -145,24 +145,8 @@ def test_a_study0_run_fits_after_every_episode_over_the_last_200_triplets(tmp_pa
 
 
 def test_paused_and_resumed_fit_is_bit_for_bit_the_uninterrupted_one(tmp_path):
-    from safetensors.torch import load_file
-
     cfg = load_config("study0-heads", ["train.total_steps=800", "train.eval_every=300", "train.eval_episodes=2",
                                        "train.update_epochs=3", "train.checkpoint_every_episodes=5"])
-    whole = run(cfg, tmp_path / "whole", progress=False).run_dir
-    first = run(cfg, tmp_path / "parts", progress=False, pause_at=400)
-    assert first.summary["status"] == "interrupted"
-    parts = resume(tmp_path / "parts", progress=False).run_dir
-
-    def weights(d):
-        latest = json.loads((d / "checkpoints" / "latest.json").read_text())["checkpoint"]
-        return load_file(str(d / "checkpoints" / latest / "weights.safetensors"))
-
-    a, b = weights(whole), weights(parts)
-    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
-
-    def rows(d, name):
-        return [{k: v for k, v in r.items() if "wall" not in k} for r in read_csv(d / name)]
-
-    assert rows(whole, "metrics.csv") == rows(parts, "metrics.csv")
-    assert rows(whole, "evals.csv") == rows(parts, "evals.csv")
+    whole, parts = whole_and_resumed(cfg, tmp_path, pause_at=400)
+    assert_same_tensors(whole, parts)
+    assert_same_records(whole, parts)

@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 from typer.testing import CliRunner
 
 from dqnlab.cli import app
@@ -14,6 +13,7 @@ from dqnlab.training.log import read_csv
 from dqnlab.training.loop import loop
 from dqnlab.training.parts import assemble
 from dqnlab.training.run import resume, run
+from resume_check import assert_same_records, assert_same_tensors, whole_and_resumed
 
 runner = CliRunner()
 
@@ -224,29 +224,8 @@ def test_kill_9_leaves_a_run_that_resumes(tmp_path, delay_s):
     ["env.id=Acrobot-v1", "env.num_envs=3", "train.checkpoint_every_episodes=2", "train.eval_episodes=2"],
 ])
 def test_paused_and_resumed_run_is_bit_for_bit_the_uninterrupted_one(tmp_path, env):
-    from safetensors.torch import load_file
-
     overrides = ["train.total_steps=6000", "train.stop_threshold=null", "train.stop_after_evals=null",
                  "train.checkpoint_every_episodes=25", *env]
-    cfg = load_config("cartpole", overrides)
-    whole = run(cfg, tmp_path / "whole", progress=False).run_dir
-    first = run(cfg, tmp_path / "parts", progress=False, pause_at=3000)
-    assert first.summary["status"] == "interrupted" and 3000 <= first.summary["env_steps"] < 3008
-    second = resume(tmp_path / "parts", progress=False)
-    assert second.summary["status"] == "finished"
-    parts = second.run_dir
-
-    def weights(d):
-        latest = json.loads((d / "checkpoints" / "latest.json").read_text())["checkpoint"]
-        return load_file(str(d / "checkpoints" / latest / "weights.safetensors"))
-
-    a, b = weights(whole), weights(parts)
-    assert a.keys() == b.keys()
-    for k in a:
-        assert torch.equal(a[k], b[k]), f"{k} differs after the resume"
-
-    def rows(d, name):
-        return [{k: v for k, v in r.items() if "wall" not in k} for r in read_csv(d / name)]
-
-    assert rows(whole, "metrics.csv") == rows(parts, "metrics.csv")
-    assert rows(whole, "evals.csv") == rows(parts, "evals.csv")
+    whole, parts = whole_and_resumed(load_config("cartpole", overrides), tmp_path, pause_at=3000)
+    assert_same_tensors(whole, parts)
+    assert_same_records(whole, parts)

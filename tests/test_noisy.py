@@ -1,7 +1,6 @@
 """Noisy networks (Fortunato et al. 2018): the factorised noisy layer against its formulas, which layers become
 noisy, noise off in evaluation, its generator, and a noisy run resumed bit for bit."""
 
-import json
 import math
 
 import numpy as np
@@ -19,8 +18,8 @@ from dqnlab.nets.noisy import NoisyLinear, clear_noise, noisy_layers, sample_noi
 from dqnlab.population.members import check_members, with_seeds
 from dqnlab.replay import UniformReplay
 from dqnlab.training.evaluate import load_policy
-from dqnlab.training.log import read_csv
-from dqnlab.training.run import resume, run
+from dqnlab.training.run import run
+from resume_check import assert_same_records, assert_same_tensors, whole_and_resumed
 
 E_ABS = math.sqrt(2 / math.pi)  # E|e| for e ~ N(0, 1): the variance of f(e) = sign(e) sqrt|e|
 
@@ -208,32 +207,12 @@ NOISY = ["net.noisy=true", "explore.start=0", "explore.end=0"]
 
 
 def test_paused_and_resumed_noisy_run_is_bit_for_bit_the_uninterrupted_one(tmp_path):
-    from safetensors.torch import load_file
-
     overrides = [*NOISY, "train.total_steps=3000", "train.stop_threshold=null", "train.stop_after_evals=null",
                  "train.checkpoint_every_episodes=10", "train.eval_episodes=3", "train.learning_starts=500"]
-    cfg = load_config("cartpole", overrides)
-    whole = run(cfg, tmp_path / "whole", progress=False).run_dir
-    first = run(cfg, tmp_path / "parts", progress=False, pause_at=1500)
-    assert first.summary["status"] == "interrupted" and 1500 <= first.summary["env_steps"] < 1508
-    latest = json.loads((tmp_path / "parts" / "checkpoints" / "latest.json").read_text())["checkpoint"]
-    assert "rng.noise" in load_file(str(tmp_path / "parts" / "checkpoints" / latest / "state.safetensors"))
-    parts = resume(tmp_path / "parts", progress=False).run_dir
-
-    def weights(d):
-        latest = json.loads((d / "checkpoints" / "latest.json").read_text())["checkpoint"]
-        return load_file(str(d / "checkpoints" / latest / "weights.safetensors"))
-
-    a, b = weights(whole), weights(parts)
-    assert a.keys() == b.keys() and "online.head.out.weight_sigma" in a
-    for k in a:
-        assert torch.equal(a[k], b[k]), f"{k} differs after the resume"
-
-    def rows(d, name):
-        return [{k: v for k, v in r.items() if "wall" not in k} for r in read_csv(d / name)]
-
-    assert rows(whole, "metrics.csv") == rows(parts, "metrics.csv")
-    assert rows(whole, "evals.csv") == rows(parts, "evals.csv")
+    whole, parts = whole_and_resumed(load_config("cartpole", overrides), tmp_path, pause_at=1500)
+    assert "rng.noise" in assert_same_tensors(whole, parts, "state.safetensors")
+    assert "online.head.out.weight_sigma" in assert_same_tensors(whole, parts)
+    assert_same_records(whole, parts)
     # a policy loaded from the run plays the mean network, as the run's evaluations did
     obs = np.random.default_rng(0).normal(size=(32, 4)).astype(np.float32)
     policy = load_policy(whole)

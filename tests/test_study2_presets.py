@@ -13,6 +13,7 @@ from dqnlab.training.log import read_csv
 from dqnlab.training.loop import loop
 from dqnlab.training.parts import assemble
 from dqnlab.training.run import run
+from resume_check import assert_same_records, assert_same_tensors, whole_and_resumed
 
 TEXT = ["study2-cartpole", "study2-mountaincar", "study2-acrobot", "study2-acrobot-strict"]
 CODE = ["study2code-cartpole", "study2code-mountaincar", "study2code-acrobot"]
@@ -113,28 +114,8 @@ def test_the_codes_protocol_resumes_bit_for_bit(preset, tmp_path):
     """Paused mid-run and resumed: the episode-end target copies, the per-step epsilon and the stop window come
     back with the checkpoint, so the files and the last weights are the uninterrupted run's (on the environments
     whose state a checkpoint holds whole: CartPole and Acrobot, not MountainCar)."""
-    from safetensors.torch import load_file
-
-    from dqnlab.training.run import resume
-
     cfg = load_config(preset, ["train.total_steps=1500", "train.learning_starts=300", "train.eval_every=500",
                                "train.eval_episodes=1", "train.checkpoint_every_episodes=3"])
-    whole = run(cfg, tmp_path / "whole", progress=False).run_dir
-    first = run(cfg, tmp_path / "parts", progress=False, pause_at=800)
-    assert first.summary["status"] == "interrupted"
-    parts = resume(tmp_path / "parts", progress=False).run_dir
-
-    def last_weights(d):
-        import json
-
-        latest = json.loads((d / "checkpoints" / "latest.json").read_text())["checkpoint"]
-        return load_file(str(d / "checkpoints" / latest / "weights.safetensors"))
-
-    a, b = last_weights(whole), last_weights(parts)
-    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
-
-    def rows(d, name):
-        return [{k: v for k, v in r.items() if "wall" not in k} for r in read_csv(d / name)]
-
-    assert rows(whole, "metrics.csv") == rows(parts, "metrics.csv")
-    assert rows(whole, "evals.csv") == rows(parts, "evals.csv")
+    whole, parts = whole_and_resumed(cfg, tmp_path, pause_at=800)
+    assert_same_tensors(whole, parts)
+    assert_same_records(whole, parts)
