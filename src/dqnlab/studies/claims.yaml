@@ -21,7 +21,7 @@ studies:
       # value_pattern is 1 for a run with 000's four phases, else 0; its mean is the share of seeds that show it.
       # 000: "The results are mixed it doesn't always seem to find a good strategy but when it does, I recognize
       # an interesting pattern": reproduced when at least one seed in three shows it.
-      - {id: pattern, quote: "Initially, the algorithm is very good at predicting the value ... the sudden spike ... a brief moment of confusion but after a while it learns the correct action", source: "Some Results", grid: study0, cell: {network: study0-heads}, metric: value_pattern, statistic: mean, target: 0.33, rule: at_least}
+      - {id: pattern, quote: "Initially, the algorithm is very good at predicting the value ... the sudden spike ... a brief moment of confusion but after a while it learns the correct action", source: "Some Results", grid: study0, cell: {network: study0-heads}, metric: value_pattern, statistic: mean, target: 0.33, rule: at_least, why: "measured 2026-12-16, 3 seeds: the behaviour shows it (a first spike to 65-70 steps at episodes 23-34, then episodes of 13-18 steps again, then 200 steps in each seed's last 20 episodes; greedy evaluations 200 on all 3), but the value errors do not: the early relative error is 0.49-0.55 (the rule asks at most 0.5) and after the spike it rises to 1.3-1.5 times that, short of the rule's 2 times"}
 
   - study: "001"
     title: "Deep QWOP Learning"
