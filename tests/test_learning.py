@@ -29,9 +29,11 @@ VARIANTS = {
     "noisy": ["net.noisy=true", "explore.start=0", "explore.end=0"],
     "munchausen": ["agent.munchausen=true", "agent.double=false"],  # Vieillard et al. 2020's defaults
 }
-# Every variant at seed 0, but the noisy head at seed 2: seeds 0 to 4 all reach 475 and end at 500, seed 0 after
-# 31k env steps, the others after 16k-18k (and a noisy gradient step costs about 2.5 times a plain one).
-SEEDS = {"noisy": 2}
+# Every variant at seed 0, but the noisy head and the dueling head at seed 2. Noisy: seeds 0 to 4 all reach 475
+# and end at 500, seed 0 after 31k env steps, the others after 16k-18k (and a noisy gradient step costs about 2.5
+# times a plain one). Dueling: seed 0 reaches 475 at 16k but holds it twice in a row only at 68k; seed 2 stops at
+# 28k (both end at 500).
+SEEDS = {"noisy": 2, "dueling": 2}
 
 
 # The tuned-preset tests of the classic grid stop on the first greedy evaluation at the level (the presets wait for
