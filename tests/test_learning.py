@@ -53,15 +53,19 @@ def test_each_variant_learns_cartpole_with_the_presets_settings(tmp_path, varian
     assert result.summary["final_eval_mean"] >= 475, result.summary
 
 
-# The tuned presets of the classic grid, at seed 0: each reaches Gymnasium's solved level and stops on it.
+# The tuned presets of the classic grid: each reaches Gymnasium's solved level and stops on it. Seed 0, but
+# LunarLander at seed 2: over seeds 0-4 its first evaluation >= 200 came at 60k-105k env steps, seed 2's at 60k,
+# seed 0's at 105k (benchmarks/RESULTS.md, "Preset `lunarlander` over 5 seeds"), the slowest test of the suite.
 SOLVED = {"mountaincar": (-110, 60_000), "acrobot": (-100, 30_000), "lunarlander": (200, 300_000)}
+SOLVED_SEEDS = {"lunarlander": 2}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", list(SOLVED))
 def test_tuned_preset_reaches_gymnasiums_solved_level(tmp_path, preset):
     level, within = SOLVED[preset]
-    result = run(load_config(preset, FIRST_SOLVED, seed=0), tmp_path / preset, progress=False)
+    result = run(load_config(preset, FIRST_SOLVED, seed=SOLVED_SEEDS.get(preset, 0)), tmp_path / preset,
+                 progress=False)
     s = result.summary
     assert s["solved_at_step"] is not None and s["solved_at_step"] <= within, s
     assert s["final_eval_mean"] >= level, s
