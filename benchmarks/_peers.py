@@ -117,20 +117,34 @@ def cpu_count() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
-def race(script: str, game: str, solved: float, seeds: int, peer: str = "SB3", extra: list[str] = ()
-         ) -> tuple[list[str], dict]:
+def race(script: str, game: str, solved: float, seeds: int, peer: str = "SB3", extra: list[str] = (),
+         store: Path | None = None) -> tuple[list[str], dict]:
     """Run ``script --one LIB --game GAME --seed S [extra]`` for dqnlab and the peer, alternating, each in a fresh
     process (its wall time is the whole process's); returns the per-seed table's lines and the results by
-    library."""
+    library. With ``store`` (a JSON-lines file), each finished run is appended to it and a (library, seed) it
+    already holds is not run again: a race of hours can be spread over sessions or resumed."""
+    kept = []
+    if store is not None and store.exists():
+        kept = [json.loads(line) for line in store.read_text().splitlines() if line.strip()]
     results: dict[str, list[dict]] = {"dqnlab": [], "sb3": []}
     for seed in range(seeds):
         for lib in ("dqnlab", "sb3"):
+            done = [r for r in kept if r["lib"] == lib and r["seed"] == seed]
+            if done:
+                results[lib].append(done[-1])
+                continue
+            load = os.getloadavg()[0]
             t0 = time.perf_counter()
             r = run_in_subprocess(script, ["--one", lib, "--game", game, "--seed", str(seed), *extra])
             r["process_s"] = time.perf_counter() - t0
-            r["seed"] = seed
+            r["seed"], r["lib"], r["load_before"] = seed, lib, round(load, 1)
+            r["measured"] = time.strftime("%Y-%m-%d %H:%M")
             r["solved_step"], r["solved_s"] = first_solved(r["evals"], solved)
             results[lib].append(r)
+            if store is not None:
+                store.parent.mkdir(exist_ok=True)
+                with store.open("a") as f:
+                    f.write(json.dumps(r) + "\n")
             print(f"{game} {lib:7s} seed {seed}: first >= {solved:.0f} at step {r['solved_step']} "
                   f"({r['solved_s'] and round(r['solved_s'], 2)} s), final eval {r['final_eval']:.1f}, "
                   f"{r['env_steps']} steps in {r['train_wall_s']:.1f} s, process {r['process_s']:.1f} s",

@@ -11,6 +11,9 @@ preset (which stops once the level holds twice in a row). Runs alternate (dqnlab
     EXTRAS=bench ./setup.sh && .venv/bin/python benchmarks/qrdqn_vs_sb3.py [--seeds 5] [--games CartPole-v1]
         [--sb3-threads 1]
 
+Each finished run is kept in benchmarks/data/qrdqn_vs_sb3-GAME.jsonl; a later call runs only the (library, seed)
+pairs it lacks (LunarLander's sb3-contrib run alone is most of an hour on 2 shared cores).
+
 sb3-contrib runs with torch's default intra-op threads (one per core) unless ``--sb3-threads`` says otherwise;
 dqnlab's presets use one. On a machine that other work shares, torch's spinning threads slow the two-thread run
 several times over (a CartPole run of 76 s took over 7 minutes beside two other jobs), so there both get one.
@@ -90,7 +93,9 @@ def main() -> None:
                  "process seconds are the whole fresh process, evaluations included. sb3-contrib runs its zoo "
                  f"budget ({g['sb3_steps']:,} steps), dqnlab its preset `{g['preset']}` (solved: "
                  f"{g['solved']:.0f}).", ""]
-        table, results = peers.race(__file__, game, g["solved"], args.seeds, peer="sb3-contrib", extra=extra)
+        store = Path(__file__).parent / "data" / f"qrdqn_vs_sb3-{game}.jsonl"
+        table, results = peers.race(__file__, game, g["solved"], args.seeds, peer="sb3-contrib", extra=extra,
+                                    store=store)
         lines += [*table, *peers.medians_table(results, args.seeds, peer="sb3-contrib")]
         publish(heading, "\n".join(lines))
 
