@@ -106,6 +106,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--variants", nargs="+", default=ALL, choices=ALL)
     ap.add_argument("--fresh", action="store_true", help="forget the runs kept from earlier calls")
+    ap.add_argument("--no-run", action="store_true", help="only tabulate the runs kept (up to --seeds)")
     args = ap.parse_args()
     store = DATA / f"beyond_dqn-{args.preset}.jsonl"
     if args.fresh and store.exists():
@@ -113,7 +114,7 @@ def main() -> None:
     kept = _load(store)
     have = {(r["variant"], r["seed"]) for r in kept}
     # seeds outermost: variants share the hour's machine speed
-    jobs = [(v, s) for s in range(args.seeds) for v in args.variants if (v, s) not in have]
+    jobs = [] if args.no_run else [(v, s) for s in range(args.seeds) for v in args.variants if (v, s) not in have]
     print(f"{len(have)} runs kept in {store}; {len(jobs)} to run", flush=True)
     lock = threading.Lock()
 
