@@ -115,6 +115,17 @@ def test_a_member_whose_environment_fails_drops_out(looped, tmp_path):
     assert np.isfinite(result.pooled["final_eval_mean"]["mean"])
 
 
+def _assert_stacked_matches_looped(tmp_path) -> None:
+    """Each member's evaluations (float rounding aside) and episodes in tmp_path/stacked equal tmp_path/looped's."""
+    for folder in ("seed_0", "seed_1"):
+        stacked = rows(tmp_path / "stacked" / folder / "evals.csv")
+        looped = rows(tmp_path / "looped" / folder / "evals.csv")
+        assert [r["step"] for r in stacked] == [r["step"] for r in looped]
+        assert np.allclose([float(r["mean"]) for r in stacked], [float(r["mean"]) for r in looped], atol=1e-6)
+        assert rows(tmp_path / "stacked" / folder / "metrics.csv", drop=("wall_s", "loss")) == \
+            rows(tmp_path / "looped" / folder / "metrics.csv", drop=("wall_s", "loss"))
+
+
 def test_stacked_agent_trains_as_the_members_own_agents(monkeypatch, tmp_path):
     """The stacked networks (one batched computation) against the members' own DQNAgents in turn: the same
     episodes, evaluations and checkpoints, member by member (float rounding aside)."""
@@ -125,14 +136,7 @@ def test_stacked_agent_trains_as_the_members_own_agents(monkeypatch, tmp_path):
     prun.resume_population(tmp_path / "stacked", progress=False)  # the stacked path resumes too
     monkeypatch.setattr(prun, "AGENT", [LoopedAgents])
     prun.train_population(cfgs, tmp_path / "looped", progress=False)
-    for folder in ("seed_0", "seed_1"):
-        stacked = rows(tmp_path / "stacked" / folder / "evals.csv")
-        looped = rows(tmp_path / "looped" / folder / "evals.csv")
-        assert [r["step"] for r in stacked] == [r["step"] for r in looped]
-        assert np.allclose([float(r["mean"]) for r in stacked], [float(r["mean"]) for r in looped], atol=1e-6)
-        ep_s = rows(tmp_path / "stacked" / folder / "metrics.csv", drop=("wall_s", "loss"))
-        ep_l = rows(tmp_path / "looped" / folder / "metrics.csv", drop=("wall_s", "loss"))
-        assert ep_s == ep_l
+    _assert_stacked_matches_looped(tmp_path)
 
 
 def test_study2s_code_protocol_stacks_as_its_members_own_agents(monkeypatch, tmp_path):
@@ -151,13 +155,8 @@ def test_study2s_code_protocol_stacks_as_its_members_own_agents(monkeypatch, tmp
     prun.train_population(cfgs, tmp_path / "stacked", progress=False)
     monkeypatch.setattr(prun, "AGENT", [LoopedAgents])
     prun.train_population(cfgs, tmp_path / "looped", progress=False)
+    _assert_stacked_matches_looped(tmp_path)
     for folder in ("seed_0", "seed_1"):
-        stacked = rows(tmp_path / "stacked" / folder / "evals.csv")
-        looped = rows(tmp_path / "looped" / folder / "evals.csv")
-        assert [r["step"] for r in stacked] == [r["step"] for r in looped]
-        assert np.allclose([float(r["mean"]) for r in stacked], [float(r["mean"]) for r in looped], atol=1e-6)
-        assert rows(tmp_path / "stacked" / folder / "metrics.csv", drop=("wall_s", "loss")) == \
-            rows(tmp_path / "looped" / folder / "metrics.csv", drop=("wall_s", "loss"))
         summary = json.loads((tmp_path / "stacked" / folder / "summary.json").read_text())
         assert summary["episodes"] > 10
 
