@@ -9,14 +9,14 @@ compares two tools as a user runs them, not two samplers.
     .venv/bin/python benchmarks/tune_vs_zoo.py --env CartPole-v1 --preset cartpole \\
         --space src/dqnlab/spaces/cartpole-tiny.yaml --trials 2 --steps 2000 --no-publish   # a check (seconds)
 
-Needs rl_zoo3 (`pip install 'dqnlab[bench]'`: rl_zoo3 and its stable-baselines3).
+Needs rl_zoo3 (`pip install 'dqnlab[bench]'`: rl_zoo3, its stable-baselines3, and pandas for its report), here
+or in the Python that --zoo-python names.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import importlib.util
 import json
 import os
 import platform
@@ -32,8 +32,9 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _results import publish  # noqa: E402
 
 
-def run_zoo(env: str, trials: int, steps: int, evaluations: int, episodes: int, root: Path, seed: int) -> dict:
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "dqn", "--env", env, "-n", str(steps), "-optimize",
+def run_zoo(env: str, trials: int, steps: int, evaluations: int, episodes: int, root: Path, seed: int,
+            python: str) -> dict:
+    cmd = [python, "-m", "rl_zoo3.train", "--algo", "dqn", "--env", env, "-n", str(steps), "-optimize",
            "--n-trials", str(trials), "--n-jobs", "1", "--sampler", "tpe", "--pruner", "median",
            "--n-evaluations", str(evaluations), "--eval-episodes", str(episodes), "--seed", str(seed),
            "--num-threads", "1", "--device", "cpu", "-f", str(root / "zoo"), "--storage",
@@ -87,10 +88,15 @@ def main() -> None:
     ap.add_argument("--evaluations", type=int, default=10, help="evaluations a trial (what the pruners judge)")
     ap.add_argument("--episodes", type=int, default=10, help="episodes an evaluation")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--zoo-python", default=sys.executable,
+                    help="the Python that runs rl_zoo3 (default this one); rl_zoo3 pins older pillow and dateutil "
+                         "than dqnlab's dev tools take, so a separate environment keeps both as they are")
     ap.add_argument("--no-publish", action="store_true", help="print the section, leave RESULTS.md alone")
     args = ap.parse_args()
-    if importlib.util.find_spec("rl_zoo3") is None:
-        raise SystemExit("rl_zoo3 is not installed: pip install 'dqnlab[bench]' (or pip install rl_zoo3)")
+    found = subprocess.run([args.zoo_python, "-c", "import rl_zoo3"], capture_output=True).returncode == 0
+    if not found:
+        raise SystemExit(f"rl_zoo3 does not import in {args.zoo_python}: pip install 'dqnlab[bench]' (or pip "
+                         "install rl_zoo3 'gymnasium[box2d]'), or name the Python that has it with --zoo-python")
     load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -98,7 +104,8 @@ def main() -> None:
         (root / "b").mkdir()
         rows = [run_dqnlab(args.preset, args.space, args.trials, args.steps, args.evaluations, args.episodes,
                            root / "a", args.seed),
-                run_zoo(args.env, args.trials, args.steps, args.evaluations, args.episodes, root / "b", args.seed)]
+                run_zoo(args.env, args.trials, args.steps, args.evaluations, args.episodes, root / "b", args.seed,
+                        args.zoo_python)]
     heading = f"## dqnlab tune against rl-zoo's Optuna search: DQN on {args.env}"
     lines = [heading, "",
              f"`python benchmarks/tune_vs_zoo.py --env {args.env} --preset {args.preset} --trials {args.trials} "
