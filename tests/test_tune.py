@@ -108,8 +108,12 @@ def test_a_trial_left_running_by_a_killed_process_reruns_with_its_params(tmp_pat
     assert (out / rerun[0].user_attrs["folder"] / "summary.json").is_file()
 
 
-def test_pruning_stops_a_hopeless_trial_and_counts_the_steps_not_spent(tmp_path):
+@pytest.mark.parametrize("objective", [{"metric": "best"},
+                                       # neither trial reaches 475 in 4000 steps: only the shortfall tells them
+                                       {"metric": "steps_to", "threshold": 475}])
+def test_pruning_stops_a_hopeless_trial_and_counts_the_steps_not_spent(tmp_path, objective):
     space = {**TINY, "params": {"agent.lr": {"type": "categorical", "choices": [0.0023, 1.0e-9]}},
+             "objective": objective,
              "budget": {"total_steps": 4000, "seeds": 1, "eval_every": 1000},
              "pruner": {"name": "median", "startup_trials": 1, "warmup_steps": 2000}}
     out = tmp_path / "search"
@@ -299,8 +303,16 @@ def test_the_curve_reports_each_objective_as_it_runs():
     c.update([10.0, 30.0])
     assert c.update([20.0, 50.0]) == (2000, 27.5)
     c = curve("steps_to", threshold=25.0)
-    assert c.update([10.0, 30.0]) == (1000, 2500.0)  # not reached yet: the budget, 4000
+    assert c.update([10.0, 30.0]) == (1000, 2507.5)  # not reached yet: the budget, 4000, + 15 short of 25
     assert c.update([26.0, 0.0]) == (2000, 1500.0)  # reached at 2000 and at 1000; a later drop changes nothing
+    near, far = curve("steps_to", threshold=25.0), curve("steps_to", threshold=25.0)
+    near.update([20.0, 24.0])
+    far.update([-5.0, 0.0])  # best so far: 0 and 0, 25 short each
+    assert near.update([5.0, 10.0]) == (2000, 4003.0)  # each seed's best so far: 5 and 1 short
+    assert far.update([0.0, 0.0]) == (2000, 4025.0)  # so the pruner ranks the near trial above the far one
+    reached = curve("steps_to", threshold=25.0)
+    reached.update([30.0, 30.0])
+    assert reached.update([0.0, 0.0])[1] == 1000 < near.update([5.0, 10.0])[1]  # and a reached one above both
 
 
 def test_seed_values_read_the_run_folder(tmp_path):

@@ -1,7 +1,7 @@
 # A search for the lunarlander preset: which learning rate, network, exploration, target and cadence reach a
 # greedy mean of 200 in the fewest env steps. Each trial trains 3 seeds (one population) for up to 200k env steps;
-# a seed that stops on the preset's rule (two evaluations in a row >= 200) stops early, and a trial whose seeds
-# are still below 200 when most earlier trials had reached it is pruned.
+# a seed that stops on the preset's rule (two evaluations in a row >= 200) stops early, and from 40k env steps on
+# a trial that is further from 200 (or later to reach it) than the median earlier trial at the same step is pruned.
 #   dqnlab tune lunarlander --space lunarlander --trials 40 --workers 2 --out runs/tune-lunarlander
 params:
   agent.lr: {type: float, low: 2.0e-4, high: 3.0e-3, log: true}

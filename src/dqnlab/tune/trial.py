@@ -85,14 +85,22 @@ def configs(ctx: Context, values: dict[str, Any]) -> list[RunConfig]:
 
 class Curve:
     """The trial's intermediate value after each evaluation: the objective's running value of each seed
-    (final: the latest mean; best: the best so far; auc: the mean so far; steps_to: the step it was first reached,
-    or the budget while it is not), its IQM over the seeds evaluated so far."""
+    (final: the latest mean; best: the best so far; auc: the mean so far; steps_to: the step it was first
+    reached), its IQM over the seeds evaluated so far.
+
+    A steps_to seed that has not reached the threshold reports the budget plus how far its best evaluation so far
+    falls short of it (in return). Reported as the bare budget, every trial would tie until some reached the
+    threshold, and the pruner could tell a trial that hovers near the threshold from one that learns nothing only
+    once most trials had reached it: on LunarLander, after most of a trial's cost was spent. With the shortfall a
+    reached seed still ranks above every seed that has not (its step is at most the budget), and among those
+    the closer one ranks higher. The trial's value (``seed_value``) stays the step, or the budget."""
 
     def __init__(self, space: Space, eval_every: int):
         self.metric, self.threshold = space.objective.metric, space.objective.threshold
         self.budget, self.eval_every = space.budget.total_steps, eval_every
         self.calls = 0
         self.state: dict[int, list[float]] = {}  # member -> [value, sum, count]
+        self.best: dict[int, float] = {}  # steps_to: member -> its best evaluation mean so far
 
     def update(self, means: list[float | None]) -> tuple[int, float]:
         """(the evaluation's step on the search's common grid, the intermediate value)."""
@@ -110,8 +118,13 @@ class Curve:
             elif self.metric == "auc":
                 value = total / n
             else:
-                reached = value if not math.isnan(value) and value < self.budget else None
-                value = reached if reached is not None else (step if mean >= self.threshold else self.budget)
+                reached = value if not math.isnan(value) and value <= self.budget else None
+                best = max(mean, self.best.get(k, -math.inf))
+                self.best[k] = best
+                if reached is None:
+                    value = step if mean >= self.threshold else self.budget + (self.threshold - best)
+                else:
+                    value = reached
             self.state[k] = [value, total, n]
         values = [v[0] for v in self.state.values() if math.isfinite(v[0])]
         return step, (iqm(values) if values else math.nan)
