@@ -1,6 +1,6 @@
 """`dqnlab tune` against rl-baselines3-zoo's Optuna search (`python -m rl_zoo3.train -optimize`) for DQN, side by
 side on this machine: the same env, number of trials, env steps a trial, evaluations a trial and episodes an
-evaluation, both TPE with the median pruner, one seed a trial, one process each. Both objectives are the last
+evaluation, both TPE with the median pruner (each after the same 5 random trials), one seed a trial, one process each. Both objectives are the last
 evaluation's mean return (rl-zoo's, and dqnlab's `final`); each search's best value and wall time go to
 benchmarks/RESULTS.md. The spaces differ (each tool's own: dqnlab's file, rl-zoo's `sample_dqn_params`), so this
 compares two tools as a user runs them, not two samplers.
@@ -31,12 +31,17 @@ import yaml
 sys.path.insert(0, str(Path(__file__).parent))
 from _results import publish  # noqa: E402
 
+# Random trials before TPE and before the median pruner acts, on both sides (rl-zoo's --n-startup-trials sets
+# both; its default, 10, would leave a 10-trial search random and unpruned).
+STARTUP = 5
+
 
 def run_zoo(env: str, trials: int, steps: int, evaluations: int, episodes: int, root: Path, seed: int,
             python: str) -> dict:
     cmd = [python, "-m", "rl_zoo3.train", "--algo", "dqn", "--env", env, "-n", str(steps), "-optimize",
            "--n-trials", str(trials), "--n-jobs", "1", "--sampler", "tpe", "--pruner", "median",
-           "--n-evaluations", str(evaluations), "--eval-episodes", str(episodes), "--seed", str(seed),
+           "--n-evaluations", str(evaluations), "--n-startup-trials", str(STARTUP),
+           "--eval-episodes", str(episodes), "--seed", str(seed),
            "--num-threads", "1", "--device", "cpu", "-f", str(root / "zoo"), "--storage",
            f"sqlite:///{root / 'zoo.db'}", "--study-name", "zoo"]
     t0 = time.perf_counter()
@@ -61,8 +66,8 @@ def run_dqnlab(preset: str, space_file: str, trials: int, steps: int, evaluation
     space = yaml.safe_load(Path(space_file).read_text())
     space["objective"] = {"metric": "final"}
     space["budget"] = {"total_steps": steps, "seeds": 1, "eval_every": max(1, steps // evaluations)}
-    space["sampler"] = {"name": "tpe", "seed": seed}
-    space["pruner"] = {"name": "median", "startup_trials": 5}
+    space["sampler"] = {"name": "tpe", "seed": seed, "startup_trials": STARTUP}
+    space["pruner"] = {"name": "median", "startup_trials": STARTUP}
     path = root / "space.yaml"
     path.write_text(yaml.safe_dump(space, sort_keys=False))
     cmd = [sys.executable, "-m", "dqnlab", "tune", preset, "--space", str(path), "--trials", str(trials),
