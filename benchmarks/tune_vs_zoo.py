@@ -1,9 +1,9 @@
 """`dqnlab tune` against rl-baselines3-zoo's Optuna search (`python -m rl_zoo3.train -optimize`) for DQN, side by
 side on this machine: the same env, number of trials, env steps a trial, evaluations a trial and episodes an
-evaluation, both TPE with the median pruner (each after the same 5 random trials), one seed a trial, one process each. Both objectives are the last
-evaluation's mean return (rl-zoo's, and dqnlab's `final`); each search's best value and wall time go to
-benchmarks/RESULTS.md. The spaces differ (each tool's own: dqnlab's file, rl-zoo's `sample_dqn_params`), so this
-compares two tools as a user runs them, not two samplers.
+evaluation, both TPE with the median pruner (each after the same 5 random trials), one seed a trial, one process
+each. Both objectives are the last evaluation's mean return (rl-zoo's, and dqnlab's `final`); each search's best
+value and wall time go to benchmarks/RESULTS.md. The spaces differ (each tool's own: dqnlab's file, rl-zoo's
+`sample_dqn_params`), so this compares two tools as a user runs them, not two samplers.
 
     .venv/bin/python benchmarks/tune_vs_zoo.py --trials 40 --steps 100000
     .venv/bin/python benchmarks/tune_vs_zoo.py --env CartPole-v1 --preset cartpole \\
