@@ -41,6 +41,7 @@ def listed_statuses(path: Path, out: Path) -> dict[str, str]:
 # ---------------------------------------------------------------- signals and progress
 
 
+@pytest.mark.slow
 def test_sigint_to_the_compare_process_alone_stops_trials_with_checkpoints(tmp_path):
     """`kill -INT <pid of dqnlab compare>` (not its process group) stops the running trials after a checkpoint,
     exit 130; the same command again resumes them from those checkpoints and finishes the grid. Every trial in a

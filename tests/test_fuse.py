@@ -182,6 +182,7 @@ def test_a_population_whose_process_dies_is_retried_trial_by_trial(tmp_path):
     assert shapes(plan(g, out, states(g), workers=1)) == [(None, ["s0"]), (None, ["s1"])]
 
 
+@pytest.mark.slow
 def test_interrupted_populations_resume(tmp_path):
     """SIGINT to compare stops both populations with a checkpoint (exit 130); the same command again resumes
     them as populations, and every member finishes having resumed once."""
@@ -222,6 +223,7 @@ def test_interrupted_populations_resume(tmp_path):
     assert not (out / "populations" / "all~3").exists()  # resumed, not made again
 
 
+@pytest.mark.slow
 def test_ray_runs_populations_as_tasks_with_the_local_results(tmp_path):
     ray = pytest.importorskip("ray", reason="the ray extra: pip install 'dqnlab[ray]'")
     from dqnlab.experiments.backends import RayBackend

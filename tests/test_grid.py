@@ -189,6 +189,7 @@ def test_worker_death_is_reported(tmp_path):
     assert error == "the worker process died (killed by signal 9) before the trial ended"
 
 
+@pytest.mark.slow
 def test_interrupted_grid_completes_on_rerun(tmp_path):
     """Ctrl-C (SIGINT to the process group, as a terminal sends it) stops the grid after checkpoints; running
     the same command again finishes what is left and keeps what was finished."""
@@ -221,6 +222,7 @@ def test_interrupted_grid_completes_on_rerun(tmp_path):
                            if k in done_before}
 
 
+@pytest.mark.slow
 def test_local_and_ray_backends_give_identical_results(tmp_path):
     ray = pytest.importorskip("ray", reason="the ray extra: pip install 'dqnlab[ray]'")
     from dqnlab.experiments.backends import RayBackend

@@ -186,6 +186,7 @@ def test_existing_run_folder_is_not_overwritten(tmp_path, tiny_overrides):
     assert _snapshot(d) == before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay_s", [0.0, 0.9, 1.7])  # after start-up: at once, and at two points in training
 def test_kill_9_leaves_a_run_that_resumes(tmp_path, delay_s):
     import os

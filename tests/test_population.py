@@ -185,6 +185,7 @@ def test_a_run_folder_is_not_made_a_population(looped, tmp_path):
     assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["config.yaml"]
 
 
+@pytest.mark.slow
 def test_a_killed_population_resumes_exactly(tmp_path):
     """kill -9 of `dqnlab train --seeds` once population.json names a checkpoint past the start; `dqnlab resume`
     then writes what an uninterrupted population writes."""

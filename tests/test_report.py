@@ -382,6 +382,7 @@ def test_training_with_tensorboard_writes_every_episode(tmp_path):
     assert [e.step for e in acc.Scalars("eval/mean")] == [int(r["step"]) for r in evals]
 
 
+@pytest.mark.slow
 def test_compare_and_report_commands(tmp_path):
     """The commands a user types: a grid runs, writes its table and report; `dqnlab report` rewrites it, and a
     folder that is neither a run nor a grid is refused with exit status 2."""
