@@ -33,9 +33,9 @@ VARIANTS = {
 # and end at 500, seed 0 after 31k env steps, the others after 16k-18k (and a noisy gradient step costs about 2.5
 # times a plain one). Dueling: seed 0 reaches 475 at 16k but holds it twice in a row only at 68k; seed 2 stops at
 # 28k (both end at 500).
-# nstep-3 stays at seed 0, the only one of seeds 0-5 that stops within the preset's 100k in a single run: seeds 1-5
-# run the whole 100k without two evaluations >= 475 in a row (final 235-500). With the preset's other settings,
-# 3-step targets make CartPole less reliable, not faster.
+# nstep-3 stays at seed 0: in single runs, seeds 1-5 all run the preset's whole 100k without two evaluations
+# >= 475 in a row (final 235-500), where the preset's one-step targets stop on all of seeds 0-9. With the preset's
+# other settings, 3-step targets make CartPole less reliable, not faster.
 SEEDS = {"noisy": 2, "dueling": 2}
 
 
