@@ -18,8 +18,8 @@ torch.set_num_threads(1)
 def pytest_collection_modifyitems(config, items):
     """The tests marked slow (learning tests, and whole processes killed and resumed: 10 s or more each) first, in
     their order, then the rest in theirs: with two workers, no long test starts last while the other worker sits
-    idle. The tests of a module with a module-scoped fixture (a
-    trained run they share) stay in one worker (pytest-xdist's loadgroup), which builds it once."""
+    idle. The tests of a module with a module-scoped fixture (a trained run they share) stay in one worker
+    (pytest-xdist's loadgroup), which builds it once."""
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)
     for item in items:
         defs = getattr(item, "_fixtureinfo", None)
