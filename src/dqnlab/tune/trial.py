@@ -118,13 +118,9 @@ class Curve:
             elif self.metric == "auc":
                 value = total / n
             else:
-                reached = value if not math.isnan(value) and value <= self.budget else None
-                best = max(mean, self.best.get(k, -math.inf))
-                self.best[k] = best
-                if reached is None:
+                best = self.best[k] = max(mean, self.best.get(k, -math.inf))
+                if math.isnan(value) or value > self.budget:  # not reached yet: a reached step stays as it is
                     value = step if mean >= self.threshold else self.budget + (self.threshold - best)
-                else:
-                    value = reached
             self.state[k] = [value, total, n]
         values = [v[0] for v in self.state.values() if math.isfinite(v[0])]
         return step, (iqm(values) if values else math.nan)
