@@ -77,6 +77,24 @@ def test_bad_yaml_files(tmp_path, text, words):
     assert result.exit_code == 2 and words in result.output
 
 
+@pytest.mark.parametrize("kind", ["config", "grid", "claims", "space"])
+def test_every_yaml_reader_places_a_syntax_error(tmp_path, kind):
+    """Configs, grids, claims files and search spaces read YAML alike: a syntax error names the file, the line and
+    the column, shows the line, and hints at the tab that YAML forbids in indentation."""
+    from dqnlab.experiments.grid import load_grid
+    from dqnlab.studies.schema import load_claims
+    from dqnlab.tune.space import read_space
+
+    f = tmp_path / f"{kind}.yaml"
+    f.write_text("name: x\nagent:\n\tgamma: 0.9\n")
+    read = {"config": load_config, "grid": load_grid, "claims": load_claims, "space": read_space}[kind]
+    with pytest.raises(ConfigError) as err:
+        read(str(f))
+    text = str(err.value)
+    assert f"{kind}.yaml" in text and "line 3, column 1: not valid YAML" in text, text
+    assert "indent with spaces" in text and "\tgamma: 0.9" in text, text
+
+
 def test_missing_yaml_file(tmp_path):
     result = _train(str(tmp_path / "absent.yaml"), tmp_path=tmp_path)
     assert result.exit_code == 2 and "does not exist" in result.output

@@ -469,13 +469,20 @@ def preset_names() -> list[str]:
     return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
-def _read_yaml(text: str, source: str) -> dict[str, Any]:
+def read_yaml(text: str, source: str) -> Any:
+    """``yaml.safe_load(text)``, its failures as a ConfigError naming ``source`` and, for a syntax error, the line,
+    the column and the line itself (with a hint where a tab indents it). Configs, grids, claims files and search
+    spaces all read their YAML through this."""
     try:
-        data = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as err:
         raise ConfigError(_yaml_error(err, text, source)) from None
     except RecursionError:
-        raise ConfigError(f"{source}: nested too deeply to be a config") from None
+        raise ConfigError(f"{source}: nested too deeply to read") from None
+
+
+def _read_yaml(text: str, source: str) -> dict[str, Any]:
+    data = read_yaml(text, source)
     if data is None:
         data = {}
     if not isinstance(data, dict):

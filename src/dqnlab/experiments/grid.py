@@ -39,10 +39,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from dqnlab.config import ConfigError, RunConfig, apply_pairs, load_raw, validate
+from dqnlab.config import ConfigError, RunConfig, apply_pairs, load_raw, read_yaml, validate
 
 _LABEL_OK = re.compile(r"[^A-Za-z0-9._=+\-]")
 
@@ -181,10 +180,7 @@ def _axis_cells(name: str, values: list[Any] | dict[str, dict[str, Any]]) -> lis
 def load_grid(source: str | Path) -> Grid:
     """A grid from a shipped name (``study2``) or a YAML file, every trial's config built and validated."""
     text, where = _read_grid_text(str(source))
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{where}: not valid YAML: {err}") from None
+    raw = read_yaml(text, where)
     if not isinstance(raw, dict):
         raise ConfigError(f"{where}: a grid must be a mapping with name, axes, ...")
     try:

@@ -25,10 +25,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from dqnlab.config import ConfigError
+from dqnlab.config import ConfigError, read_yaml
 
 RULES = ("within", "interval", "at_least", "at_most")
 STATISTICS = ("iqm", "mean", "median")
@@ -191,10 +190,7 @@ def load_claims(path: str | Path | None = None, check: bool = True) -> ClaimsFil
         text = path.read_text()
     except OSError as err:
         raise ConfigError(f"claims file {where}: cannot read it ({err.strerror or err})") from None
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ConfigError(f"claims file {where}: not valid YAML: {err}") from None
+    raw = read_yaml(text, f"claims file {where}")
     if not isinstance(raw, dict):
         raise ConfigError(f"claims file {where}: expected a mapping with `studies: [...]`, got {type(raw).__name__}")
     try:

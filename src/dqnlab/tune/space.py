@@ -34,10 +34,9 @@ import typing
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from dqnlab.config import ConfigError, RunConfig, apply_pairs, validate
+from dqnlab.config import ConfigError, RunConfig, apply_pairs, read_yaml, validate
 
 METRICS = ("final", "best", "steps_to", "auc")
 SAMPLERS = {"tpe": None, "random": None, "gp": "scipy", "cmaes": "cmaes", "qmc": "scipy"}  # name -> needs
@@ -212,11 +211,7 @@ def read_space(source: str | Path) -> Space:
     """The space file at ``source`` (or the shipped space of that name), its own shape validated (not yet
     against a config: ``check_space``)."""
     path = resolve_space(source)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{source}: not valid YAML: {err}") from None
-    return parse_space(data, str(source))
+    return parse_space(read_yaml(path.read_text(), str(source)), str(source))
 
 
 def parse_space(data: Any, source: str = "space") -> Space:
