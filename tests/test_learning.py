@@ -33,10 +33,11 @@ VARIANTS = {
 # and end at 500, seed 0 after 31k env steps, the others after 16k-18k (and a noisy gradient step costs about 2.5
 # times a plain one). Dueling: seed 0 reaches 475 at 16k but holds it twice in a row only at 68k; seed 2 stops at
 # 28k (both end at 500).
-# nstep-3 stays at seed 0: in single runs, seeds 1-5 all run the preset's whole 100k without two evaluations
-# >= 475 in a row (final 235-500), where the preset's one-step targets stop on all of seeds 0-9. With the preset's
-# other settings, 3-step targets make CartPole less reliable, not faster.
-SEEDS = {"noisy": 2, "dueling": 2}
+# nstep-3 at seed 6: in single runs, seeds 1-5, 8 and 9 all run the preset's whole 100k without two evaluations
+# >= 475 in a row (final 235-500), where the preset's one-step targets stop on all of seeds 0-9; seed 6 stops at
+# 44k env steps, seed 7 at 54k, seed 0 later (the suite's second slowest test at seed 0). With the preset's other
+# settings, 3-step targets make CartPole less reliable, not faster.
+SEEDS = {"noisy": 2, "dueling": 2, "nstep-3": 6}
 
 
 # The tuned-preset tests of the classic grid stop on the first greedy evaluation at the level (the presets wait for
