@@ -35,30 +35,65 @@ def run_search(preset: str, space: str, trials: int, workers: int, backend: str,
                overrides: list[str]) -> dict:
     cmd = [*DQNLAB, "tune", preset, "--space", space, "--trials", str(trials), "--workers", str(workers),
            "--backend", backend, "--out", str(out), "-q", *sum((["--set", o] for o in overrides), [])]
+    continued = (out / "tune.json").exists()
     t0 = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if done.returncode != 0:
         raise SystemExit(f"dqnlab tune ({backend}) exited {done.returncode}:\n{done.stderr[-3000:]}")
     results = json.loads((out / "tune.json").read_text())["results"]
-    return {"backend": backend, "workers": workers, "wall_s": wall, **results}
+    if continued:  # this command only finished the study: time the trials themselves, across the interruptions
+        wall = busy_span(out / "tune.db")
+    return {"backend": backend, "workers": workers, "wall_s": wall, "continued": continued, **results}
+
+
+def busy_span(db: Path) -> float:
+    """Seconds in which at least one trial of the study in ``db`` was running: the union of the trials' start to
+    end, so the hours between an interrupted search and the command that continued it do not count. Failed
+    trials are left out: a trial whose process died is marked failed when the next command starts, so its end
+    would bridge the pause."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    spans = []
+    for name in optuna.get_all_study_names(f"sqlite:///{db}"):
+        for t in optuna.load_study(study_name=name, storage=f"sqlite:///{db}").trials:
+            if t.datetime_start and t.datetime_complete and t.state != optuna.trial.TrialState.FAIL:
+                spans.append((t.datetime_start.timestamp(), t.datetime_complete.timestamp()))
+    total, end = 0.0, float("-inf")
+    for a, b in sorted(spans):
+        if b > end:
+            total += b - max(a, end)
+            end = b
+    return total
 
 
 def steps_to_solve(config: str, seeds: str, out: Path, overrides: list[str]) -> dict:
     """``dqnlab train CONFIG --seeds SEEDS`` (one population): each seed's first evaluation at the stop
-    threshold (solved_at_step), and the wall time."""
-    cmd = [*DQNLAB, "train", config, "--seeds", seeds, "--out", str(out), "-q",
-           *sum((["--set", o] for o in overrides), [])]
+    threshold (solved_at_step), and the wall time of the command. A population already in ``out`` (this script
+    run before, and interrupted) is continued with ``dqnlab resume``, which does nothing to a finished one; its wall
+    time is then the longest member's ``wall_s``, which sums the run's parts, and ``resumed`` counts the members
+    that were continued."""
+    again = (out / "population.json").exists()
+    if again:
+        cmd = [*DQNLAB, "resume", str(out), "-q"]
+    else:
+        cmd = [*DQNLAB, "train", config, "--seeds", seeds, "--out", str(out), "-q",
+               *sum((["--set", o] for o in overrides), [])]
     t0 = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
     if done.returncode not in (0,):
-        raise SystemExit(f"dqnlab train {config} exited {done.returncode}:\n{done.stderr[-3000:]}")
-    steps, finals = [], []
+        raise SystemExit(f"{' '.join(cmd[2:4])} {config} exited {done.returncode}:\n{done.stderr[-3000:]}")
+    steps, finals, walls, resumed = [], [], [], 0
     for member in sorted(out.glob("seed_*")):
         s = json.loads((member / "summary.json").read_text())
         steps.append(s.get("solved_at_step"))
         finals.append(s.get("final_eval_mean"))
-    return {"solved_at_step": steps, "final_eval_mean": finals, "wall_s": time.perf_counter() - t0}
+        walls.append(s.get("wall_s") or 0.0)
+        resumed += bool(s.get("resumes"))
+    return {"solved_at_step": steps, "final_eval_mean": finals, "wall_s": max(walls, default=0.0) if again else wall,
+            "resumed": resumed}
 
 
 def med_range(values: list, fmt: str = ".0f") -> str:
@@ -123,7 +158,10 @@ def main() -> None:
              + f", the IQM over {first['seeds']} seed(s) of {first['total_steps']:,} env steps each; sampler "
              f"{space['sampler']['name']}, pruner {space['pruner']['name']}; "
              f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average {load:.1f} before "
-             "the runs. The whole `dqnlab tune` command is timed.", "",
+             "the runs. The whole `dqnlab tune` command is timed"
+             + ("; a study this command only continued is timed by its trials instead (the union of their start "
+                "to end), so the pauses between its parts do not count." if any(r["continued"] for r in runs)
+                else "."), "",
              "| backend | workers | trials | completed | pruned | failed | best value | env steps spent | "
              "not spent (pruning) | wall s |",
              "|---|---|---|---|---|---|---|---|---|---|",
@@ -144,6 +182,12 @@ def main() -> None:
                   f"| best.yaml (tuned) | {solved_t} of {len(t['solved_at_step'])} | "
                   f"{med_range(t['solved_at_step'])} | {med_range(t['final_eval_mean'], '.1f')} | {t['wall_s']:.0f} |",
                   ""]
+        for name, r in (("base", b), ("tuned", t)):
+            if r["resumed"]:
+                lines += [f"The {name} population was interrupted and resumed ({r['resumed']} members continued "
+                          "from their last checkpoint; an environment whose state dqnlab cannot save, such as "
+                          "Box2D's, starts fresh episodes there, so those members are not step for step the "
+                          "uninterrupted run). Its wall time sums the parts.", ""]
     text = "\n".join(lines)
     if args.no_publish:
         print(text)
