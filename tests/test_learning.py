@@ -58,10 +58,11 @@ def test_each_variant_learns_cartpole_with_the_presets_settings(tmp_path, varian
 
 
 # The tuned presets of the classic grid: each reaches Gymnasium's solved level and stops on it. Seed 0, but
-# LunarLander at seed 2: over seeds 0-4 its first evaluation >= 200 came at 60k-105k env steps, seed 2's at 60k,
-# seed 0's at 105k (benchmarks/RESULTS.md, "Preset `lunarlander` over 5 seeds"), the slowest test of the suite.
+# LunarLander at seed 7: over seeds 0-4 its first evaluation >= 200 came at 60k-105k env steps (benchmarks/
+# RESULTS.md, "Preset `lunarlander` over 5 seeds"); in single runs seeds 5, 6, 7 and 9 reached it at 90k, 45k, 25k
+# and 75k. At seed 2 (60k) it was the slowest test of the suite.
 SOLVED = {"mountaincar": (-110, 60_000), "acrobot": (-100, 30_000), "lunarlander": (200, 300_000)}
-SOLVED_SEEDS = {"lunarlander": 2}
+SOLVED_SEEDS = {"lunarlander": 7}
 
 
 @pytest.mark.slow
