@@ -229,6 +229,22 @@ def test_a_storage_that_cannot_be_opened_is_told_before_any_trial_runs(tmp_path)
     assert not (tmp_path / "search" / "trials").exists()
 
 
+def test_a_storage_url_holds_the_study_that_another_folder_continues(tmp_path):
+    """--storage: the study lives in the database the URL names, not in OUT/tune.db; a second tune folder (another
+    machine's, say) given the same URL and study name continues it, and each folder keeps its own trial runs."""
+    url, space = f"sqlite:///{tmp_path / 'shared.db'}", write_space(tmp_path, TINY)
+    first = prepare("cartpole", space, tmp_path / "a", overrides=FAST, storage=url, study_name="shared")
+    search(first, 1)
+    assert not (tmp_path / "a" / "tune.db").exists()
+    second = prepare("cartpole", space, tmp_path / "b", overrides=FAST, storage=url, study_name="shared")
+    assert second.resumed
+    search(second, 2)
+    trials = optuna.load_study(study_name="shared", storage=url).get_trials()
+    assert [t.state.name for t in trials] == ["COMPLETE", "COMPLETE"]
+    assert (tmp_path / "a" / "trials" / "0000" / "summary.json").exists()
+    assert (tmp_path / "b" / "trials" / "0001" / "summary.json").exists()
+
+
 def test_a_changed_space_does_not_continue_the_old_study(tmp_path):
     out = tmp_path / "search"
     prepare("cartpole", write_space(tmp_path, TINY), out)
