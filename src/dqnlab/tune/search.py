@@ -23,7 +23,7 @@ from typing import Any
 
 from dqnlab.config import ConfigError, is_file_source, load_raw, validate
 from dqnlab.io import atomic_write_json
-from dqnlab.tune.space import Space, check_space, read_space, resolve_space
+from dqnlab.tune.space import Space, check_space, read_space_file
 from dqnlab.tune.study import counted, create_or_resume, default_storage, open_storage, recover, shown_url, worker
 
 FORMAT = 1
@@ -59,8 +59,6 @@ def prepare(base_source: str, space_path: str | Path, out: Path, *, overrides: l
             storage: str | None = None, study_name: str | None = None, seed: int | None = None) -> Search:
     """Check the base config, the space and the storage, and make (or continue) the study. ConfigError in
     words for any mistake, before a trial runs."""
-    import yaml
-
     try:
         import optuna  # noqa: F401
     except ImportError:
@@ -73,10 +71,9 @@ def prepare(base_source: str, space_path: str | Path, out: Path, *, overrides: l
         data["seed"] = seed
     cfg = validate(data)
     check_env_id(cfg.env.id)
-    space = read_space(space_path)
+    space_data, space = read_space_file(space_path)
     budgeted = check_space(space, cfg.model_dump(mode="json"), str(space_path))
     base = budgeted.model_dump(mode="json")
-    space_data = yaml.safe_load(resolve_space(space_path).read_text())
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if (out / "config.yaml").exists() or (out / "grid.json").exists():

@@ -210,8 +210,13 @@ def resolve_space(source: str | Path) -> Path:
 def read_space(source: str | Path) -> Space:
     """The space file at ``source`` (or the shipped space of that name), its own shape validated (not yet
     against a config: ``check_space``)."""
-    path = resolve_space(source)
-    return parse_space(read_yaml(path.read_text(), str(source)), str(source))
+    return read_space_file(source)[1]
+
+
+def read_space_file(source: str | Path) -> tuple[Any, Space]:
+    """The space file's YAML as read, and the Space it validates to: read once, for a caller that keeps both."""
+    data = read_yaml(resolve_space(source).read_text(), str(source))
+    return data, parse_space(data, str(source))
 
 
 def parse_space(data: Any, source: str = "space") -> Space:
