@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 
 from dqnlab.cli import app
 from dqnlab.config import ConfigError
+from dqnlab.experiments import load_grid
 from dqnlab.report.stats import summarize
 from dqnlab.studies import load_claims
 from dqnlab.studies import metrics as m
@@ -104,8 +105,12 @@ def test_shipped_claims_cover_the_four_studies_and_002s_table_1():
         cells = {(c.cell["game"], c.cell["net.name"]): c.target for c in data.studies[2].claims
                  if c.grid == grid and c.metric == "final_score"}
         assert cells == {(g, n): v for g, row in ref.items() for n, v in row.items()}, grid
-    assert sources(data.studies) == [("grid", "study0"), ("preset", "study1-qwop"), ("grid", "study2"),
+    assert sources(data.studies) == [("grid", "study0"), ("grid", "study1"), ("grid", "study2"),
                                      ("grid", "study2code"), ("preset", "study3-crowdnav")]
+    # 001's claims are measured twice, with held keys and with tapped, and the two cells are the study1 grid's
+    cells = [c.cell for c in data.studies[1].claims]
+    assert cells == [{"keys": "held"}] * 4 + [{"keys": "tapped"}] * 4
+    assert {t.labels["keys"] for t in load_grid("study1").trials} == {"held", "tapped"}
 
 
 # ---- metrics, against numbers by hand

@@ -28,11 +28,16 @@ studies:
     claims:
       # "pressing the same keys": the most common of the 9 key combinations that differ holds a majority of an
       # episode's actions (001's action variability over its 16 indices counts J and N apart).
-      - {id: one-action-by-300, quote: "the Deep Q Learning agent learned to start pressing the same keys around episode 300", source: "Results, Figure 11", preset: study1-qwop, metric: dominant_action_share, params: {first: 301, last: 400}, target: 0.5, rule: at_least}
-      - {id: one-action-by-300-of-16, quote: "the Deep Q Learning agent learned to start pressing the same keys around episode 300", source: "Results, Figure 11 (its count: the 16 indices)", preset: study1-qwop, metric: dominant_action_share, params: {first: 301, last: 400, over: actions}, target: 0.5, rule: at_least}
-      - {id: j-by-500, quote: "around episode 500, the key combination pressed converged to “J”", source: "Results", preset: study1-qwop, metric: top_action_share, params: {action: J, first: 501, last: 1000}, target: 0.5, rule: at_least}
-      - {id: survive-500, quote: "after 500 episodes, the agent was able to stay alive consistently through the 500 timesteps in each episode", source: "Results, Figure 13", preset: study1-qwop, metric: cap_share, params: {cap: 500, first: 501, last: 1000}, target: 0.5, rule: at_least}
-
+      # Each claim twice: keys held for the whole action (the preset) and tapped (001 pressed keys through
+      # PyAutoGUI, so its J may have been a tap): grid study1 measures which of the two reproduces 001.
+      - {id: one-action-by-300-held, quote: "the Deep Q Learning agent learned to start pressing the same keys around episode 300", source: "Results, Figure 11", grid: study1, cell: {keys: held}, metric: dominant_action_share, params: {first: 301, last: 400}, target: 0.5, rule: at_least}
+      - {id: one-action-by-300-of-16-held, quote: "the Deep Q Learning agent learned to start pressing the same keys around episode 300", source: "Results, Figure 11 (its count: the 16 indices)", grid: study1, cell: {keys: held}, metric: dominant_action_share, params: {first: 301, last: 400, over: actions}, target: 0.5, rule: at_least}
+      - {id: j-by-500-held, quote: "around episode 500, the key combination pressed converged to “J”", source: "Results", grid: study1, cell: {keys: held}, metric: top_action_share, params: {action: J, first: 501, last: 1000}, target: 0.5, rule: at_least}
+      - {id: survive-500-held, quote: "after 500 episodes, the agent was able to stay alive consistently through the 500 timesteps in each episode", source: "Results, Figure 13", grid: study1, cell: {keys: held}, metric: cap_share, params: {cap: 500, first: 501, last: 1000}, target: 0.5, rule: at_least}
+      - {id: one-action-by-300-tapped, quote: "the Deep Q Learning agent learned to start pressing the same keys around episode 300", source: "Results, Figure 11", grid: study1, cell: {keys: tapped}, metric: dominant_action_share, params: {first: 301, last: 400}, target: 0.5, rule: at_least}
+      - {id: one-action-by-300-of-16-tapped, quote: "the Deep Q Learning agent learned to start pressing the same keys around episode 300", source: "Results, Figure 11 (its count: the 16 indices)", grid: study1, cell: {keys: tapped}, metric: dominant_action_share, params: {first: 301, last: 400, over: actions}, target: 0.5, rule: at_least}
+      - {id: j-by-500-tapped, quote: "around episode 500, the key combination pressed converged to “J”", source: "Results", grid: study1, cell: {keys: tapped}, metric: top_action_share, params: {action: J, first: 501, last: 1000}, target: 0.5, rule: at_least}
+      - {id: survive-500-tapped, quote: "after 500 episodes, the agent was able to stay alive consistently through the 500 timesteps in each episode", source: "Results, Figure 13", grid: study1, cell: {keys: tapped}, metric: cap_share, params: {cap: 500, first: 501, last: 1000}, target: 0.5, rule: at_least}
   - study: "002"
     title: "Assessing Deep Q-Learning Models Through OpenAI Gym"
     claims:
