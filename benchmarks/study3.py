@@ -17,7 +17,7 @@ Writes the section of benchmarks/RESULTS.md for the mode run (``fixed`` or ``tra
 
     .venv/bin/python benchmarks/study3.py fixed [--episodes 300]
     .venv/bin/python benchmarks/study3.py train [--seeds 0 1 2] [--out runs/study3] [--set train.max_episodes=500]
-    .venv/bin/python benchmarks/study3.py summarize runs/study3/s0 [runs/study3/s1 ...]
+    .venv/bin/python benchmarks/study3.py summarize runs/study3/s0 [runs/study3/s1 ...] [--block 100] [--publish]
 """
 
 from __future__ import annotations
@@ -117,6 +117,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("runs/study3"), help="train: the runs' parent folder")
     ap.add_argument("--set", dest="overrides", action="append", default=[], help="train: a config override")
     ap.add_argument("--block", type=int, default=20, help="episodes per row of the summary")
+    ap.add_argument("--publish", action="store_true", help="summarize: also write the runs' section of RESULTS.md")
     args = ap.parse_args()
     when = time.strftime("%Y-%m-%d")
     if args.mode == "fixed":
@@ -129,8 +130,16 @@ def main() -> None:
             "|---|---|---|---|---|---|---|---|", *lines, ""]))
         return
     if args.mode == "summarize":
+        texts = []
         for d in args.runs:
-            print("\n".join(summarize(d, args.block)) + "\n")
+            lines = summarize(d, args.block)
+            print("\n".join(lines) + "\n")
+            texts += [*lines, ""]
+        if args.publish:
+            publish(TRAIN_SECTION, "\n".join([
+                TRAIN_SECTION, "", f"Measured {when} with `python benchmarks/study3.py summarize "
+                f"{' '.join(map(str, args.runs))} --block {args.block} --publish`: training runs of the preset, "
+                "each summarized from its metrics.csv.", "", *texts]))
         return
     texts = []
     for seed in args.seeds:
