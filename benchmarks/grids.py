@@ -7,8 +7,9 @@ local pool with 1 worker, with 2, and Ray with 2) to measure what parallel trial
     .venv/bin/python benchmarks/grids.py classic --speedup
     .venv/bin/python benchmarks/grids.py classic --fuse-ab     # populations against a process per trial
 
-An --out folder that already holds the grid's finished trials is tabled as it is (its recorded invocations give
-the wall time).
+An --out folder that already holds the grid's finished trials is tabled as it is, by the grid file it holds (a
+folder that `dqnlab studies --run --seeds 10` wrote keeps its 10 seeds), and its recorded invocations give the
+wall time.
 """
 
 from __future__ import annotations
@@ -30,9 +31,16 @@ from dqnlab.experiments.backends import make_backend  # noqa: E402
 from dqnlab.experiments.runner import run_grid  # noqa: E402
 
 
+def grid_of(name: str, out: Path):
+    """The grid ``out`` holds (its own grid.yaml, which may have more seeds than the shipped one), else the shipped
+    grid ``name``: running the shipped grid into a folder made from another would rewrite the folder's grid."""
+    own = out / "grid.yaml"
+    return load_grid(own) if own.is_file() else load_grid(name)
+
+
 def run(name: str, out: Path, backend: str, workers: int, fuse: str = "auto") -> float:
     t0 = time.perf_counter()
-    result = run_grid(load_grid(name), out, make_backend(backend, workers), fuse=fuse,
+    result = run_grid(grid_of(name, out), out, make_backend(backend, workers), fuse=fuse,
                       on_event=lambda kind, trial, rec: print(f"  {kind}: {trial.id}", flush=True))
     if result.counts.get("finished", 0) != len(result.trials):
         print(f"warning: {result.counts}", flush=True)
@@ -60,7 +68,8 @@ def main() -> None:
     lines = [f"## Grid `{args.grid}`", "",
              f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
              f"{peers.cpu_count()} cores; `python benchmarks/grids.py {args.grid}"
-             f"{' --speedup' if args.speedup else ''}`. {len(grid['trials'])} trials; wall time {wall:.0f} s "
+             f"{' --speedup' if args.speedup else ''}{f' --out {args.out}' if args.out else ''}`. "
+             f"{len(grid['trials'])} trials; wall time {wall:.0f} s "
              f"({how}).", ""]
     md = (out / "table.md").read_text().split("\n", 2)[2]  # without its title
     lines += [md.strip(), ""]

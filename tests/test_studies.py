@@ -330,6 +330,7 @@ def test_bad_claims_files_whole(tmp_path):
 def test_grid_data_seeds_and_overrides():
     g = grid_data("grid", "study2", 5, ["train.total_steps=300"])
     assert g["axes"]["seed"] == [0, 1, 2, 3, 4] and g["set"] == {"train.total_steps": 300}
+    assert "5 seeds each." in g["description"] and "10 seeds" not in g["description"]
     assert list(g["axes"]["game"]) == ["CartPole-v1", "MountainCar-v0", "Acrobot-v1", "Acrobot-v1-strict"]
     assert grid_data("grid", "study0", None, [])["axes"]["seed"] == [0, 1, 2]
     p = grid_data("preset", "study1-qwop", None, [])

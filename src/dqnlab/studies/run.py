@@ -9,6 +9,7 @@ files actually run are written to ``<studies>/grids/<name>.yaml``.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
@@ -38,6 +39,9 @@ def grid_data(kind: str, name: str, seeds: int | None, overrides: list[str]) -> 
         data = yaml.safe_load((resources.files("dqnlab") / "grids" / f"{name}.yaml").read_text())
         if seeds is not None:
             data["axes"]["seed"] = list(range(seeds))
+            # the description's "N seeds each" says what the grid file has; say what this copy has
+            data["description"] = re.sub(r"\b\d+ seeds each\b", f"{seeds} seed{'s' if seeds != 1 else ''} each",
+                                         data.get("description", ""))
     else:
         n = seeds or PRESET_SEEDS
         data = {"name": name, "description": f"the preset {name}, {n} seed{'s' if n != 1 else ''}, for the studies' "
