@@ -3,6 +3,7 @@
 
     python benchmarks/qwop_runs.py runs/tune/A runs/tune/B ...
     python benchmarks/qwop_runs.py --noise 0.1 0.3 --episodes 20 [--best] runs/final/qwop
+    python benchmarks/qwop_runs.py --blocks runs/final/qwop     # greedy race times per 100k env steps
 
 With ``--noise``: the run's final (or ``--best``) greedy policy from starts perturbed by ``reset_noise`` (every
 part's angular velocity uniform in +-noise rad/s), where training saw only the game's fixed start.
@@ -17,6 +18,7 @@ of 45.53 s); run folders from before ``game_time`` have their physics times conv
 from __future__ import annotations
 
 import json
+import statistics
 import sys
 from pathlib import Path
 
@@ -64,6 +66,23 @@ def summarize(run_dir: Path) -> dict:
     }
 
 
+def blocks(run_dir: Path, size: int = 100_000) -> list[str]:
+    """Greedy race times per block of ``size`` env steps, from evals.csv: evaluations that finished / all, the
+    fastest and the median race time on the game's clock."""
+    rows = ["| env steps | finished | fastest (s, game clock) | median (s, game clock) |", "|---|---|---|---|"]
+    evals = read_csv(run_dir / "evals.csv")
+    last = max((int(e["step"]) for e in evals), default=0)
+    for a in range(0, last + 1, size):
+        inside = [e for e in evals if a <= int(e["step"]) < a + size]
+        if not inside:
+            continue
+        times = sorted(t for e in inside if (t := _game_clock(e, "finish_game_time", "finish_time")) is not None)
+        median = f"{statistics.median(times):.1f}" if times else "-"
+        rows.append(f"| {a // 1000}k-{(a + size) // 1000}k | {len(times)}/{len(inside)} | "
+                    f"{f'{times[0]:.1f}' if times else '-'} | {median} |")
+    return rows
+
+
 def robustness(run_dir: Path, noises: list[float], episodes: int, best: bool) -> None:
     from dqnlab.training.evaluate import Evaluator, load_policy
 
@@ -89,6 +108,10 @@ def robustness(run_dir: Path, noises: list[float], episodes: int, best: bool) ->
 
 
 def main(argv: list[str]) -> None:
+    if argv and argv[0] == "--blocks":
+        for a in argv[1:]:
+            print("\n".join(blocks(Path(a))))
+        return
     if argv and argv[0] == "--noise":
         import argparse
 

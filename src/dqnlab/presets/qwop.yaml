@@ -1,6 +1,7 @@
-description: dqnlab/QWOP-v0 on its state and distance reward - Double DQN, dueling head, 3-step returns; measured on the old start (blended legs, torso fall rule, no hurdle), seed 0 first finished 100 m after 120k env steps, and ran it in 54-58 s of physics time (45-48 s on the game's clock) by 1M (~27 min here)
+description: dqnlab/QWOP-v0 on its state and distance reward - Double DQN, dueling head, 3-step returns; on the game's world (its start, fall rule and 50 m hurdle) seed 0 first finished 100 m after 150k env steps and ran it in 47.7 s on the game's clock by 1M (the human record 45.53 s; ~52 min here beside other work)
 # Why these numbers (a tuning pass of 200k-step runs, seeds 0-1, measured on the old start; benchmarks/TUNING-qwop.md,
-# RESULTS.md). The env is the game's now (its start, fall rule and 50 m hurdle): not retrained on it yet.
+# RESULTS.md). Retrained unchanged on the game's world (its start, fall rule and 50 m hurdle): RESULTS.md, "QWOP
+# tuned preset (`qwop`) on the game's world".
 # - state observations (64 floats: every part's position, angle and velocity, and the last keys) and the distance
 #   reward (metres per second forward, a small cost per action, +100 at 100 m, -20 for a fall): the return is
 #   about 12.5 per metre, and with gamma 0.99 the discounted value is about speed / (1 - gamma), so the greedy
