@@ -96,7 +96,7 @@ def test_bad_grids_name_the_trial_and_field(tmp_path, spec, message):
 
 def test_unknown_grid_names_the_shipped_ones():
     with pytest.raises(ConfigError, match=r"unknown grid 'nope': give a YAML file, or one of the shipped grids: "
-                                          r"classic, study0, study2, study2code, study2gamma"):
+                                          r"classic, study0, study1, study2, study2code, study2gamma"):
         load_grid("nope")
 
 
