@@ -1,6 +1,6 @@
 """The shipped grids, run and tabled: `study2` and `study2code` (study 002's protocol as its text and as its code
 give it), `study2gamma` (002's two gammas against the two protocols) and `classic` (dqnlab's tuned presets), each
-beside 002's numbers, with the grid's wall time; with --speedup, the grid is run three times from scratch (the
+beside 002's numbers, and `study0` and `study1` (studies 000 and 001), with the grid's wall time; with --speedup, the grid is run three times from scratch (the
 local pool with 1 worker, with 2, and Ray with 2) to measure what parallel trials buy on this machine.
 
     .venv/bin/python benchmarks/grids.py study2 [--workers 2] [--out DIR]
@@ -49,7 +49,7 @@ def run(name: str, out: Path, backend: str, workers: int, fuse: str = "auto") ->
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("grid", choices=["study2", "study2code", "study2gamma", "classic", "study0"])
+    ap.add_argument("grid", choices=["study2", "study2code", "study2gamma", "classic", "study0", "study1"])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, help="grid folder (default: a temporary one)")
     ap.add_argument("--speedup", action="store_true", help="also 1 worker and Ray, each from scratch")
