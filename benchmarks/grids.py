@@ -1,7 +1,8 @@
 """The shipped grids, run and tabled: `study2` and `study2code` (study 002's protocol as its text and as its code
 give it), `study2gamma` (002's two gammas against the two protocols) and `classic` (dqnlab's tuned presets), each
-beside 002's numbers, and `study0` and `study1` (studies 000 and 001), with the grid's wall time; with --speedup, the grid is run three times from scratch (the
-local pool with 1 worker, with 2, and Ray with 2) to measure what parallel trials buy on this machine.
+beside 002's numbers, and `study0` and `study1` (studies 000 and 001), with the grid's wall time; with --speedup,
+the grid is run three times from scratch (the local pool with 1 worker, with 2, and Ray with 2) to measure what
+parallel trials buy on this machine.
 
     .venv/bin/python benchmarks/grids.py study2 [--workers 2] [--out DIR]
     .venv/bin/python benchmarks/grids.py classic --speedup
