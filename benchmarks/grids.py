@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import _peers as peers  # noqa: E402
 from _results import publish  # noqa: E402
 
-from dqnlab.experiments import load_grid  # noqa: E402
+from dqnlab.experiments import grid_names, load_grid  # noqa: E402
 from dqnlab.experiments.backends import make_backend  # noqa: E402
 from dqnlab.experiments.runner import run_grid  # noqa: E402
 
@@ -50,7 +50,7 @@ def run(name: str, out: Path, backend: str, workers: int, fuse: str = "auto") ->
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("grid", choices=["study2", "study2code", "study2gamma", "classic", "study0", "study1"])
+    ap.add_argument("grid", choices=grid_names())
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, help="grid folder (default: a temporary one)")
     ap.add_argument("--speedup", action="store_true", help="also 1 worker and Ray, each from scratch")

@@ -306,8 +306,8 @@ class _GridProgressLine:
 
 @app.command()
 def compare(
-    grid: Annotated[str, typer.Argument(help="a grid file (YAML) or a shipped grid: study0, study1, study2, "
-                                             "study2code, study2gamma, classic")],
+    grid: Annotated[str, typer.Argument(help="a grid file (YAML) or the name of a shipped grid (src/dqnlab/grids; "
+                                             "a name it does not know gets the list)")],
     backend: Annotated[str, typer.Option(help="where trials run: local (a process pool) or ray")] = "local",
     workers: Annotated[int | None, typer.Option(min=1, help="trials at once (default: the CPU count)")] = None,
     address: Annotated[str | None, typer.Option(help="ray: the cluster to join (default: start a local Ray)")]
