@@ -71,6 +71,30 @@ def test_groups_are_cut_so_every_worker_has_work(tmp_path):
         plan(g, tmp_path, states(g), workers=2, max_members=0)
 
 
+def test_conv_networks_on_the_cpu_train_apart_and_mlps_together(tmp_path, monkeypatch):
+    """A stacked conv learner costs more per member than its members learning one after another on the CPU
+    (benchmarks/stacked_learn.py --conv), so `--fuse auto` runs those trials alone; where CUDA is the device
+    they stack as MLPs do."""
+    from dqnlab.population import members
+
+    g = load_grid("study1")
+    assert {t.config.net.family for t in g.trials} == {"cnn"}
+    assert all(t.population is None and len(t.states) == 1 for t in plan(g, tmp_path, states(g), workers=1))
+    conv = load_grid(grid_file(tmp_path, name="conv", base="crowdnav-conv", set={"train.total_steps": 100},
+                               axes={"seed": [0, 1, 2]}))
+    assert shapes(plan(conv, tmp_path, states(conv), workers=1)) == [(None, ["s0"]), (None, ["s1"]), (None, ["s2"])]
+    cfg = conv.trials[0].config
+    assert members.slower_stacked(cfg) == "net.family = 'conv1d' on the CPU"
+    assert members.slower_stacked(cfg.model_copy(update={"train": cfg.train.model_copy(update={"device": "cuda"})})
+                                  ) is None
+    monkeypatch.setattr(members, "_cuda", lambda: True)
+    auto = cfg.model_copy(update={"train": cfg.train.model_copy(update={"device": "auto"})})
+    assert members.slower_stacked(auto) is None
+    mlp = load_grid(grid_file(tmp_path, axes={"seed": [0, 1, 2]}))
+    assert members.slower_stacked(mlp.trials[0].config) is None
+    assert shapes(plan(mlp, tmp_path, states(mlp), workers=1)) == [("populations/all", ["s0", "s1", "s2"])]
+
+
 def test_trials_that_differ_in_a_shape_do_not_share_a_population(tmp_path):
     g = load_grid(grid_file(tmp_path, axes={"net.name": ["study2-a", "study2-b"], "agent.lr": [0.001, 0.01],
                                             "seed": [0]}))

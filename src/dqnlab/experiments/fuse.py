@@ -12,7 +12,10 @@ The rule, for the trials still to run in an invocation's first round (``fuse="au
    alone since (its newest checkpoint is the one ``population.json`` names). Otherwise the population is left,
    and its trials go on as below. Its finished members that lack ``done.json`` (a kill just after they ended)
    come along, for the population to write it.
-2. A trial with a checkpoint of its own (interrupted as a plain trial, or left by its population) resumes alone.
+2. A trial with a checkpoint of its own (interrupted as a plain trial, or left by its population) resumes alone,
+   and so does one the stacked learner cannot take (``population.members.unstacked``: noisy or distributional
+   agents) or would take slower than one trial after another (``slower_stacked``: a convolutional network on the
+   CPU).
 3. The other trials (not started) are grouped by ``fuse_key``: the trials that can share a population (the same
    environment, network, replay shape and the settings of the shared clock), in the grid's order. A group of more
    than ``max_members`` (64) is cut into ``ceil(n / max_members)`` parts.
@@ -66,7 +69,7 @@ def plan(grid: Any, out: Path, todo: list[Any], workers: int, fuse: str = "auto"
     check_fuse(fuse, max_members)
     if fuse == "off":
         return [Task([s]) for s in todo]
-    from dqnlab.population.members import fuse_key, unstacked
+    from dqnlab.population.members import fuse_key, slower_stacked, unstacked
     from dqnlab.training import checkpoint as ckpt
 
     configs = {t.id: t.config for t in grid.trials}
@@ -77,7 +80,8 @@ def plan(grid: Any, out: Path, todo: list[Any], workers: int, fuse: str = "auto"
     for s in todo:
         if id(s) in claimed:
             continue
-        if ckpt.has_checkpoint(out / s.run_dir / "checkpoints") or unstacked(configs[s.id]) is not None:
+        if (ckpt.has_checkpoint(out / s.run_dir / "checkpoints") or unstacked(configs[s.id]) is not None
+                or slower_stacked(configs[s.id]) is not None):
             fixed.append(Task([s]))
         else:
             groups.setdefault(fuse_key(configs[s.id]), []).append(s)

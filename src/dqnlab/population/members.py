@@ -47,6 +47,26 @@ def unstacked(cfg: RunConfig) -> str | None:
     return None
 
 
+def slower_stacked(cfg: RunConfig) -> str | None:
+    """Why ``cfg``'s members would learn slower stacked than one after another, or None: a convolutional network
+    (net.family cnn or conv1d) on the CPU, where ``torch.vmap`` over the members' convolutions costs 1.3-2.5x a
+    member's own gradient step per member (benchmarks/stacked_learn.py --conv); an MLP's members learn faster
+    stacked (a K = 4 population of ``cartpole`` 2.85x the env steps per second of one run). ``compare --fuse
+    auto`` and ``tune`` then train such members apart; ``train --seeds`` still stacks them, as asked."""
+    if cfg.net.family == "mlp":
+        return None
+    device = cfg.train.device
+    if device == "cuda" or (device == "auto" and _cuda()):
+        return None
+    return f"net.family = {cfg.net.family!r} on the CPU"
+
+
+def _cuda() -> bool:
+    import torch
+
+    return torch.cuda.is_available()
+
+
 def fuse_key(cfg: RunConfig) -> str:
     """A string equal for two configs exactly when they can train in one population."""
     data = cfg.model_dump(mode="json")

@@ -3,7 +3,8 @@ under ``OUT/trials/NNNN``, each evaluation reported to Optuna (which may prune t
 IQM over the seeds.
 
 How a trial's seeds train: one seed is a single run (``training.run.run``); several seeds whose config the
-stacked learner takes (``population.members.unstacked``) train as one population (``train_population``), whose
+stacked learner takes (``population.members.unstacked``), and takes faster than one seed after another (not
+``slower_stacked``: a convolutional network on the CPU), train as one population (``train_population``), whose
 evaluations come for all seeds at once; otherwise the seeds train one after another, each a run folder
 ``seed_<s>`` in the trial's folder, and only the first one's evaluations are reported (its curve is the one
 that can be pruned; once it has finished, the others run to their end).
@@ -156,7 +157,7 @@ def run_one(trial: Any, ctx: Context) -> float:
     ``optuna.TrialPruned`` for a pruned trial, ``SearchInterrupted`` when a signal stopped it."""
     import optuna
 
-    from dqnlab.population.members import unstacked
+    from dqnlab.population.members import slower_stacked, unstacked
 
     values = sample(trial, ctx.space)
     folder = trial_dir(ctx.out, trial.number)
@@ -177,12 +178,13 @@ def run_one(trial: Any, ctx: Context) -> float:
             return PRUNED_REASON.format(k=curve.calls, step=at)
         return None
 
+    stacked = unstacked(cfgs[0]) is None and slower_stacked(cfgs[0]) is None
     if len(cfgs) == 1:
         from dqnlab.training.run import run
 
         run(cfgs[0], folder, progress=False, overwrite=True, on_eval=on_eval)
         dirs = [folder]
-    elif unstacked(cfgs[0]) is None:
+    elif stacked:
         from dqnlab.population.run import train_population
 
         result = train_population(cfgs, folder, progress=False, overwrite=True, on_eval=on_eval)
@@ -200,8 +202,7 @@ def run_one(trial: Any, ctx: Context) -> float:
     summaries = [_summary(d) for d in dirs]
     spent = sum(int(s.get("env_steps") or 0) for s in summaries)
     trial.set_user_attr("env_steps", spent)
-    trial.set_user_attr("kind", "run" if len(cfgs) == 1 else ("population" if unstacked(cfgs[0]) is None
-                                                                else "runs"))
+    trial.set_user_attr("kind", "run" if len(cfgs) == 1 else ("population" if stacked else "runs"))
     trial.set_user_attr("wall_s", round(sum(float(s.get("wall_s") or 0) for s in summaries), 3))
     if any(s.get("status") == "interrupted" for s in summaries):
         raise SearchInterrupted(f"trial {trial.number} was interrupted")
