@@ -52,7 +52,17 @@ def test_crowdnav_conv_is_crowdnav_with_the_motion_aware_input():
     assert cfg.agent == base.agent and cfg.replay == base.replay and cfg.train == base.train
 
 
-@pytest.mark.parametrize("preset", ["crowdnav", "study3-crowdnav", "crowdnav-conv"])
+def test_crowdnav_rainbow_is_crowdnav_with_rainbows_parts():
+    cfg, base = load_config("crowdnav-rainbow"), load_config("crowdnav")
+    assert cfg.env == base.env and cfg.train == base.train
+    assert cfg.agent.distributional == "c51" and (cfg.agent.v_min, cfg.agent.v_max, cfg.agent.atoms) == (-1.5, 2.5, 51)
+    assert cfg.net.noisy and cfg.net.head == "dueling" and cfg.explore.start == cfg.explore.end == 0.0
+    assert cfg.replay.kind == "prioritized" and cfg.agent.double and cfg.agent.n_step == 3
+    assert cfg.agent.model_dump(exclude={"distributional", "atoms", "v_min", "v_max"}) == base.agent.model_dump(
+        exclude={"distributional", "atoms", "v_min", "v_max"})
+
+
+@pytest.mark.parametrize("preset", ["crowdnav", "study3-crowdnav", "crowdnav-conv", "crowdnav-rainbow"])
 def test_preset_trains_and_eval_prints_crowd_metrics(preset, tmp_path):
     out = tmp_path / preset
     overrides = TINY + (["env.num_envs=4"] if preset.startswith("crowdnav") else [])

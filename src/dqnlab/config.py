@@ -306,6 +306,12 @@ class ReplayConfig(_Section):
     frames: bool | None = Field(
         None, description="keep pixel stacks (k, H, W) as single frames, each stored once (about 2k times less "
         "memory); null: yes for uint8 observations of shape (k, H, W) with k <= 16")
+    demonstrations: int = Field(
+        0, ge=0, le=100_000, description="episodes of a reference planner of the environment, stored in the replay "
+        "before the run's first step (learning from demonstrations; dqnlab/CrowdNav-v0's planners, "
+        "replay.demonstrator); 0: none")
+    demonstrator: str = Field("clairvoyant", description="replay.demonstrations: the planner that plays them "
+                              "(dqnlab/CrowdNav-v0: clairvoyant, cv-mpc, straight, stand)")
 
 
 class ExploreConfig(_Section):
@@ -411,6 +417,10 @@ class RunConfig(_Section):
             raise ValueError("train.update = 'episode_end' passes over every stored transition in turn, so "
                              "replay.kind = 'prioritized' would sample nothing by priority; allowed with "
                              "episode_end: replay.kind = 'uniform'")
+        if self.replay.demonstrations:
+            from dqnlab.envs.demos import check_demonstrator
+
+            check_demonstrator(self.env.id, self.replay.demonstrator)
         if self.agent.distributional != "none" and self.net.head == "action-in-input":
             raise ValueError(f"agent.distributional = {self.agent.distributional!r} needs one output per action: "
                              "net.head = 'action-in-input' is not supported; allowed: 'shared', 'per-action', "

@@ -31,6 +31,7 @@ import numpy as np
 from dqnlab.agent.explore import epsilon as epsilon_at
 from dqnlab.errors import RunStopped
 from dqnlab.training import loop as single
+from dqnlab.training.demos import store_demonstrations
 from dqnlab.training.evaluate import eval_seed
 from dqnlab.training.interrupt import StopFlag
 from dqnlab.training.learn import divergence_advice
@@ -137,13 +138,15 @@ class PopulationLoop:
             self.save_all("running")
 
     def _reset(self, m: Member) -> None:
-        """A new member: its environments reset with its seed, no checkpoint of its own yet (save_all makes
-        them all at once)."""
+        """A new member: its environments reset with its seed, its demonstrations stored (replay.demonstrations),
+        no checkpoint of its own yet (save_all makes them all at once)."""
         run = m.parts
         try:
             run.collector.reset(seed=run.cfg.seed + 7_919 * run.c.resumes)
         except Exception as err:  # noqa: BLE001 - any error of the user's environment
             raise run.environment_fault("reset()", err) from err
+        if run.restored is None:
+            store_demonstrations(run)
 
     def _act_and_collect(self) -> list[float]:
         """Steps 1-5 of every member: one forward pass for all, then each member's own step, store, episodes."""

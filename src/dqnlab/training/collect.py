@@ -83,24 +83,7 @@ class Collector:
 
     def store(self, step: Step, reward: np.ndarray, terminated: np.ndarray) -> int:
         """Store the valid transitions with the reward and terminal learned; returns how many env steps count."""
-        valid, replay = step.valid, self.replay
-        if self.folder is not None:  # n-step / Monte Carlo: store what the windows close
-            closed = self.folder.push(step.obs, step.actions, reward, step.next_obs, terminated, step.truncated,
-                                      valid, step.next_mask)
-            if closed is not None:
-                replay.add(**closed)
-            return int(valid.sum())
-        next_mask = step.next_mask
-        if next_mask is not None:  # masked: the next states' legal actions go with the transitions
-            replay.add(step.obs[valid], step.actions[valid], reward[valid], step.next_obs[valid], terminated[valid],
-                       step.truncated[valid], next_mask=next_mask[valid])
-            return int(valid.sum())
-        if valid.all():
-            replay.add(step.obs, step.actions, reward, step.next_obs, terminated, step.truncated)
-            return self.num_envs
-        replay.add(step.obs[valid], step.actions[valid], reward[valid], step.next_obs[valid], terminated[valid],
-                   step.truncated[valid])
-        return int(valid.sum())
+        return store(self.replay, self.folder, step, reward, terminated)
 
     def advance(self, step: Step) -> None:
         self.obs, self.prev_done = step.next_obs, step.done
@@ -125,3 +108,27 @@ class Collector:
         if self.folder is not None:
             self.folder.load_state_arrays({k[len("nstep."):]: v for k, v in arrays.items()
                                            if k.startswith("nstep.")})
+
+
+def store(replay: UniformReplay, folder: NStepFolder | None, step: Step, reward: np.ndarray,
+          terminated: np.ndarray) -> int:
+    """Store ``step``'s valid transitions with the reward and terminal learned, through ``folder`` (n-step /
+    Monte Carlo) where there is one; returns how many there were (the env steps that count)."""
+    valid = step.valid
+    if folder is not None:  # n-step / Monte Carlo: store what the windows close
+        closed = folder.push(step.obs, step.actions, reward, step.next_obs, terminated, step.truncated, valid,
+                             step.next_mask)
+        if closed is not None:
+            replay.add(**closed)
+        return int(valid.sum())
+    next_mask = step.next_mask
+    if next_mask is not None:  # masked: the next states' legal actions go with the transitions
+        replay.add(step.obs[valid], step.actions[valid], reward[valid], step.next_obs[valid], terminated[valid],
+                   step.truncated[valid], next_mask=next_mask[valid])
+        return int(valid.sum())
+    if valid.all():
+        replay.add(step.obs, step.actions, reward, step.next_obs, terminated, step.truncated)
+        return len(valid)
+    replay.add(step.obs[valid], step.actions[valid], reward[valid], step.next_obs[valid], terminated[valid],
+               step.truncated[valid])
+    return int(valid.sum())

@@ -24,6 +24,7 @@ import numpy as np
 
 from dqnlab.agent.explore import epsilon as epsilon_at
 from dqnlab.training import state
+from dqnlab.training.demos import store_demonstrations
 from dqnlab.training.evaluate import eval_seed
 from dqnlab.training.faults import diverged
 from dqnlab.training.interrupt import StopFlag
@@ -134,14 +135,17 @@ def collect(run: Parts, records: Records, actions: np.ndarray, q_taken: np.ndarr
 
 
 def start(run: Parts) -> None:
-    """Reset the environments, or put back the exact state a checkpoint saved; checkpoint a fresh run at once,
-    so that a kill at any moment leaves one to resume."""
+    """Reset the environments, or put back the exact state a checkpoint saved; a fresh run stores its
+    demonstrations (replay.demonstrations) and is checkpointed at once, so that a kill at any moment leaves one to
+    resume."""
     c = run.c
     # A resume without an exact snapshot starts new episodes from seeds of its own, so no episode repeats.
     try:
         run.collector.reset(seed=run.cfg.seed + 7_919 * c.resumes)
     except Exception as err:  # noqa: BLE001 - any error of the user's environment
         raise run.environment_fault("reset()", err) from err
+    if run.restored is None:
+        store_demonstrations(run)
     if run.restored is not None and run.restored.loop is not None:
         state.restore_loop(run, run.restored)
     run.restored = None
