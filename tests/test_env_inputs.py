@@ -43,6 +43,8 @@ CROWD_BAD = [
     ("lidar_history", 1.5), ("lidar_history", 17), ("robot_visible", 1), ("robot_visible", "yes"),
     ("slow_down", None), ("scenario", "corridor"), ("reward_type", 1), ("render_size", 2.5),
     ("render_size", True), ("render_size", "400"), ("render_size", (400, 8)), ("render_mode", "rgb"),
+    ("goal_reward", NAN), ("collision_reward", INF), ("collision_reward", "-1"), ("discomfort_distance_m", -0.1),
+    ("discomfort_scale", NAN), ("step_cost", INF), ("step_cost", None),
 ]
 
 

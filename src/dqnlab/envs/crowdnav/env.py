@@ -98,6 +98,12 @@ on it, a reward the observation cannot foresee (it carries no clock), was tried 
 circle until the clock ran out (seeds 0-2: no success and 91-98% timeouts at 370k env steps). It is shaping, not
 Ng, Harada and Russell's (1999) policy-invariant kind (undiscounted, with the collision's take-back); it never pays
 for a collision.
+
+Its terms are options, the literature's values by default: ``goal_reward`` (1.0), ``collision_reward`` (-0.25),
+``discomfort_distance_m`` (0.2; the reward's reach only: the discomfort metric keeps the literature's 0.2 m),
+``discomfort_scale`` (0.5) and ``step_cost`` (0.0, taken from every step's reward: a price on time), so that
+other reward economics (a collision that costs as much as a success pays, a wider proximity term, a time cost)
+are a keyword away; ``reward_type="study3"`` refuses them.
 ``reward_type="study3"`` (study 003): ``(0.3 - w) * 15`` per step for angular velocity ``w``, -200 on a
 collision, +500 at the goal; kept to show its flaw: turning one way (negative w) pays more every step.
 

@@ -10,6 +10,7 @@ episodes of a single env seeded s + i.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -57,6 +58,12 @@ class Settings:
     pedestrian_model: str = "social_force"
     kinematics: str = "unicycle"
     lidar_history_frame: str = "robot_then"  # or "current": earlier scans in the robot's frame now
+    # reward_type="crowdnav"'s terms (the literature's values by default)
+    goal_reward: float = GOAL_REWARD
+    collision_reward: float = COLLISION_REWARD
+    discomfort_distance_m: float = DISCOMFORT_M  # the reward's; the discomfort metric keeps the literature's 0.2 m
+    discomfort_scale: float = DISCOMFORT_SCALE
+    step_cost: float = 0.0
 
     @property
     def num_actions(self) -> int:
@@ -84,7 +91,9 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
              robot_speed_m_s: float | None = None, progress_reward: float = 0.1, substeps: int = 2,
              room_size_m: float = 10.0, num_obstacles: int = 3, lidar_history: int = 1,
              pedestrian_model: str = "social_force", kinematics: str = "unicycle",
-             lidar_history_frame: str = "robot_then") -> Settings:
+             lidar_history_frame: str = "robot_then", goal_reward: float = GOAL_REWARD,
+             collision_reward: float = COLLISION_REWARD, discomfort_distance_m: float = DISCOMFORT_M,
+             discomfort_scale: float = DISCOMFORT_SCALE, step_cost: float = 0.0) -> Settings:
     """Check the keyword options and fill the scenario's defaults (None: circle_crossing 5 pedestrians, 25 s,
     1 m/s; room 10 pedestrians, 100 s, 0.2 m/s)."""
     if scenario not in SCENARIOS:
@@ -124,6 +133,9 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
     room_size_m = checks.real("room_size_m", room_size_m, 6.0)
     num_obstacles = checks.integer("num_obstacles", num_obstacles, 0, 10)
     lidar_history = checks.integer("lidar_history", lidar_history, 1, 16)
+    rewards = _reward_terms(reward_type, goal_reward=goal_reward, collision_reward=collision_reward,
+                            discomfort_distance_m=discomfort_distance_m, discomfort_scale=discomfort_scale,
+                            step_cost=step_cost)
     # the starts: refuse what cannot be placed 0.8 m apart
     square = scenario == "square_crossing"
     fit = (max_room_pedestrians(room_size_m, num_obstacles) if room else
@@ -144,7 +156,23 @@ def settings(scenario: str = "circle_crossing", reward_type: str = "crowdnav", n
         time_limit_s=time_limit_s, robot_speed_m_s=robot_speed_m_s, progress_reward=progress_reward,
         substeps=substeps, room_size_m=room_size_m, num_obstacles=num_obstacles,
         lidar_history=lidar_history, pedestrian_model=pedestrian_model, kinematics=kinematics,
-        lidar_history_frame=lidar_history_frame)
+        lidar_history_frame=lidar_history_frame, **rewards)
+
+
+REWARD_TERMS = {"goal_reward": GOAL_REWARD, "collision_reward": COLLISION_REWARD,
+                "discomfort_distance_m": DISCOMFORT_M, "discomfort_scale": DISCOMFORT_SCALE, "step_cost": 0.0}
+
+
+def _reward_terms(reward_type: str, **terms: Any) -> dict[str, float]:
+    """The crowdnav reward's terms, checked: finite numbers (a distance of at least 0); with reward_type="study3"
+    (003's own reward, which has none of them) only their defaults."""
+    if reward_type == "study3":
+        for name, value in terms.items():
+            if value != REWARD_TERMS[name]:
+                raise ValueError(f"{name} = {value!r} is a term of reward_type = 'crowdnav'; reward_type = 'study3' "
+                                 f"(study 003's reward) has none (leave {name} at {REWARD_TERMS[name]!r})")
+    return {name: checks.real(name, value, 0.0 if name == "discomfort_distance_m" else None)
+            for name, value in terms.items()}
 
 
 def _check_kinematics(name: object, slow_down: object, reward_type: object) -> None:
@@ -582,10 +610,13 @@ class CrowdWorld:
                               np.where(self.success, STUDY3_GOAL, (STUDY3_TURN_REF - w) * STUDY3_TURN_SCALE))
         else:
             reward = s.progress_reward * progress
-            if near.any():
-                reward += np.where(near, (gap - DISCOMFORT_M) * (DISCOMFORT_SCALE * dt), 0.0)
+            close = near if s.discomfort_distance_m == DISCOMFORT_M else (gap < s.discomfort_distance_m) & ~collision
+            if close.any():
+                reward += np.where(close, (gap - s.discomfort_distance_m) * (s.discomfort_scale * dt), 0.0)
             if terminated.any():
-                reward = np.where(collision, COLLISION_REWARD, np.where(self.success, GOAL_REWARD, 0.0)) + reward
+                reward = np.where(collision, s.collision_reward, np.where(self.success, s.goal_reward, 0.0)) + reward
+            if s.step_cost:
+                reward = reward - s.step_cost
             if collision.any():  # the potential goes back to its start value: a collision keeps no progress
                 reward = reward - np.where(collision, s.progress_reward * (self.start_distance - goal_distance), 0.0)
         self._new_pedestrian_goals(active, rngs)
