@@ -124,6 +124,29 @@ def test_probe_finds_no_masks_on_cartpole():
     envs.close()
 
 
+@pytest.mark.parametrize("via, source", [("info", "info"), ("method", "call"), (None, None)])
+def test_a_run_learns_spaces_and_mask_source_from_the_one_env_it_checks(via, source, tmp_path, monkeypatch):
+    """inspect_env answers for the copy it makes, as probe would by making another: a run's start makes one
+    single env besides its vector env (env.action_mask off: none asked)."""
+    from dqnlab import envs as envs_mod
+    from dqnlab.envs import inspect_env
+    from dqnlab.training import parts as parts_mod
+
+    cfg = EnvConfig(id=MASKED, kwargs={"via": via} if via else {}, num_envs=2) if via else EnvConfig(
+        id="CartPole-v1", num_envs=2)
+    space, n, single = inspect_env(cfg)
+    assert single == source and n == (3 if via else 2)
+    assert inspect_env(cfg.model_copy(update={"action_mask": "off"}))[2] is None
+    made = []
+    real = envs_mod.make_env
+    monkeypatch.setattr(envs_mod, "make_env", lambda *a, **k: made.append(a) or real(*a, **k))
+    run_cfg = load_config("cartpole", ["train.total_steps=50"]).model_copy(update={"env": cfg})
+    parts = parts_mod.assemble(run_cfg, tmp_path, progress=False)
+    assert len(made) == 1
+    assert (parts.collector.masks is None) == (source is None)
+    parts.envs.close()
+
+
 class _FakeVec:
     num_envs = 2
 

@@ -17,7 +17,7 @@ qwop.register()
 crowdnav.register()
 
 __all__ = ["EpisodeStats", "families_for", "metrics_columns", "evals_columns", "make_env", "make_vec_env",
-           "check_env", "check_env_id", "register_ale", "require_next_step_autoreset"]
+           "check_env", "check_env_id", "inspect_env", "register_ale", "require_next_step_autoreset"]
 
 
 def register_ale() -> bool:
@@ -144,6 +144,14 @@ def make_vec_env(cfg: EnvConfig, num_envs: int | None = None) -> gym.vector.Vect
 
 def check_env(cfg: EnvConfig) -> tuple[gym.Space, int]:
     """The single observation space and the number of actions, or ConfigError if the run cannot use the env."""
+    space, n, _ = inspect_env(cfg, masks=False)
+    return space, n
+
+
+def inspect_env(cfg: EnvConfig, masks: bool = True) -> tuple[gym.Space, int, str | None]:
+    """``check_env``'s answer and, from the same env (``masks``, unless env.action_mask is off), where one copy
+    gives its action masks (``masks.single_source``: 'call', 'info' or None), for ``masks.probe``: a run makes
+    one env to learn all three."""
     env = make_env(cfg)
     try:
         if not isinstance(env.action_space, gym.spaces.Discrete):
@@ -156,7 +164,12 @@ def check_env(cfg: EnvConfig) -> tuple[gym.Space, int]:
             raise ConfigError(
                 f"env.id = {cfg.id!r}: its observation space is {env.observation_space}; dqnlab needs a Box"
             )
-        return env.observation_space, int(env.action_space.n)
+        source = None
+        if masks and cfg.action_mask != "off":
+            from dqnlab.envs.masks import single_source
+
+            source = single_source(env)
+        return env.observation_space, int(env.action_space.n), source
     finally:
         env.close()
 

@@ -41,23 +41,35 @@ def _has_method(env: Any) -> bool:
         return False
 
 
-def probe(cfg: EnvConfig, envs: Any) -> str | None:
+_ASK = object()  # probe: the single copy's answer is not known yet
+
+
+def single_source(env: Any) -> str | None:
+    """Where one copy ``env`` gives its masks: 'call' (its ``action_masks()``), 'info' (info["action_mask"]
+    after a reset with seed 0), or None."""
+    if _has_method(env):
+        return "call"
+    _, info = env.reset(seed=0)
+    return "info" if INFO_KEY in info else None
+
+
+def probe(cfg: EnvConfig, envs: Any, single: Any = _ASK) -> str | None:
     """Where ``envs`` (made from ``cfg``) gives its action masks: 'info' (info["action_mask"]), 'vector' (the
     vector env's own ``action_masks()``), 'call' (each copy's ``action_masks()``), or None (no masks, or
-    ``env.action_mask`` = off). Checks the vector env first; else makes and resets one copy (seed 0, apart from
-    the run's environments, so the run's random draws do not change)."""
+    ``env.action_mask`` = off). Checks the vector env first; else takes ``single``, a copy's ``single_source``
+    where the caller has it (``envs.inspect_env`` gives it with the spaces, from the env it makes anyway), or
+    makes and asks one (reset with seed 0, apart from the run's environments, so the run's draws do not change)."""
     if cfg.action_mask == "off":
         return None
     if callable(getattr(envs, METHOD, None)):
         return "vector"
+    if single is not _ASK:
+        return single
     from dqnlab.envs import make_env
 
     env = make_env(cfg)
     try:
-        if _has_method(env):
-            return "call"
-        _, info = env.reset(seed=0)
-        return "info" if INFO_KEY in info else None
+        return single_source(env)
     finally:
         env.close()
 

@@ -12,7 +12,7 @@ import torch
 
 from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.config import ConfigError, RunConfig, dump_yaml
-from dqnlab.envs import EpisodeStats, check_env, families_for, make_vec_env, require_next_step_autoreset
+from dqnlab.envs import EpisodeStats, families_for, inspect_env, make_vec_env, require_next_step_autoreset
 from dqnlab.envs.masks import MaskReader, probe
 from dqnlab.io import atomic_write_text
 from dqnlab.replay import PrioritizedReplay, UniformReplay
@@ -129,13 +129,13 @@ def assemble(cfg: RunConfig, run_dir: Path, progress: bool = True) -> Parts:
     torch.set_num_threads(cfg.train.torch_threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    obs_space, n_actions = check_env(cfg.env)
+    obs_space, n_actions, single_masks = inspect_env(cfg.env)
     obs_shape = tuple(obs_space.shape)
     envs = make_vec_env(cfg.env)
     require_next_step_autoreset(envs)
     num_envs = envs.num_envs
     obs_dtype = np.uint8 if obs_space.dtype == np.uint8 else np.float32
-    mask_source = probe(cfg.env, envs)  # env.action_mask: where the environment gives masks, if it does
+    mask_source = probe(cfg.env, envs, single_masks)  # env.action_mask: where the environment gives masks, if it does
     replay = make_replay(cfg, obs_shape, obs_dtype, num_envs, n_actions if mask_source else 0)
     a = cfg.agent
     folder = None if a.target == "td" else NStepFolder(num_envs, a.n_step if a.target == "nstep" else None, a.gamma)
