@@ -265,6 +265,13 @@ class AgentConfig(_Section):
     iqn_act_taus: int = Field(32, ge=1, le=10_000, description="iqn: fractions whose mean picks an action (K)")
     iqn_embedding: int = Field(64, ge=1, le=4096, description="iqn: cosines embedding each fraction")
 
+    # learning from demonstrations (Hester et al. 2018, DQfD): the large-margin supervised term
+    demo_margin: float = Field(0.0, ge=0.0, description="the weight of DQfD's large-margin loss on the replay's "
+                               "demonstrations (replay.demonstrations): max_a [Q(s, a) + l(a_E, a)] - Q(s, a_E), "
+                               "averaged over the batch (0 for the agent's own transitions); 0: off")
+    demo_margin_l: float = Field(0.8, gt=0.0, description="demo_margin: l(a_E, a), the margin by which the "
+                                 "demonstrator's action a_E must beat every other (the paper's 0.8)")
+
     @model_validator(mode="after")
     def _munchausen_fits(self) -> AgentConfig:
         if self.munchausen and self.target != "td":
@@ -421,6 +428,13 @@ class RunConfig(_Section):
             from dqnlab.envs.demos import check_demonstrator
 
             check_demonstrator(self.env.id, self.replay.demonstrator)
+        if self.agent.demo_margin and not self.replay.demonstrations:
+            raise ValueError(f"agent.demo_margin = {self.agent.demo_margin} is a loss on demonstrations: set "
+                             "replay.demonstrations to at least 1 episode (or agent.demo_margin = 0)")
+        if self.agent.demo_margin and self.agent.distributional != "none":
+            raise ValueError(f"agent.demo_margin with agent.distributional = {self.agent.distributional!r}: the "
+                             "large-margin loss is written for one value per action; allowed with demo_margin: "
+                             "agent.distributional = 'none'")
         if self.agent.distributional != "none" and self.net.head == "action-in-input":
             raise ValueError(f"agent.distributional = {self.agent.distributional!r} needs one output per action: "
                              "net.head = 'action-in-input' is not supported; allowed: 'shared', 'per-action', "

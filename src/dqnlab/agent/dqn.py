@@ -16,7 +16,7 @@ from dqnlab.agent import adam, distributional, mlp_grad, ops
 from dqnlab.agent.adam import FusedAdam
 from dqnlab.agent.masking import explore_actions, masked_argmax
 from dqnlab.agent.munchausen import munchausen_target
-from dqnlab.agent.targets import elementwise_loss, td_target, weighted_loss
+from dqnlab.agent.targets import elementwise_loss, large_margin, td_target, weighted_loss
 from dqnlab.config import AgentConfig, ConfigError, NetConfig
 from dqnlab.nets import build_qnet
 from dqnlab.nets.noisy import noisy_layers, with_noise
@@ -149,7 +149,8 @@ class DQNAgent:
         # Dropout must be off while acting and computing targets; networks without it skip the switching.
         self._has_modes = any(isinstance(m, nn.Dropout) for m in self.online.modules())
         # Plain MLPs get their gradients in closed form (agent/mlp_grad.py): the same numbers, a third of the time.
-        self._closed_form = mlp_grad.supports(self.online) and not self._has_modes
+        self._closed_form = (mlp_grad.supports(self.online) and not self._has_modes
+                             and not agent_cfg.demo_margin)  # DQfD's margin term takes autograd
         self._adam_fast: tuple | None = None
         self.updates = 0  # gradient steps taken
         # Noisy networks draw their noise from a generator of their own (its state goes into checkpoints), seeded
@@ -283,6 +284,7 @@ class DQNAgent:
         terminated = t(batch.terminated).bool()
         weights = t(batch.weights).float()
         next_mask = None if batch.next_mask is None else t(batch.next_mask).bool()
+        demo = None if batch.demo is None or not self.cfg.demo_margin else t(batch.demo).bool()
         if next_mask is not None and self.cfg.munchausen:
             raise ConfigError("agent.munchausen = true with an environment that gives action masks: Munchausen's "
                               "soft target over legal actions only is not implemented; set env.action_mask = 'off' "
@@ -304,7 +306,7 @@ class DQNAgent:
             info = LearnInfo.known(loss.detach(), per_sample)
         else:
             loss, td_error = self._autograd_loss(obs, action, reward, discount, terminated, next_obs, weights,
-                                                 next_mask)
+                                                 next_mask, demo)
             info = LearnInfo.known(loss.detach(), td_error)
         with torch.no_grad():  # one context for both: entering one costs as much as a small op
             self._optimizer_step()
@@ -320,12 +322,15 @@ class DQNAgent:
         return munchausen_target(reward, discount, terminated, action, q_both[: len(obs)], q_both[len(obs):],
                                  c.munchausen_alpha, c.munchausen_tau, c.munchausen_clip)
 
-    def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights, next_mask=None):
+    def _autograd_loss(self, obs, action, reward, discount, terminated, next_obs, weights, next_mask=None,
+                       demo=None):
         """The loss by autograd, for any network; leaves the gradients in ``.grad``. A noisy network draws
         independent noise for each pass (Fortunato et al. 2018's epsilon', epsilon and epsilon''): first the
         target net's on next_obs (with Munchausen, on obs and next_obs), then, layer by layer, the online net's on
         obs and, for Double DQN, on next_obs (one online pass over both, each half with its own noise).
-        ``next_mask``: the next states' legal actions, or None."""
+        ``next_mask``: the next states' legal actions, or None. ``demo`` (B,) bool: which transitions are
+        demonstrations, for DQfD's large-margin term (``agent.demo_margin`` times its mean over the batch, 0 for
+        the agent's own transitions); the TD errors returned (priorities) are the TD part's alone."""
         with torch.no_grad():
             if self.cfg.munchausen:
                 y = self._munchausen_y(obs, action, reward, discount, terminated, next_obs)
@@ -349,6 +354,9 @@ class DQNAgent:
                 y = td_target(reward, discount, terminated, next_q_target, next_q_online, next_mask)
         q = q_obs.gather(1, action.unsqueeze(1)).squeeze(1)
         loss = weighted_loss(elementwise_loss(q, y, self.cfg.loss, self.cfg.huber_delta), weights)
+        if demo is not None:
+            loss = loss + self.cfg.demo_margin * (large_margin(q_obs, action, self.cfg.demo_margin_l)
+                                                  * demo).mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         return loss, y - q.detach()

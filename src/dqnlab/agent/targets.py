@@ -69,3 +69,12 @@ def weighted_loss(per_sample: torch.Tensor, weights: torch.Tensor) -> torch.Tens
     weights; 1 for uniform replay). Every learner goes through here, so no variant can drop the weights.
     With a member axis, (K, B) -> (K,): each member's own mean."""
     return (weights * per_sample).mean(dim=-1)
+
+
+def large_margin(q: torch.Tensor, action: torch.Tensor, margin: float) -> torch.Tensor:
+    """DQfD's large-margin term per sample (Hester et al. 2018): max_a [Q(s, a) + l(a_E, a)] - Q(s, a_E), with
+    l = ``margin`` for every action but the demonstrator's ``action`` (a_E) and 0 for it. Zero once a_E beats
+    every other action by the margin; its gradient raises Q(s, a_E) and lowers the action that beats it."""
+    bonus = torch.full_like(q, float(margin))
+    bonus.scatter_(1, action.unsqueeze(1), 0.0)
+    return (q + bonus).max(dim=1).values - q.gather(1, action.unsqueeze(1)).squeeze(1)

@@ -33,6 +33,7 @@ def _at(data: dict[str, Any], dotted: str) -> Any:
 UNSTACKED: tuple[tuple[str, Any], ...] = (
     ("net.noisy", False),
     ("agent.distributional", "none"),
+    ("agent.demo_margin", 0.0),
     ("train.update", "steps"),  # the population's clock owes gradient steps; it has no fit at episode ends
 )
 

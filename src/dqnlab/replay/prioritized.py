@@ -65,9 +65,9 @@ class PrioritizedReplay(UniformReplay):
     def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype: np.dtype, gamma: float,
                  alpha: float = 0.6, beta: float = 0.4, eps: float = 1e-6, beta_steps: int = 100_000,
                  variable_discount: bool = False, frames: bool = False, frame_window: int = 64,
-                 mask_actions: int = 0):
+                 mask_actions: int = 0, demo_flags: bool = False):
         super().__init__(capacity, obs_shape, obs_dtype, gamma, variable_discount, frames, frame_window,
-                         mask_actions)
+                         mask_actions, demo_flags)
         self.alpha, self.beta0, self.eps = float(alpha), float(beta), float(eps)
         self.beta_steps = max(1, int(beta_steps))
         self.tree = SumTree(self.capacity)
@@ -76,10 +76,11 @@ class PrioritizedReplay(UniformReplay):
     def beta(self, updates: int) -> float:
         return beta_at(self.beta0, updates, self.beta_steps)
 
-    def add(self, obs, action, reward, next_obs, terminated, truncated, discount=None, next_mask=None) -> None:
+    def add(self, obs, action, reward, next_obs, terminated, truncated, discount=None, next_mask=None,
+            demo: bool = False) -> None:
         kept = min(len(action), self.capacity)  # the slots UniformReplay.add writes, from the current position
         slots = (self.pos + np.arange(kept)) % self.capacity
-        super().add(obs, action, reward, next_obs, terminated, truncated, discount, next_mask)
+        super().add(obs, action, reward, next_obs, terminated, truncated, discount, next_mask, demo)
         if kept:
             self.tree.update(slots, np.full(kept, self.max_priority**self.alpha))
 
@@ -102,7 +103,8 @@ class PrioritizedReplay(UniformReplay):
         obs, next_obs = self._obs_at(idx)
         return Batch(obs=obs, action=self.action[idx], reward=self.reward[idx],
                      discount=self._discount_at(idx), terminated=self.terminated[idx],
-                     next_obs=next_obs, weights=weights, indices=idx, next_mask=self._next_mask_at(idx))
+                     next_obs=next_obs, weights=weights, indices=idx, next_mask=self._next_mask_at(idx),
+                     demo=self._demo_at(idx))
 
     def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
         p = np.abs(np.asarray(td_abs, dtype=np.float64)) + self.eps

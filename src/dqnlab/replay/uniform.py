@@ -19,7 +19,8 @@ class Batch:
     """What every replay returns, whatever its kind: the learner's one contract with replay. ``discount`` is
     gamma^k for a k-step transition; ``weights`` are importance weights (1 for uniform replay); ``indices`` are
     the slots sampled; ``next_mask`` the next states' legal actions (B, A) bool, only where the environment gives
-    action masks (None otherwise)."""
+    action masks (None otherwise); ``demo`` (B,) bool, which transitions are demonstrations, only in a replay made
+    with ``demo_flags`` (None otherwise)."""
 
     obs: np.ndarray
     action: np.ndarray
@@ -30,6 +31,7 @@ class Batch:
     weights: np.ndarray
     indices: np.ndarray
     next_mask: np.ndarray | None = None
+    demo: np.ndarray | None = None
 
 
 _FIELDS = ("obs", "next_obs", "action", "reward", "terminated", "truncated")
@@ -40,12 +42,14 @@ class UniformReplay:
 
     def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype: np.dtype, gamma: float,
                  variable_discount: bool = False, frames: bool = False, frame_window: int = 64,
-                 mask_actions: int = 0):
+                 mask_actions: int = 0, demo_flags: bool = False):
         """``variable_discount``: store a discount per transition (n-step and Monte-Carlo folding give gamma^m);
         otherwise every transition's is gamma. ``frames``: observations are stacks (k, H, W) kept as single
         frames (``dqnlab.replay.frames.FrameStore``; ``frame_window`` recent frames are compared with each new
         one). ``mask_actions``: the number of actions A of an environment that gives action masks, whose next
-        state's mask (A bools) each transition keeps for the target; 0: no masks, nothing stored."""
+        state's mask (A bools) each transition keeps for the target; 0: no masks, nothing stored.
+        ``demo_flags``: keep a flag per transition saying whether it is a demonstration (``add(..., demo=True)``;
+        the large-margin loss, ``agent.demo_margin``, reads it)."""
         self.capacity = int(capacity)
         self.gamma = float(gamma)
         self.obs_dtype = np.dtype(obs_dtype)
@@ -62,6 +66,10 @@ class UniformReplay:
         if self.mask_actions:
             self._fields += ("next_mask",)
             self.next_mask = np.ones((self.capacity, self.mask_actions), dtype=np.bool_)
+        self.demo_flags = bool(demo_flags)
+        if self.demo_flags:
+            self._fields += ("demo",)
+            self.demo = np.zeros(self.capacity, dtype=np.bool_)
         if variable_discount:
             self.discount = np.zeros(self.capacity, dtype=np.float32)
         self.action = np.zeros(self.capacity, dtype=np.int64)
@@ -91,10 +99,11 @@ class UniformReplay:
         truncated: np.ndarray,
         discount: np.ndarray | None = None,
         next_mask: np.ndarray | None = None,
+        demo: bool = False,
     ) -> None:
         """Store n transitions (arrays with a leading dimension n), wrapping around the ring. ``next_mask``
         (n, A) bool: the next states' legal actions, for a replay made with ``mask_actions`` (all legal if
-        None)."""
+        None). ``demo``: they are demonstrations (kept as such with ``demo_flags``)."""
         n = len(action)
         if n == 0:
             return
@@ -123,6 +132,8 @@ class UniformReplay:
             self.next_mask[idx] = True if next_mask is None else next_mask
         elif next_mask is not None:
             raise ValueError("this replay stores no action masks (made without mask_actions)")
+        if self.demo_flags:
+            self.demo[idx] = demo
         self.pos = int((self.pos + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
 
@@ -156,10 +167,14 @@ class UniformReplay:
             weights=weights,
             indices=idx,
             next_mask=self._next_mask_at(idx),
+            demo=self._demo_at(idx),
         )
 
     def _next_mask_at(self, idx: np.ndarray) -> np.ndarray | None:
         return self.next_mask[idx] if self.mask_actions else None
+
+    def _demo_at(self, idx: np.ndarray) -> np.ndarray | None:
+        return self.demo[idx] if self.demo_flags else None
 
     def _obs_at(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.frames is not None:
@@ -201,6 +216,9 @@ class UniformReplay:
             target = getattr(self, f)
             if f == "next_mask" and f not in arrays:  # saved before the environment gave masks: all legal
                 target[:size] = True
+                continue
+            if f == "demo" and f not in arrays:  # saved without the flags: no demonstration known
+                target[:size] = False
                 continue
             saved = arrays[f]
             if saved.shape[1:] != target.shape[1:] or len(saved) != size:

@@ -2,7 +2,9 @@
 (``replay.demonstrator``; ``dqnlab.envs.demos``) stored in a new run's replay before its first step, as the
 run's own transitions would be: the same reward transform, n-step folding and action masks. They are not the
 run's env steps (``env_steps`` counts the agent's alone, so ``train.learning_starts`` and the budget mean what
-they meant) and, like any transition, leave the replay once ``replay.capacity`` newer ones have come.
+they meant) and, like any transition, leave the replay once ``replay.capacity`` newer ones have come. With
+``agent.demo_margin`` the replay flags them, and the learner adds DQfD's large-margin loss on them (Hester et al.
+2018: the demonstrator's action must beat every other by ``agent.demo_margin_l``).
 
 The episodes are seeded apart from training's, its evaluations' and ``dqnlab eval``'s (``demo_seed``), and draw
 nothing from the run's generators: a run with them is the run without them but for what its replay holds. What
@@ -34,10 +36,11 @@ def demo_seed(run_seed: int) -> int:
 
 def store_demonstrations(run: Any) -> dict[str, Any] | None:
     """Store the run's demonstrations in its replay (``run``: a ``training.parts.Parts`` not yet stepped) and
-    write demonstrations.json; what it says, or None without ``replay.demonstrations``."""
+    write demonstrations.json; what it says, or None without ``replay.demonstrations`` or where the replay holds
+    transitions already (stored before, or brought back by a checkpoint)."""
     cfg = run.cfg
     episodes = cfg.replay.demonstrations
-    if not episodes:
+    if not episodes or len(run.replay):
         return None
     from dqnlab.envs import demos
 
@@ -60,7 +63,7 @@ def store_demonstrations(run: Any) -> dict[str, Any] | None:
         step = Step(st["obs"], st["actions"], st["next_obs"], st["reward"], st["terminated"], st["truncated"],
                     st["infos"], st["valid"], None, next_mask)
         reward, terminated = transform(step)
-        stored += store(run.replay, folder, step, np.asarray(reward, dtype=np.float32), terminated)
+        stored += store(run.replay, folder, step, np.asarray(reward, dtype=np.float32), terminated, demo=True)
         valid = st["valid"]
         ret[valid] += st["reward"][valid]
         length[valid] += 1

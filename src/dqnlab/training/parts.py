@@ -51,13 +51,14 @@ def make_replay(cfg: RunConfig, obs_shape: tuple[int, ...], obs_dtype: np.dtype,
     # gap between obs and next_obs
     horizon = cfg.agent.n_step if cfg.agent.target == "nstep" else 1
     window = 2 * (2 * obs_shape[0] + horizon) * num_envs if frames else 0
+    demo_flags = cfg.agent.demo_margin > 0  # the large-margin loss needs to know which are demonstrations
     if r.kind == "uniform":
         return UniformReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, variable_discount=folded,
-                             frames=frames, frame_window=window, mask_actions=mask_actions)
+                             frames=frames, frame_window=window, mask_actions=mask_actions, demo_flags=demo_flags)
     updates = max(1, (tc.total_steps - tc.learning_starts) // tc.train_freq * tc.gradient_steps)
     return PrioritizedReplay(r.capacity, obs_shape, obs_dtype, cfg.agent.gamma, alpha=r.alpha, beta=r.beta,
                              eps=r.priority_eps, beta_steps=updates, variable_discount=folded, frames=frames,
-                             frame_window=window, mask_actions=mask_actions)
+                             frame_window=window, mask_actions=mask_actions, demo_flags=demo_flags)
 
 
 @dataclass
