@@ -86,6 +86,7 @@ def test_crowdnav_conv_trains_as_a_population(tmp_path):
         args += ["--set", o]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
+    assert "note: net.family = 'conv1d' on the CPU: a stacked gradient step" in " ".join(result.output.split())
     pop = json.loads((out / "population.json").read_text())
     assert len(pop["members"]) == 2
     for seed in (0, 1):

@@ -134,8 +134,15 @@ def train(
         _fail(str(e))
     folder = out_dir if out_dir is not None else default_run_dir(config, cfg)
     if seeds is not None:
-        from dqnlab.population.members import with_seeds
+        from dqnlab.population.members import slower_stacked, with_seeds
         from dqnlab.population.run import train_population
+
+        slower = slower_stacked(cfg) if len(seed_list) > 1 else None
+        if slower:
+            err.print(escape(f"note: {slower}: a stacked gradient step of these members costs 1.3-2.5x each "
+                             "member's own (benchmarks/stacked_learn.py --conv), so one seed after another, or "
+                             "`dqnlab compare --fuse auto`, which trains them apart, is faster here"),
+                      highlight=False, soft_wrap=True)
 
         pop = _training(lambda: train_population(with_seeds(cfg, seed_list), folder, progress=not quiet,
                                                  overwrite=overwrite))
