@@ -145,3 +145,9 @@ def test_demonstrations_are_refused_in_words_where_no_planner_can_give_them():
         load_config("crowdnav", ["replay.demonstrations=5", "replay.demonstrator=oracle"])
     with pytest.raises(ConfigError, match=r"replay.demonstrations"):
         load_config("crowdnav", ["replay.demonstrations=-1"])
+    # before the run starts, not at its first step: the clairvoyant planner cannot foresee pedestrians who react
+    with pytest.raises(ConfigError, match=r"replay.demonstrator = 'clairvoyant' cannot play in env.kwargs = .*"
+                                          r"robot_visible = True: the pedestrians' future then depends on the robot"):
+        load_config("crowdnav", ["replay.demonstrations=5", "env.kwargs.robot_visible=true"])
+    assert load_config("crowdnav", ["replay.demonstrations=5", "env.kwargs.robot_visible=true",
+                                    "replay.demonstrator=cv-mpc"]).replay.demonstrator == "cv-mpc"

@@ -17,8 +17,10 @@ from dqnlab.envs.crowdnav import ENV_ID as CROWDNAV_ID
 DEMONSTRATORS: dict[str, tuple[str, ...]] = {CROWDNAV_ID: ("clairvoyant", "cv-mpc", "straight", "stand")}
 
 
-def check_demonstrator(env_id: str, planner: str) -> None:
-    """ValueError naming the field and what is allowed, where ``env_id`` has no planner ``planner``."""
+def check_demonstrator(env_id: str, planner: str, env_kwargs: dict[str, Any] | None = None) -> None:
+    """ValueError naming the field and what is allowed, where ``env_id`` has no planner ``planner``, or (given
+    ``env_kwargs``) where the planner cannot play in the env they make (the clairvoyant planner among pedestrians
+    who see the robot)."""
     if env_id not in DEMONSTRATORS:
         raise ValueError(f"replay.demonstrations needs an environment with reference planners to play them; "
                          f"env.id = {env_id!r} has none (allowed: {', '.join(map(repr, DEMONSTRATORS))}), so "
@@ -26,6 +28,14 @@ def check_demonstrator(env_id: str, planner: str) -> None:
     if planner not in DEMONSTRATORS[env_id]:
         raise ValueError(f"replay.demonstrator = {planner!r}: allowed for {env_id} are "
                          f"{', '.join(map(repr, DEMONSTRATORS[env_id]))}")
+    if env_kwargs is not None:
+        from dqnlab.envs.crowdnav import demos
+
+        try:
+            demos.check(planner, **env_kwargs)
+        except ValueError as err:
+            raise ValueError(f"replay.demonstrator = {planner!r} cannot play in env.kwargs = {env_kwargs!r}: "
+                             f"{err}") from None
 
 
 def steps(env_cfg: Any, planner: str, episodes: int, seed: int) -> Iterator[dict[str, Any]]:
