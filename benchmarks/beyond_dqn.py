@@ -107,6 +107,7 @@ def main() -> None:
     ap.add_argument("--variants", nargs="+", default=ALL, choices=ALL)
     ap.add_argument("--fresh", action="store_true", help="forget the runs kept from earlier calls")
     ap.add_argument("--no-run", action="store_true", help="only tabulate the runs kept (up to --seeds)")
+    ap.add_argument("--note", default="", help="how the runs kept were made (how many at a time, what else ran)")
     args = ap.parse_args()
     store = DATA / f"beyond_dqn-{args.preset}.jsonl"
     if args.fresh and store.exists():
@@ -139,13 +140,14 @@ def main() -> None:
     heading = f"## Beyond DQN on `{args.preset}`: each extension against the preset's DQN"
     lines = [heading, "",
              f"Measured {', '.join(dates)} on {platform.machine()}, Python {platform.python_version()}, "
-             f"{os.cpu_count()} cores, {args.workers} runs at a time, load average before each run "
+             f"{os.cpu_count()} cores, load average before each run "
              f"{min(loads, default=0):.1f}-{max(loads, default=0):.1f} (per run in benchmarks/data/{store.name}); "
              f"`python benchmarks/beyond_dqn.py {args.preset} --seeds {args.seeds} --workers {args.workers}"
              f"{'' if args.variants == ALL else ' --variants ' + ' '.join(args.variants)}`. "
              "IQM over seeds with its 95% bootstrap interval in brackets. Steps and seconds are to the first "
              "greedy evaluation at the solved level; a run that never reached it counts at its whole budget "
-             "(its env steps and training seconds), and the solved column says how many did.", "",
+             "(its env steps and training seconds), and the solved column says how many did."
+             + (f" {args.note}" if args.note else ""), "",
              "| variant | what changes | solved | env steps to solved | training s to solved | final greedy mean | "
              "whole command s |", "|---|---|---|---|---|---|---|"]
     for variant in args.variants:
