@@ -38,6 +38,7 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "rainbow": ("crowdnav-rainbow", [], False),
     "demos": ("crowdnav", ["replay.demonstrations=500"], True),
     "conv": ("crowdnav-conv", [], False),
+    "rainbow-orca": ("crowdnav-rainbow", ["env.kwargs.pedestrian_model=orca"], False),
 }
 WHAT = {
     "dqn": "the `crowdnav` preset",
@@ -45,6 +46,8 @@ WHAT = {
     "demos": "`crowdnav` with 500 episodes of the clairvoyant planner in the replay before the first step "
              "(`replay.demonstrations=500`)",
     "conv": "preset `crowdnav-conv`: the last 3 scans in the current frame, a circular 1D convolution",
+    "rainbow-orca": "`crowdnav-rainbow` among ORCA pedestrians (`env.kwargs.pedestrian_model=orca`), trained and "
+                    "tested there",
 }
 
 
@@ -147,10 +150,11 @@ def main() -> None:
         SECTION, "",
         f"Tabled {time.strftime('%Y-%m-%d')} on {platform.machine()} ({os.cpu_count()} CPUs); `python "
         f"benchmarks/crowdnav_agents.py table --out {args.out} --episodes {args.episodes}`, the runs made by its "
-        "`train` command (circle crossing, 5 social-force pedestrians who do not see the robot, 21 turn rates at 1 "
-        f"m/s, the LIDAR alone). Each run scored over {args.episodes} test episodes (`dqnlab eval`'s seeds for its "
-        "seed, the same for every variant) with its final weights and with its best-evaluated ones (`--best`: the "
-        "best of its 100-episode evaluations every 25k env steps)." + (f" {args.note}" if args.note else ""), "",
+        "`train` command (circle crossing, 5 pedestrians who do not see the robot, social-force ones but where the "
+        "variant says ORCA, 21 turn rates at 1 m/s, the LIDAR alone). Each run scored over "
+        f"{args.episodes} test episodes (`dqnlab eval`'s seeds for its seed, the same for every variant) with "
+        "its final weights and with its best-evaluated ones (`--best`: the best of its 100-episode evaluations "
+        "every 25k env steps)." + (f" {args.note}" if args.note else ""), "",
         "| variant | what | seeds | success, final weights: mean (range) | collision, final | success, best "
         "weights | collision, best |", "|---|---|---|---|---|---|---|", *means, "",
         "| variant | seed | env steps | train s | final: success / collision / timeout | time to goal s | best "
