@@ -37,6 +37,7 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "dqn": ("crowdnav", [], True),
     "rainbow": ("crowdnav-rainbow", [], False),
     "demos": ("crowdnav", ["replay.demonstrations=500"], True),
+    "demos-margin": ("crowdnav", ["replay.demonstrations=500", "agent.demo_margin=1.0"], False),
     "conv": ("crowdnav-conv", [], False),
     "rainbow-orca": ("crowdnav-rainbow", ["env.kwargs.pedestrian_model=orca"], False),
 }
@@ -45,6 +46,8 @@ WHAT = {
     "rainbow": "preset `crowdnav-rainbow`: C51 on a noisy dueling head, prioritized replay, epsilon 0",
     "demos": "`crowdnav` with 500 episodes of the clairvoyant planner in the replay before the first step "
              "(`replay.demonstrations=500`)",
+    "demos-margin": "the same demonstrations and DQfD's large-margin loss on them (`agent.demo_margin=1.0`, "
+                    "margin 0.8)",
     "conv": "preset `crowdnav-conv`: the last 3 scans in the current frame, a circular 1D convolution",
     "rainbow-orca": "`crowdnav-rainbow` among ORCA pedestrians (`env.kwargs.pedestrian_model=orca`), trained and "
                     "tested there",
