@@ -134,20 +134,23 @@ def test_population_members_store_their_own_demonstrations(tmp_path):
     assert [d["episodes"] for d in said] == [2, 2] and said[0]["first_seed"] != said[1]["first_seed"]
 
 
-def test_demonstrations_are_refused_in_words_where_no_planner_can_give_them():
+def test_demonstrations_are_refused_in_words_where_no_planner_can_give_them(tmp_path):
     from dqnlab.config import ConfigError, load_config
+    from dqnlab.training.run import check_config, run
 
     with pytest.raises(ConfigError, match=r"replay.demonstrations needs an environment with reference planners.*"
                                           r"env.id = 'CartPole-v1' has none"):
-        load_config("cartpole", ["replay.demonstrations=5"])
+        check_config(load_config("cartpole", ["replay.demonstrations=5"]))
     with pytest.raises(ConfigError, match=r"replay.demonstrator = 'oracle': allowed for dqnlab/CrowdNav-v0 are "
                                           r"'clairvoyant', 'cv-mpc', 'straight', 'stand'"):
-        load_config("crowdnav", ["replay.demonstrations=5", "replay.demonstrator=oracle"])
+        check_config(load_config("crowdnav", ["replay.demonstrations=5", "replay.demonstrator=oracle"]))
     with pytest.raises(ConfigError, match=r"replay.demonstrations"):
         load_config("crowdnav", ["replay.demonstrations=-1"])
     # before the run starts, not at its first step: the clairvoyant planner cannot foresee pedestrians who react
+    visible = load_config("crowdnav", ["replay.demonstrations=5", "env.kwargs.robot_visible=true"])
     with pytest.raises(ConfigError, match=r"replay.demonstrator = 'clairvoyant' cannot play in env.kwargs = .*"
                                           r"robot_visible = True: the pedestrians' future then depends on the robot"):
-        load_config("crowdnav", ["replay.demonstrations=5", "env.kwargs.robot_visible=true"])
-    assert load_config("crowdnav", ["replay.demonstrations=5", "env.kwargs.robot_visible=true",
-                                    "replay.demonstrator=cv-mpc"]).replay.demonstrator == "cv-mpc"
+        run(visible, tmp_path / "r", progress=False)
+    assert not (tmp_path / "r").exists() or not any((tmp_path / "r").iterdir())  # nothing written
+    check_config(load_config("crowdnav", ["replay.demonstrations=5", "env.kwargs.robot_visible=true",
+                                          "replay.demonstrator=cv-mpc"]))

@@ -134,9 +134,11 @@ def test_a_run_learns_spaces_and_mask_source_from_the_one_env_it_checks(via, sou
 
     cfg = EnvConfig(id=MASKED, kwargs={"via": via} if via else {}, num_envs=2) if via else EnvConfig(
         id="CartPole-v1", num_envs=2)
-    space, n, single = inspect_env(cfg)
+    from dqnlab.envs.masks import single_source
+
+    space, n, single = inspect_env(cfg, single_source)
     assert single == source and n == (3 if via else 2)
-    assert inspect_env(cfg.model_copy(update={"action_mask": "off"}))[2] is None
+    assert inspect_env(cfg)[2] is None  # nothing asked
     made = []
     real = envs_mod.make_env
     monkeypatch.setattr(envs_mod, "make_env", lambda *a, **k: made.append(a) or real(*a, **k))

@@ -424,10 +424,6 @@ class RunConfig(_Section):
             raise ValueError("train.update = 'episode_end' passes over every stored transition in turn, so "
                              "replay.kind = 'prioritized' would sample nothing by priority; allowed with "
                              "episode_end: replay.kind = 'uniform'")
-        if self.replay.demonstrations:
-            from dqnlab.envs.demos import check_demonstrator
-
-            check_demonstrator(self.env.id, self.replay.demonstrator, self.env.kwargs)
         if self.agent.demo_margin and not self.replay.demonstrations:
             raise ValueError(f"agent.demo_margin = {self.agent.demo_margin} is a loss on demonstrations: set "
                              "replay.demonstrations to at least 1 episode (or agent.demo_margin = 0)")

@@ -4,6 +4,7 @@ must pass before a run starts (the id exists, the action space is discrete)."""
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -144,14 +145,13 @@ def make_vec_env(cfg: EnvConfig, num_envs: int | None = None) -> gym.vector.Vect
 
 def check_env(cfg: EnvConfig) -> tuple[gym.Space, int]:
     """The single observation space and the number of actions, or ConfigError if the run cannot use the env."""
-    space, n, _ = inspect_env(cfg, masks=False)
+    space, n, _ = inspect_env(cfg)
     return space, n
 
 
-def inspect_env(cfg: EnvConfig, masks: bool = True) -> tuple[gym.Space, int, str | None]:
-    """``check_env``'s answer and, from the same env (``masks``, unless env.action_mask is off), where one copy
-    gives its action masks (``masks.single_source``: 'call', 'info' or None), for ``masks.probe``: a run makes
-    one env to learn all three."""
+def inspect_env(cfg: EnvConfig, ask: Callable[[gym.Env], Any] | None = None) -> tuple[gym.Space, int, Any]:
+    """``check_env``'s answer and ``ask(env)`` of the same env (None without ``ask``): what else a run must learn
+    of one copy (``masks.single_source``: where it gives its action masks) from the env it makes anyway."""
     env = make_env(cfg)
     try:
         if not isinstance(env.action_space, gym.spaces.Discrete):
@@ -164,12 +164,7 @@ def inspect_env(cfg: EnvConfig, masks: bool = True) -> tuple[gym.Space, int, str
             raise ConfigError(
                 f"env.id = {cfg.id!r}: its observation space is {env.observation_space}; dqnlab needs a Box"
             )
-        source = None
-        if masks and cfg.action_mask != "off":
-            from dqnlab.envs.masks import single_source
-
-            source = single_source(env)
-        return env.observation_space, int(env.action_space.n), source
+        return env.observation_space, int(env.action_space.n), None if ask is None else ask(env)
     finally:
         env.close()
 

@@ -57,7 +57,7 @@ def probe(cfg: EnvConfig, envs: Any, single: Any = _ASK) -> str | None:
     """Where ``envs`` (made from ``cfg``) gives its action masks: 'info' (info["action_mask"]), 'vector' (the
     vector env's own ``action_masks()``), 'call' (each copy's ``action_masks()``), or None (no masks, or
     ``env.action_mask`` = off). Checks the vector env first; else takes ``single``, a copy's ``single_source``
-    where the caller has it (``envs.inspect_env`` gives it with the spaces, from the env it makes anyway), or
+    where the caller has it (a run asks it through ``envs.inspect_env``, of the env it makes anyway), or
     makes and asks one (reset with seed 0, apart from the run's environments, so the run's draws do not change)."""
     if cfg.action_mask == "off":
         return None

@@ -13,7 +13,7 @@ import torch
 from dqnlab.agent.dqn import DQNAgent, resolve_device
 from dqnlab.config import ConfigError, RunConfig, dump_yaml
 from dqnlab.envs import EpisodeStats, families_for, inspect_env, make_vec_env, require_next_step_autoreset
-from dqnlab.envs.masks import MaskReader, probe
+from dqnlab.envs.masks import MaskReader, probe, single_source
 from dqnlab.io import atomic_write_text
 from dqnlab.replay import PrioritizedReplay, UniformReplay
 from dqnlab.replay.nstep import NStepFolder
@@ -130,7 +130,8 @@ def assemble(cfg: RunConfig, run_dir: Path, progress: bool = True) -> Parts:
     torch.set_num_threads(cfg.train.torch_threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    obs_space, n_actions, single_masks = inspect_env(cfg.env)
+    # one copy made to check the spaces, and asked where it gives action masks (env.action_mask off: not asked)
+    obs_space, n_actions, single_masks = inspect_env(cfg.env, None if cfg.env.action_mask == "off" else single_source)
     obs_shape = tuple(obs_space.shape)
     envs = make_vec_env(cfg.env)
     require_next_step_autoreset(envs)

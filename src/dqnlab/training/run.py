@@ -66,6 +66,13 @@ def check_config(cfg: RunConfig) -> None:
         raise ConfigError(f"net: {err}") from None
     if cfg.net.family == "conv1d":
         check_scan_layout(cfg, obs_space.shape)
+    if cfg.replay.demonstrations:
+        from dqnlab.envs.demos import check_demonstrator
+
+        try:
+            check_demonstrator(cfg.env.id, cfg.replay.demonstrator, cfg.env.kwargs)
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
     if cfg.train.device == "cuda":
         resolve_device("cuda")
     if cfg.train.tensorboard:
