@@ -12,9 +12,10 @@ from collections.abc import Iterator
 from typing import Any
 
 from dqnlab.envs.crowdnav import ENV_ID as CROWDNAV_ID
+from dqnlab.envs.crowdnav.planners import PLANNERS
 
-# env id -> the planners that can demonstrate in it (dqnlab.envs.crowdnav.planners.PLANNERS)
-DEMONSTRATORS: dict[str, tuple[str, ...]] = {CROWDNAV_ID: ("clairvoyant", "cv-mpc", "straight", "stand")}
+# env id -> the planners that can demonstrate in it
+DEMONSTRATORS: dict[str, tuple[str, ...]] = {CROWDNAV_ID: PLANNERS}
 
 
 def check_demonstrator(env_id: str, planner: str, env_kwargs: dict[str, Any] | None = None) -> None:

@@ -116,21 +116,20 @@ def store(replay: UniformReplay, folder: NStepFolder | None, step: Step, reward:
     Monte Carlo) where there is one; returns how many there were (the env steps that count). ``demo``: they are
     demonstrations (``training.demos``)."""
     valid = step.valid
-    more = {"demo": True} if demo else {}
     if folder is not None:  # n-step / Monte Carlo: store what the windows close
         closed = folder.push(step.obs, step.actions, reward, step.next_obs, terminated, step.truncated, valid,
                              step.next_mask)
         if closed is not None:
-            replay.add(**closed, **more)
+            replay.add(**closed, demo=demo)
         return int(valid.sum())
     next_mask = step.next_mask
     if next_mask is not None:  # masked: the next states' legal actions go with the transitions
         replay.add(step.obs[valid], step.actions[valid], reward[valid], step.next_obs[valid], terminated[valid],
-                   step.truncated[valid], next_mask=next_mask[valid], **more)
+                   step.truncated[valid], next_mask=next_mask[valid], demo=demo)
         return int(valid.sum())
     if valid.all():
-        replay.add(step.obs, step.actions, reward, step.next_obs, terminated, step.truncated, **more)
+        replay.add(step.obs, step.actions, reward, step.next_obs, terminated, step.truncated, demo=demo)
         return len(valid)
     replay.add(step.obs[valid], step.actions[valid], reward[valid], step.next_obs[valid], terminated[valid],
-               step.truncated[valid], **more)
+               step.truncated[valid], demo=demo)
     return int(valid.sum())

@@ -86,15 +86,13 @@ def check_scan_layout(cfg: RunConfig, obs_shape: tuple[int, ...]) -> None:
     net.conv1d_scans, or what the observation's size gives) must be the env's num_beams and lidar_history (the
     product alone could agree with the wrong pair)."""
     from dqnlab.envs.crowdnav import ENV_ID
-    from dqnlab.envs.crowdnav.env import observation_options
-    from dqnlab.envs.crowdnav.world import settings
+    from dqnlab.envs.crowdnav.env import settings_of
     from dqnlab.nets.conv1d import layout
 
     if cfg.env.id != ENV_ID:
         return
-    kwargs = {k: v for k, v in cfg.env.kwargs.items() if k not in ("render_mode", "render_size")}
     try:
-        s = settings(**observation_options(kwargs)[0])
+        s = settings_of(cfg.env.kwargs)
     except (TypeError, ValueError):  # check_env has made this env, so only options it takes elsewhere remain
         return
     beams, scans, _ = layout(cfg.net, obs_shape)

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from dqnlab.envs.crowdnav import planners
+from dqnlab.envs.crowdnav.env import settings_of
 from dqnlab.envs.crowdnav.vector import CrowdNavVectorEnv
 
 BATCH = 64  # worlds stepped together
@@ -24,14 +25,7 @@ BATCH = 64  # worlds stepped together
 def check(planner: str, planner_options: dict[str, Any] | None = None, **env_options: Any) -> None:
     """ValueError, in words, where ``planner`` cannot play in the env ``env_options`` make (or they make none):
     before a run starts, not at its first step."""
-    from dqnlab.envs.crowdnav.env import observation_options
-    from dqnlab.envs.crowdnav.masks import mask_options
-    from dqnlab.envs.crowdnav.world import settings
-
-    options = observation_options(mask_options(dict(env_options))[0])[0]
-    options.pop("render_mode", None)
-    options.pop("render_size", None)
-    planners.make(planner, settings(**options), **(planner_options or {}))
+    planners.make(planner, settings_of(env_options), **(planner_options or {}))
 
 
 def steps(planner: str, episodes: int, seed: int, batch: int = BATCH,

@@ -181,6 +181,13 @@ def observation_options(options: dict[str, Any]) -> tuple[dict[str, Any], bool]:
     return rest, value == "ranges"
 
 
+def settings_of(options: dict[str, Any]) -> Settings:
+    """The world's settings an env made with keyword ``options`` has: what readers of the true state (the
+    planners, a run's checks) take, the render, mask and observation options set aside. ValueError as the env's."""
+    world = {k: v for k, v in options.items() if k not in ("render_mode", "render_size")}
+    return settings(**observation_options(mask_options(world)[0])[0])
+
+
 def observation_size(s: Settings, ranges_only: bool = False) -> int:
     """The length of one observation: the scans' ranges, and the five features unless ``ranges_only``."""
     return s.num_beams * s.lidar_history if ranges_only else s.obs_dim

@@ -39,9 +39,9 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from dqnlab.envs.crowdnav import kinematics
-from dqnlab.envs.crowdnav.env import observation_options
+from dqnlab.envs.crowdnav.env import settings_of
 from dqnlab.envs.crowdnav.metrics import crowd_metrics
-from dqnlab.envs.crowdnav.world import RADIUS_M, CrowdWorld, Settings, path_hits_segments, settings
+from dqnlab.envs.crowdnav.world import RADIUS_M, CrowdWorld, Settings, path_hits_segments
 
 TEST_SEED = (1_000_000 + 0 * 100_003 + 999 * 1_009) % (2**31 - 1)  # dqnlab eval's first seed for a run of seed 0
 PLANNERS = ("clairvoyant", "cv-mpc", "straight", "stand")
@@ -271,7 +271,7 @@ def run_episodes(name: str, episodes: int = 500, seed: int = TEST_SEED, batch: i
         raise ValueError(f"episodes = {episodes!r}: must be a whole number of at least 1")
     if not (isinstance(batch, int | np.integer) and batch >= 1):
         raise ValueError(f"batch = {batch!r}: must be a whole number of at least 1")
-    s = settings(**observation_options(env_options)[0])  # planners read the true state, not observations
+    s = settings_of(env_options)  # planners read the true state, not observations
     planner = make(name, s, **(planner_options or {}))
     returns: list[float] = []
     lengths: list[int] = []
