@@ -7,10 +7,12 @@ from pathlib import Path
 RESULTS = Path(__file__).with_name("RESULTS.md")
 
 
-def publish(heading: str, text: str) -> None:
+def publish(heading: str, text: str, write: bool = True) -> None:
     """Print ``text`` and write it to RESULTS.md as the section under ``heading`` (a '## ' line that ``text``
-    starts with), replacing an older one."""
+    starts with), replacing an older one; with ``write`` false (a script's dry run), print it only."""
     print("\n" + text)
+    if not write:
+        return
     old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
     if heading in old:
         head, rest = old.split(heading, 1)

@@ -163,10 +163,7 @@ def main() -> None:
         "| variant | seed | env steps | train s | final: success / collision / timeout | time to goal s | best "
         "weights at step | best: success / collision / timeout | time to goal s |",
         "|---|---|---|---|---|---|---|---|---|", *rows, ""])
-    if args.publish:
-        publish(SECTION, text)
-    else:
-        print(text)
+    publish(SECTION, text, write=args.publish)
 
 
 if __name__ == "__main__":

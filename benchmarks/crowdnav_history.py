@@ -46,10 +46,7 @@ def main() -> None:
              "| lidar_history | lidar_history_frame | env steps/s | vs one scan |", "|---|---|---|---|"]
     lines += [f"| {k} | {frame} | {v:,.0f} | {v / base:.2f}x |" for k, frame, v in rows]
     text = "\n".join(lines) + "\n"
-    if args.publish:
-        publish(SECTION, text)
-    else:
-        print(text)
+    publish(SECTION, text, write=args.publish)
 
 
 if __name__ == "__main__":

@@ -137,10 +137,7 @@ def main() -> None:
         "no learning:", "",
         "| copies | env steps / s |", "|---|---|", *coll, "",
     ])
-    if args.dry:
-        print("\n" + text)
-    else:
-        publish(SECTION, text)
+    publish(SECTION, text, write=not args.dry)
 
 
 if __name__ == "__main__":
