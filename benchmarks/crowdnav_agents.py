@@ -32,6 +32,8 @@ from _results import publish  # noqa: E402
 
 SECTION = "## CrowdNav: DQN against its variants at one budget"
 DQNLAB = [sys.executable, "-m", "dqnlab"]
+# the motion-aware input on an MLP: the last 3 scans, the two earlier ones moved into the robot's current frame
+HISTORY = ["env.kwargs.lidar_history=3", "env.kwargs.lidar_history_frame=current"]
 # variant -> (preset, overrides, trains as a population)
 VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "dqn": ("crowdnav", [], True),
@@ -40,6 +42,9 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "demos-margin": ("crowdnav", ["replay.demonstrations=500", "agent.demo_margin=1.0"], False),
     "conv": ("crowdnav-conv", [], False),
     "rainbow-orca": ("crowdnav-rainbow", ["env.kwargs.pedestrian_model=orca"], False),
+    "history": ("crowdnav", [*HISTORY], True),
+    "collision-1": ("crowdnav", ["env.kwargs.collision_reward=-1.0"], True),
+    "rainbow-history": ("crowdnav-rainbow", [*HISTORY], False),
 }
 WHAT = {
     "dqn": "the `crowdnav` preset",
@@ -51,6 +56,11 @@ WHAT = {
     "conv": "preset `crowdnav-conv`: the last 3 scans in the current frame, a circular 1D convolution",
     "rainbow-orca": "`crowdnav-rainbow` among ORCA pedestrians (`env.kwargs.pedestrian_model=orca`), trained and "
                     "tested there",
+    "history": "`crowdnav` on the last 3 scans, the earlier two in the current frame (`env.kwargs.lidar_history=3`, "
+               "`lidar_history_frame=current`), the same MLP on 305 inputs",
+    "collision-1": "`crowdnav` with a collision penalty as large as the goal's reward "
+                   "(`env.kwargs.collision_reward=-1.0`)",
+    "rainbow-history": "`crowdnav-rainbow` on the same 3-scan history as `history`",
 }
 
 
