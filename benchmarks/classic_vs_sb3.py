@@ -5,7 +5,8 @@ Both are evaluated the same way: 10 greedy episodes every 2,000 env steps by the
 evaluation time left out of the clock. Per seed: env steps and training seconds until an evaluation first reaches
 Gymnasium's solved level (MountainCar-v0 -110, Acrobot-v1 -100), and the final evaluation. SB3 runs its zoo
 budget; dqnlab its preset (which stops once the level holds). Runs alternate (dqnlab s0, SB3 s0, dqnlab s1, ...),
-each in a fresh process. Results go to benchmarks/RESULTS.md.
+each in a fresh process whose whole wall time is kept beside the training seconds (`_peers.race`, the loop the
+other races share). Results go to benchmarks/RESULTS.md.
 
     EXTRAS=bench ./setup.sh && .venv/bin/python benchmarks/classic_vs_sb3.py [--seeds 3]
 """
@@ -63,38 +64,13 @@ def main() -> None:
              f"{peers.cpu_count()} cores; `python benchmarks/classic_vs_sb3.py --seeds {args.seeds}`. Greedy "
              f"evaluation of {EVAL_EPISODES} episodes every {EVAL_EVERY:,} env steps, same evaluator and seeds "
              "for both, evaluation time not counted; seconds are training seconds (collecting and learning) "
-             "until the first evaluation at the solved level. SB3 runs its zoo budget, dqnlab its preset.", ""]
+             "until the first evaluation at the solved level; process seconds are the whole fresh process, "
+             "evaluations included. SB3 runs its zoo budget, dqnlab its preset.", ""]
     for game in args.games:
         g = GAMES[game]
-        results: dict[str, list[dict]] = {"dqnlab": [], "sb3": []}
-        for seed in range(args.seeds):
-            for lib in ("dqnlab", "sb3"):
-                r = peers.run_in_subprocess(__file__, ["--one", lib, "--game", game, "--seed", str(seed)])
-                r["seed"] = seed
-                r["solved_step"], r["solved_s"] = peers.first_solved(r["evals"], g["solved"])
-                results[lib].append(r)
-                print(f"{game} {lib:7s} seed {seed}: first >= {g['solved']:.0f} at step {r['solved_step']} "
-                      f"({r['solved_s'] and round(r['solved_s'], 2)} s), final eval {r['final_eval']:.1f}, "
-                      f"{r['env_steps']} steps in {r['train_wall_s']:.1f} s", flush=True)
-        lines += [f"### {game} (solved: {g['solved']:.0f}; dqnlab preset `{g['preset']}`)", "",
-                  f"| library | seed | env steps to >= {g['solved']:.0f} | seconds to it | final eval | "
-                  "env steps run | train seconds |", "|---|---|---|---|---|---|---|"]
-        for lib, rs in results.items():
-            for r in rs:
-                lines.append(f"| {lib} | {r['seed']} | {peers.fmt(r['solved_step'])} | "
-                             f"{peers.fmt(r['solved_s'], 2)} | {r['final_eval']:.1f} | {r['env_steps']} | "
-                             f"{r['train_wall_s']:.1f} |")
-        med = {lib: (peers.median([r["solved_step"] for r in rs]), peers.median([r["solved_s"] for r in rs]),
-                     peers.median([r["final_eval"] for r in rs])) for lib, rs in results.items()}
-        d, s = med["dqnlab"], med["sb3"]
-        lines += ["", "| | dqnlab | SB3 | dqnlab / SB3 |", "|---|---|---|---|",
-                  f"| median env steps to solved | {peers.fmt(d[0])} | {peers.fmt(s[0])} | "
-                  f"{peers.ratio(d[0], s[0])} |",
-                  f"| median seconds to solved | {peers.fmt(d[1], 2)} | {peers.fmt(s[1], 2)} | "
-                  f"{peers.ratio(d[1], s[1])} |",
-                  f"| median final eval | {d[2]:.1f} | {s[2]:.1f} | |",
-                  f"| seeds solved | {sum(r['solved_step'] is not None for r in results['dqnlab'])}/{args.seeds} | "
-                  f"{sum(r['solved_step'] is not None for r in results['sb3'])}/{args.seeds} | |", ""]
+        table, results = peers.race(__file__, game, g["solved"], args.seeds)
+        lines += [f"### {game} (solved: {g['solved']:.0f}; dqnlab preset `{g['preset']}`)", "", *table,
+                  *peers.medians_table(results, args.seeds)]
     publish(SECTION, "\n".join(lines))
 
 
