@@ -43,7 +43,8 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "conv": ("crowdnav-conv", [], False),
     "rainbow-orca": ("crowdnav-rainbow", ["env.kwargs.pedestrian_model=orca"], False),
     "history": ("crowdnav", [*HISTORY], True),
-    "collision-1": ("crowdnav", ["env.kwargs.collision_reward=-1.0"], True),
+    "rainbow-safety": ("crowdnav-rainbow", ["env.kwargs.collision_reward=-1.0", "env.kwargs.discomfort_distance_m=0.5"],
+                       False),
     "rainbow-history": ("crowdnav-rainbow", [*HISTORY], False),
 }
 WHAT = {
@@ -58,8 +59,8 @@ WHAT = {
                     "tested there",
     "history": "`crowdnav` on the last 3 scans, the earlier two in the current frame (`env.kwargs.lidar_history=3`, "
                "`lidar_history_frame=current`), the same MLP on 305 inputs",
-    "collision-1": "`crowdnav` with a collision penalty as large as the goal's reward "
-                   "(`env.kwargs.collision_reward=-1.0`)",
+    "rainbow-safety": "`crowdnav-rainbow` with a collision penalty as large as the goal's reward and the proximity "
+                      "term from 0.5 m (`env.kwargs.collision_reward=-1.0`, `discomfort_distance_m=0.5`)",
     "rainbow-history": "`crowdnav-rainbow` on the same 3-scan history as `history`",
 }
 
