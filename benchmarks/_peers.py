@@ -150,12 +150,14 @@ def race(script: str, game: str, solved: float, seeds: int, peer: str = "SB3", e
                   f"{r['env_steps']} steps in {r['train_wall_s']:.1f} s, process {r['process_s']:.1f} s",
                   flush=True)
     lines = [f"| library | seed | env steps to >= {solved:.0f} | seconds to it | final eval | env steps run | "
-             "train seconds | process seconds | torch threads |", "|---|---|---|---|---|---|---|---|---|"]
+             "train seconds | process seconds | torch threads | load before | measured |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for lib, rs in results.items():
         for r in rs:
             lines.append(f"| {'dqnlab' if lib == 'dqnlab' else peer} | {r['seed']} | {fmt(r['solved_step'])} | "
                          f"{fmt(r['solved_s'], 2)} | {r['final_eval']:.1f} | {r['env_steps']} | "
-                         f"{r['train_wall_s']:.1f} | {r['process_s']:.1f} | {r['threads']} |")
+                         f"{r['train_wall_s']:.1f} | {r['process_s']:.1f} | {r['threads']} | "
+                         f"{r.get('load_before', '-')} | {r.get('measured', '-')} |")
     return lines, results
 
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import sys
 import time
@@ -85,8 +84,9 @@ def main() -> None:
         g = GAMES[game]
         heading = SECTION.format(game=game)
         lines = [heading, "",
-                 f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
-                 f"{peers.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} before; `python "
+                 f"Tabled {time.strftime('%Y-%m-%d')} on {platform.machine()}, {platform.python_version()}, "
+                 f"{peers.cpu_count()} cores (each run's load average before it and its date in the table: runs "
+                 f"kept in benchmarks/data/qrdqn_vs_sb3-{game}.jsonl may come from other sessions); `python "
                  f"benchmarks/qrdqn_vs_sb3.py --seeds {args.seeds} --games {game}{threads_arg}`. Greedy evaluation of "
                  f"{EVAL_EPISODES} episodes every {g['eval_every']:,} env steps, the "
                  "same evaluator and seeds for both, evaluation time not counted in the training seconds; the "
