@@ -71,6 +71,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--games", nargs="+", default=list(GAMES), choices=list(GAMES))
     ap.add_argument("--sb3-threads", type=int, default=None, help="torch threads for sb3-contrib (default: torch's)")
+    ap.add_argument("--note", default="", help="how the runs were made (what ran beside them), for the header")
     ap.add_argument("--one", choices=["dqnlab", "sb3"], help=argparse.SUPPRESS)
     ap.add_argument("--game", help=argparse.SUPPRESS)
     ap.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
@@ -92,7 +93,7 @@ def main() -> None:
                  "same evaluator and seeds for both, evaluation time not counted in the training seconds; the "
                  "process seconds are the whole fresh process, evaluations included. sb3-contrib runs its zoo "
                  f"budget ({g['sb3_steps']:,} steps), dqnlab its preset `{g['preset']}` (solved: "
-                 f"{g['solved']:.0f}).", ""]
+                 f"{g['solved']:.0f})." + (f" {args.note}" if args.note else ""), ""]
         store = Path(__file__).parent / "data" / f"qrdqn_vs_sb3-{game}.jsonl"
         table, results = peers.race(__file__, game, g["solved"], args.seeds, peer="sb3-contrib", extra=extra,
                                     store=store)

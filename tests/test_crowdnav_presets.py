@@ -1,6 +1,7 @@
-"""The CrowdNav presets (``crowdnav``, ``study3-crowdnav``, ``crowdnav-conv``): each validates with the settings it
-is documented to have, trains a few hundred env steps end to end, and ``dqnlab eval`` on the result prints the crowd
-metrics; ``crowdnav-conv`` also trains as a population."""
+"""The CrowdNav presets (``crowdnav``, ``study3-crowdnav``, ``crowdnav-conv``, ``crowdnav-rainbow``,
+``crowdnav-tuned``): each validates with the settings it is documented to have, trains a few hundred env steps end
+to end, and ``dqnlab eval`` on the result prints the crowd metrics; ``crowdnav-conv`` also trains as a
+population."""
 
 from __future__ import annotations
 
@@ -62,7 +63,20 @@ def test_crowdnav_rainbow_is_crowdnav_with_rainbows_parts():
         exclude={"distributional", "atoms", "v_min", "v_max"})
 
 
-@pytest.mark.parametrize("preset", ["crowdnav", "study3-crowdnav", "crowdnav-conv", "crowdnav-rainbow"])
+def test_crowdnav_tuned_is_rainbow_with_the_reward_lever():
+    cfg, base = load_config("crowdnav-tuned"), load_config("crowdnav-rainbow")
+    kw = cfg.env.kwargs
+    assert (kw["collision_reward"], kw["discomfort_distance_m"]) == (-1.0, 0.5)
+    assert {k: v for k, v in kw.items() if k not in ("collision_reward", "discomfort_distance_m")} == base.env.kwargs
+    assert cfg.model_dump(exclude={"name", "description", "env"}) == base.model_dump(
+        exclude={"name", "description", "env"})
+    assert cfg.env.model_dump(exclude={"kwargs"}) == base.env.model_dump(exclude={"kwargs"})
+    # the C51 support holds a collision's return (-1 less the discomfort of a few steps) and a success's (<= ~1.9)
+    assert cfg.agent.v_min <= kw["collision_reward"] - 0.3 and cfg.agent.v_max >= 2.0
+
+
+@pytest.mark.parametrize("preset", ["crowdnav", "study3-crowdnav", "crowdnav-conv", "crowdnav-rainbow",
+                                    "crowdnav-tuned"])
 def test_preset_trains_and_eval_prints_crowd_metrics(preset, tmp_path):
     out = tmp_path / preset
     overrides = TINY + (["env.num_envs=4"] if preset.startswith("crowdnav") else [])

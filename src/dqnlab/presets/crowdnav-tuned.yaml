@@ -1,0 +1,28 @@
+description: the best LIDAR agent measured on dqnlab/CrowdNav-v0 circle crossing - crowdnav-rainbow with the reward lever that won (a collision costs as much as the goal pays, the proximity term from 0.5 m); seeds 0-2 at 300k - SUCCESS success, COLLISION collision over 500 test episodes with the final weights (crowdnav-rainbow 0.83 / 0.16)
+# Issue 18's levers, each measured over 3 seeds at a 300k budget and 500 test episodes
+# (benchmarks/crowdnav_agents.py, RESULTS.md "CrowdNav: DQN against its variants at one budget"); the winners:
+# - Rainbow's combination (crowdnav-rainbow: C51 on a noisy dueling head, prioritized replay, epsilon 0) against
+#   crowdnav's DQN: success 0.827 against 0.633 with the final weights, collision 0.155 against 0.303;
+# - the reward economics on it (variant rainbow-safety, this preset's values): collision_reward -1.0, as large as
+#   the goal's +1 (the literature's -0.25 was worth 2.5 m of progress), and the discomfort term from 0.5 m instead
+#   of 0.2 m ((gap - 0.5) x 0.5 x dt: a pull away from a pedestrian before contact, at most 0.0625 a step):
+#   RESULT.
+# The C51 support [-1.5, 2.5] still holds every return: a collision returns -1 less at most about 0.2 of
+#   discomfort (its progress taken back), a success at most about 1.9. The stop (two 100-episode evaluations in a
+#   row >= 1.45) is on these returns, so it asks for more success than crowdnav-rainbow's (a collision costs 1, not
+#   0.25).
+# Tried and not kept: demonstrations from the clairvoyant planner (hurt: 0.572), DQfD's margin on them (0.605),
+# the 3-scan current-frame history on DQN's MLP (best weights 0.761 against 0.695, final weights no better).
+extends: crowdnav-rainbow
+name: crowdnav-tuned
+env:
+  kwargs:  # env.kwargs replace the parent's whole: the crowdnav preset's, then the reward terms
+    scenario: circle_crossing
+    num_pedestrians: 5
+    robot_visible: false
+    reward_type: crowdnav
+    slow_down: false
+    angular_velocity_max_rad_s: 1.0
+    lidar_range_m: 3.5
+    collision_reward: -1.0
+    discomfort_distance_m: 0.5
