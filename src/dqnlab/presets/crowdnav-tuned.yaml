@@ -1,12 +1,16 @@
-description: the best LIDAR agent measured on dqnlab/CrowdNav-v0 circle crossing - crowdnav-rainbow with the reward lever that won (a collision costs as much as the goal pays, the proximity term from 0.5 m); seeds 0-2 at 300k - SUCCESS success, COLLISION collision over 500 test episodes with the final weights (crowdnav-rainbow 0.83 / 0.16)
-# Issue 18's levers, each measured over 3 seeds at a 300k budget and 500 test episodes
+description: the best LIDAR agent measured on dqnlab/CrowdNav-v0 circle crossing - crowdnav-rainbow with the reward lever that won (a collision costs as much as the goal pays, the proximity term from 0.5 m); seeds 0-2 at 300k - 0.86 success (0.82-0.88) and 0.12 collision (0.10-0.16) over 500 test episodes with the final weights, crowdnav-rainbow's 0.83 / 0.16
+# The levers tried for a LIDAR agent, each measured over 3 seeds at a 300k budget and 500 test episodes
 # (benchmarks/crowdnav_agents.py, RESULTS.md "CrowdNav: DQN against its variants at one budget"); the winners:
 # - Rainbow's combination (crowdnav-rainbow: C51 on a noisy dueling head, prioritized replay, epsilon 0) against
 #   crowdnav's DQN: success 0.827 against 0.633 with the final weights, collision 0.155 against 0.303;
 # - the reward economics on it (variant rainbow-safety, this preset's values): collision_reward -1.0, as large as
-#   the goal's +1 (the literature's -0.25 was worth 2.5 m of progress), and the discomfort term from 0.5 m instead
-#   of 0.2 m ((gap - 0.5) x 0.5 x dt: a pull away from a pedestrian before contact, at most 0.0625 a step):
-#   RESULT.
+#   the goal's +1 (the literature's -0.25), and the discomfort term from 0.5 m instead of 0.2 m
+#   ((gap - 0.5) x 0.5 x dt: a pull away from a pedestrian before contact, at most 0.0625 a step):
+#   success 0.858 (0.816-0.880), collision 0.119 (0.098-0.160), timeouts 0.022-0.024, 13.8-14.7 s to the goal,
+#   against crowdnav-rainbow's 0.827 (0.770-0.874) / 0.155 (0.096-0.216), 12.6-14.6 s: seed by seed 0.098 / 0.100 / 0.160
+#   collisions against 0.096 / 0.216 / 0.152, so the gain is seed 1's, inside the seeds' spread; with the
+#   best-evaluated weights none (0.833 against 0.828). Short of the goal set for a LIDAR agent (0.90 success, 0.06
+#   collision, 13 s to the goal).
 # The C51 support [-1.5, 2.5] still holds every return: a collision returns -1 less at most about 0.2 of
 #   discomfort (its progress taken back), a success at most about 1.9. The stop (two 100-episode evaluations in a
 #   row >= 1.45) is on these returns, so it asks for more success than crowdnav-rainbow's (a collision costs 1, not
