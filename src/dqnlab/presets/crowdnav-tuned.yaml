@@ -1,6 +1,6 @@
-description: the best LIDAR agent measured on dqnlab/CrowdNav-v0 circle crossing - crowdnav-rainbow with the reward lever that won (a collision costs as much as the goal pays, the proximity term from 0.5 m); seeds 0-2 at 300k - 0.86 success (0.82-0.88) and 0.12 collision (0.10-0.16) over 500 test episodes with the final weights, crowdnav-rainbow's 0.83 / 0.16
+description: the best final weights measured from the LIDAR on dqnlab/CrowdNav-v0 circle crossing - crowdnav-rainbow with a costlier collision (as much as the goal pays) and the proximity term from 0.5 m; seeds 0-2 at 300k - 0.86 success (0.82-0.88) and 0.12 collision (0.10-0.16) over 500 test episodes with the final weights, crowdnav-rainbow's 0.83 / 0.16
 # The levers tried for a LIDAR agent, each measured over 3 seeds at a 300k budget and 500 test episodes
-# (benchmarks/crowdnav_agents.py, RESULTS.md "CrowdNav: DQN against its variants at one budget"); the winners:
+# (benchmarks/crowdnav_agents.py, RESULTS.md "CrowdNav: DQN against its variants at one budget"); the two kept:
 # - Rainbow's combination (crowdnav-rainbow: C51 on a noisy dueling head, prioritized replay, epsilon 0) against
 #   crowdnav's DQN: success 0.827 against 0.633 with the final weights, collision 0.155 against 0.303;
 # - the reward economics on it (variant rainbow-safety, this preset's values): collision_reward -1.0, as large as
