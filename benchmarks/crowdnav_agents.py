@@ -42,10 +42,9 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "demos-margin": ("crowdnav", ["replay.demonstrations=500", "agent.demo_margin=1.0"], False),
     "conv": ("crowdnav-conv", [], False),
     "rainbow-orca": ("crowdnav-rainbow", ["env.kwargs.pedestrian_model=orca"], False),
-    "history": ("crowdnav", [*HISTORY], True),
-    "rainbow-safety": ("crowdnav-rainbow", ["env.kwargs.collision_reward=-1.0", "env.kwargs.discomfort_distance_m=0.5"],
-                       False),
-    "rainbow-history": ("crowdnav-rainbow", [*HISTORY], False),
+    "history": ("crowdnav", HISTORY, True),
+    "rainbow-safety": ("crowdnav-tuned", [], False),
+    "rainbow-history": ("crowdnav-rainbow", HISTORY, False),
 }
 WHAT = {
     "dqn": "the `crowdnav` preset",
@@ -59,8 +58,9 @@ WHAT = {
                     "tested there",
     "history": "`crowdnav` on the last 3 scans, the earlier two in the current frame (`env.kwargs.lidar_history=3`, "
                "`lidar_history_frame=current`), the same MLP on 305 inputs",
-    "rainbow-safety": "`crowdnav-rainbow` with a collision penalty as large as the goal's reward and the proximity "
-                      "term from 0.5 m (`env.kwargs.collision_reward=-1.0`, `discomfort_distance_m=0.5`)",
+    "rainbow-safety": "preset `crowdnav-tuned`: `crowdnav-rainbow` with a collision penalty as large as the goal's "
+                      "reward and the proximity term from 0.5 m (`env.kwargs.collision_reward=-1.0`, "
+                      "`discomfort_distance_m=0.5`)",
     "rainbow-history": "`crowdnav-rainbow` on the same 3-scan history as `history`",
 }
 
