@@ -10,8 +10,10 @@ for every variant of a seed).
 Each variant's seeds go into OUT/VARIANT/seed_S: one population (``dqnlab train PRESET --seeds``) where the
 stacked learner takes the variant, a run per seed otherwise (Rainbow's noisy C51 head; conv networks, which are
 slower stacked on a CPU). ``train`` skips a variant whose folder is there. ``table`` evaluates every finished run
-(each evaluation kept in OUT/VARIANT/seed_S/test-{final,best}.json, so a second call only evaluates what is new)
-and writes the table; ``--publish`` puts it in benchmarks/RESULTS.md.
+(each evaluation kept in OUT/VARIANT/seed_S/test-{final,best}.json, so a second call only evaluates what is new),
+keeps each run's line in benchmarks/data/crowdnav_agents.jsonl (``--store``), and writes the table from that store:
+a run folder that is there replaces its line, one that is gone (another machine, another session) keeps it, so a
+table built over sessions loses no run. ``--publish`` puts it in benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _results import publish  # noqa: E402
 
 SECTION = "## CrowdNav: DQN against its variants at one budget"
+STORE = Path(__file__).parent / "data" / "crowdnav_agents.jsonl"
 DQNLAB = [sys.executable, "-m", "dqnlab"]
 # the motion-aware input on an MLP: the last 3 scans, the two earlier ones moved into the robot's current frame
 HISTORY = ["env.kwargs.lidar_history=3", "env.kwargs.lidar_history_frame=current"]
@@ -45,6 +48,7 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "history": ("crowdnav", HISTORY, True),
     "rainbow-safety": ("crowdnav-tuned", [], False),
     "rainbow-history": ("crowdnav-rainbow", HISTORY, False),
+    "tuned-history": ("crowdnav-tuned", HISTORY, False),
 }
 WHAT = {
     "dqn": "the `crowdnav` preset",
@@ -62,6 +66,7 @@ WHAT = {
                       "reward and the proximity term from 0.5 m (`env.kwargs.collision_reward=-1.0`, "
                       "`discomfort_distance_m=0.5`)",
     "rainbow-history": "`crowdnav-rainbow` on the same 3-scan history as `history`",
+    "tuned-history": "preset `crowdnav-tuned` on the same 3-scan history as `history`",
 }
 
 
@@ -114,31 +119,66 @@ def _ttg(d: dict) -> str:
     return "-" if t is None or not np.isfinite(t) else f"{t:.1f}"
 
 
-def table(out: Path, episodes: int) -> tuple[list[str], list[str]]:
+def _record(v: str, run: Path, episodes: int) -> dict | None:
+    """A finished run's line for the store, its evaluations made (or read back) first; None while it runs."""
+    try:
+        summary = json.loads((run / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if summary.get("status") != "finished":
+        return None
+    return {"variant": v, "seed": summary["seed"], "env_steps": summary["env_steps"],
+            "train_wall_s": summary["train_wall_s"], "final": _evaluate(run, False, episodes),
+            "best": _evaluate(run, True, episodes), "tabled": time.strftime("%Y-%m-%d")}
+
+
+def load_store(store: Path) -> dict[tuple[str, int], dict]:
+    kept: dict[tuple[str, int], dict] = {}
+    if store.exists():
+        for line in store.read_text().splitlines():
+            if line.strip():
+                r = json.loads(line)
+                kept[(r["variant"], r["seed"])] = r
+    return kept
+
+
+def gather(out: Path, episodes: int, store: Path) -> list[dict]:
+    """The store's lines with every finished run under ``out`` put in (written back), in VARIANTS' order, then by
+    seed; lines scored over another number of test episodes are left out of the table, not of the store."""
+    kept = load_store(store)
+    for v in VARIANTS:
+        for run in sorted((out / v).glob("seed_*")) if (out / v).exists() else []:
+            r = _record(v, run, episodes)
+            if r is not None:
+                old = kept.get((v, r["seed"]))
+                if old is not None and old.get("final") == r["final"] and old.get("best") == r["best"]:
+                    r["tabled"] = old["tabled"]  # the same run, tabled again
+                kept[(v, r["seed"])] = r
+    order = {v: i for i, v in enumerate(VARIANTS)}
+    lines = sorted(kept.values(), key=lambda r: (order.get(r["variant"], len(order)), r["variant"], r["seed"]))
+    store.parent.mkdir(exist_ok=True)
+    store.write_text("".join(json.dumps(r) + "\n" for r in lines))
+    return [r for r in lines if r["variant"] in VARIANTS and r["final"].get("episodes") == episodes
+            and r["best"].get("episodes") == episodes]
+
+
+def _span(xs: list[float]) -> str:
+    return f"{np.mean(xs):.3f} ({min(xs):.3f}-{max(xs):.3f})"
+
+
+def table(records: list[dict]) -> tuple[list[str], list[str]]:
     rows, means = [], []
     for v in VARIANTS:
-        runs = sorted((out / v).glob("seed_*"), key=lambda p: int(p.name.split("_")[1])) if (out / v).exists() else []
-        got = []
-        for run in runs:
-            try:
-                summary = json.loads((run / "summary.json").read_text())
-            except (OSError, ValueError):
-                continue
-            if summary.get("status") != "finished":
-                continue
-            final, best = _evaluate(run, False, episodes), _evaluate(run, True, episodes)
-            got.append((final, best))
-            rows.append(f"| {v} | {summary['seed']} | {summary['env_steps']:,} | {summary['train_wall_s']:.0f} | "
+        got = [r for r in records if r["variant"] == v]
+        for r in got:
+            final, best = r["final"], r["best"]
+            rows.append(f"| {v} | {r['seed']} | {r['env_steps']:,} | {r['train_wall_s']:.0f} | "
                         f"{_rates(final)} | {_ttg(final)} | {best.get('step', 0):,} | {_rates(best)} | {_ttg(best)} |")
         if got:
-            fs = [f["success_rate"] for f, _ in got]
-            bs = [b["success_rate"] for _, b in got]
-            fc = [f["collision_rate"] for f, _ in got]
-            bc = [b["collision_rate"] for _, b in got]
-            means.append(f"| {v} | {WHAT[v]} | {len(got)} | {np.mean(fs):.3f} ({min(fs):.3f}-{max(fs):.3f}) | "
-                         f"{np.mean(fc):.3f} ({min(fc):.3f}-{max(fc):.3f}) | "
-                         f"{np.mean(bs):.3f} ({min(bs):.3f}-{max(bs):.3f}) | "
-                         f"{np.mean(bc):.3f} ({min(bc):.3f}-{max(bc):.3f}) |")
+            means.append(f"| {v} | {WHAT[v]} | {len(got)} | "
+                         + " | ".join(_span([r[w][k] for r in got]) for w, k in (
+                             ("final", "success_rate"), ("final", "collision_rate"), ("best", "success_rate"),
+                             ("best", "collision_rate"))) + " |")
     return rows, means
 
 
@@ -154,12 +194,13 @@ def main() -> None:
     b.add_argument("--out", type=Path, default=Path("runs/crowdnav-agents"))
     b.add_argument("--episodes", type=int, default=500)
     b.add_argument("--publish", action="store_true")
+    b.add_argument("--store", type=Path, default=STORE, help="the JSON-lines file of tabled runs (default %(default)s)")
     b.add_argument("--note", default="", help="how the runs were made, for the section's first paragraph")
     args = ap.parse_args()
     if args.cmd == "train":
         train(args.variants, _seeds(args.seeds), args.steps, args.out)
         return
-    rows, means = table(args.out, args.episodes)
+    rows, means = table(gather(args.out, args.episodes, args.store))
     text = "\n".join([
         SECTION, "",
         f"Tabled {time.strftime('%Y-%m-%d')} on {platform.machine()} ({os.cpu_count()} CPUs); `python "
