@@ -104,3 +104,17 @@ def test_bad_planner_arguments_are_refused_in_words():
         planners.evaluate("straight", episodes=1, planner_options={"margin_m": 0.1})
     with pytest.raises(ValueError, match="episodes = 0"):
         planners.evaluate("straight", episodes=0)
+
+
+def test_a_sensing_range_hides_the_pedestrians_beyond_it():
+    """Out of range means out of the search: a range past the arena changes nothing, a range of 0 leaves the
+    planner blind (it then drives as `straight` does, into the crowd), and a LIDAR-sized range sits between."""
+    full = planners.evaluate("clairvoyant", episodes=20)
+    assert planners.evaluate("clairvoyant", episodes=20, planner_options={"sensing_range_m": 50.0}) == full
+    blind = planners.evaluate("clairvoyant", episodes=20, planner_options={"sensing_range_m": 0.0})
+    straight = planners.evaluate("straight", episodes=20)
+    assert blind["collision_rate"] == straight["collision_rate"] >= 0.9
+    near = planners.evaluate("cv-mpc", episodes=20, planner_options={"sensing_range_m": 3.5})
+    assert near["collision_rate"] < blind["collision_rate"]
+    with pytest.raises(ValueError, match="sensing_range_m = -1"):
+        planners.evaluate("cv-mpc", episodes=1, planner_options={"sensing_range_m": -1})

@@ -23,6 +23,12 @@ metrics as ``dqnlab eval``.
 
 Where no rollout is clear, both searching planners take the one whose first conflict comes latest.
 
+Both searching planners take ``sensing_range_m`` (default None: everyone): a pedestrian whose body is farther
+than that from the robot's centre now (centre distance - 0.3 m, where a LIDAR beam would meet it) is left out
+of this step's search, with its whole prediction or future; so they plan with what a LIDAR of that range would
+show (without its occlusions: one body behind another is still seen), and ``clairvoyant`` with a range is the
+ceiling for a robot that senses that far.
+
 ``evaluate(name, episodes=500, **env_options)`` plays ``episodes`` episodes seeded ``seed``, ``seed + 1``, ...
 (default ``TEST_SEED``, the seeds ``dqnlab eval`` gives a run of seed 0, the presets' seed): episode j is the
 one a ``CrowdNavEnv`` reset with seed ``seed + j`` plays, and the numbers are ``crowd_metrics`` of the episodes'
@@ -175,12 +181,24 @@ class Search:
         return self.cand_action[key.argmin(axis=1)]  # the first of equals: the shortest hold, then to the goal
 
 
+FAR_M = 1e6  # where a pedestrian out of sensing range is put for the search
+
+
+def _sensed(world: CrowdWorld, peds: np.ndarray, sensing_range_m: float | None) -> np.ndarray:
+    """``peds (N, T, P, 2)`` with the pedestrians out of range now moved far away (out of every search)."""
+    if sensing_range_m is None:
+        return peds
+    gap = np.hypot(*(world.ped - world.robot[:, None]).transpose(2, 0, 1)) - RADIUS_M  # (N, P)
+    return np.where((gap > sensing_range_m)[:, None, :, None], FAR_M, peds)
+
+
 class CvMpc:
     """``cv-mpc``: the search against a constant-velocity prediction from the true positions and velocities."""
 
     def __init__(self, s: Settings, horizon_s: float = 3.0, margin_m: float = 0.1, clearance_m: float = 1.0,
-                 clearance_cost: float = 3.0):
+                 clearance_cost: float = 3.0, sensing_range_m: float | None = None):
         self.search = Search(s, horizon_s, margin_m, clearance_m, clearance_cost)
+        self.sensing_range_m = sensing_range_m
 
     def start(self, world: CrowdWorld, rngs: list[np.random.Generator]) -> None:
         pass
@@ -188,17 +206,19 @@ class CvMpc:
     def act(self, world: CrowdWorld) -> np.ndarray:
         t = np.arange(self.search.horizon + 1) * world.s.time_step_s
         peds = world.ped[:, None] + t[None, :, None, None] * world.ped_vel[:, None]
-        return self.search.choose(world, peds)
+        return self.search.choose(world, _sensed(world, peds, self.sensing_range_m))
 
 
 class Clairvoyant:
     """``clairvoyant``: the search against the pedestrians' true future (see the module's docstring)."""
 
-    def __init__(self, s: Settings, horizon_s: float = 3.0, margin_m: float = 0.0):
+    def __init__(self, s: Settings, horizon_s: float = 3.0, margin_m: float = 0.0,
+                 sensing_range_m: float | None = None):
         if s.robot_visible:
             raise ValueError("planner 'clairvoyant' with robot_visible = True: the pedestrians' future then "
                              "depends on the robot, so it cannot be simulated ahead; use robot_visible = False")
         self.search = Search(s, horizon_s, margin_m)
+        self.sensing_range_m = sensing_range_m
         self.future = np.zeros((0,))
 
     def start(self, world: CrowdWorld, rngs: list[np.random.Generator]) -> None:
@@ -225,7 +245,7 @@ class Clairvoyant:
         idx = world.steps[:, None] + np.arange(self.search.horizon + 1)
         idx = np.minimum(idx, self.future.shape[1] - 1)
         peds = np.take_along_axis(self.future, idx[:, :, None, None], axis=1)
-        return self.search.choose(world, peds)
+        return self.search.choose(world, _sensed(world, peds, self.sensing_range_m))
 
 
 class _Fixed:
@@ -241,17 +261,21 @@ class _Fixed:
 
 def make(name: str, s: Settings, **options: Any):
     """The planner ``name`` for worlds of settings ``s``: an object with ``start(world, rngs)`` (called once its
-    episodes have been reset) and ``act(world) -> actions (N,)``. ``options``: ``horizon_s`` and ``margin_m``
-    for ``clairvoyant`` and ``cv-mpc``."""
+    episodes have been reset) and ``act(world) -> actions (N,)``. ``options``: ``horizon_s``, ``margin_m`` and
+    ``sensing_range_m`` for ``clairvoyant`` and ``cv-mpc``, ``clearance_m`` and ``clearance_cost`` for
+    ``cv-mpc``."""
     if name not in PLANNERS:
         raise ValueError(f"planner = {name!r}: allowed are {', '.join(map(repr, PLANNERS))}")
     if name in ("straight", "stand") and options:
         raise ValueError(f"planner {name!r} takes no options; got {', '.join(sorted(options))}")
-    allowed = {"horizon_s", "margin_m"} | ({"clearance_m", "clearance_cost"} if name == "cv-mpc" else set())
+    allowed = {"horizon_s", "margin_m", "sensing_range_m"} | ({"clearance_m", "clearance_cost"} if name == "cv-mpc"
+                                                              else set())
     if unknown := set(options) - allowed:
         raise ValueError(f"planner {name!r}: unknown options {', '.join(sorted(unknown))}; allowed are "
                          f"{', '.join(sorted(allowed))}")
     for key, value in options.items():
+        if key == "sensing_range_m" and value is None:
+            continue
         low = s.time_step_s if key == "horizon_s" else 0.0
         if not (isinstance(value, int | float) and np.isfinite(value) and value >= low):
             raise ValueError(f"planner {name!r}: {key} = {value!r}: must be a finite number of at least {low}")
