@@ -22,6 +22,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -49,7 +50,11 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "rainbow-safety": ("crowdnav-tuned", [], False),
     "rainbow-history": ("crowdnav-rainbow", HISTORY, False),
     "tuned-history": ("crowdnav-tuned", HISTORY, False),
+    "tuned-history-600k": ("crowdnav-tuned", HISTORY, False),
 }
+# variants made by training another variant's finished runs longer: variant -> (that variant, env steps in all),
+# by `dqnlab resume RUN --set train.total_steps=STEPS` on a copy of each of its seeds' folders
+LONGER: dict[str, tuple[str, int]] = {"tuned-history-600k": ("tuned-history", 600_000)}
 WHAT = {
     "dqn": "the `crowdnav` preset",
     "rainbow": "preset `crowdnav-rainbow`: C51 on a noisy dueling head, prioritized replay, epsilon 0",
@@ -67,6 +72,8 @@ WHAT = {
                       "`discomfort_distance_m=0.5`)",
     "rainbow-history": "`crowdnav-rainbow` on the same 3-scan history as `history`",
     "tuned-history": "preset `crowdnav-tuned` on the same 3-scan history as `history`",
+    "tuned-history-600k": "tuned-history's runs trained on to 600k env steps (`dqnlab resume RUN --set "
+                          "train.total_steps=600000`; prioritized replay's beta then anneals over the longer run)",
 }
 
 
@@ -85,6 +92,17 @@ def train(variants: list[str], seeds: list[int], steps: int, out: Path) -> None:
             print(f"{v}: {folder} is there; skipped")
             continue
         t0 = time.perf_counter()
+        if v in LONGER:
+            source, total = LONGER[v]
+            for s in seeds:
+                shutil.copytree(out / source / f"seed_{s}", folder / f"seed_{s}")
+                for kept in [*(folder / f"seed_{s}").glob("test-*.json"),
+                             *(folder / f"seed_{s}").glob("collisions-*.json")]:
+                    kept.unlink()  # the source's evaluations, not this run's
+                subprocess.run([*DQNLAB, "resume", str(folder / f"seed_{s}"), "-q", "--set",
+                                f"train.total_steps={total}"], check=True)
+            print(f"{v}: {time.perf_counter() - t0:.0f} s")
+            continue
         if stacked:
             cmds = [[*DQNLAB, "train", preset, "--seeds", ",".join(map(str, seeds)), "--out", str(folder), "-q",
                      *sets]]
