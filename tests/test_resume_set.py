@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -37,6 +38,24 @@ def test_a_finished_run_trains_longer(finished):
     rows = read_csv(d / "metrics.csv")
     assert len(rows) == s["episodes"] > episodes
     assert [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))
+
+
+def test_a_resumed_run_says_running_until_it_ends(finished, monkeypatch):
+    """A finished run trained longer: its summary.json says running from the resume on (a tool reading it meanwhile
+    must not take the old summary for the run's end), then finished."""
+    from dqnlab.training import loop
+
+    seen, real = [], loop.evaluate
+
+    def spy(run, records):
+        seen.append(json.loads((finished.run_dir / "summary.json").read_text())["status"])
+        return real(run, records)
+
+    monkeypatch.setattr(loop, "evaluate", spy)
+    longer = dqnlab.resume(finished.run_dir, ["train.total_steps=2500"], progress=False)
+    assert seen and set(seen) == {"running"}
+    assert longer.summary["status"] == "finished"
+    assert json.loads((finished.run_dir / "summary.json").read_text())["status"] == "finished"
 
 
 @pytest.mark.parametrize("override, field", [("net.hidden=[16]", "net"), ("replay.capacity=100", "replay.capacity"),

@@ -152,6 +152,9 @@ def start(run: Parts) -> None:
     if c.env_steps == 0:
         with run.write_guard():
             run.save("running")
+    else:  # a resume: its summary said finished or interrupted; it says running until the run ends again
+        with run.write_guard():
+            run.write_summary("running")
 
 
 def evaluate(run: Parts, records: Records) -> float:
