@@ -50,11 +50,11 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "rainbow-safety": ("crowdnav-tuned", [], False),
     "rainbow-history": ("crowdnav-rainbow", HISTORY, False),
     "tuned-history": ("crowdnav-tuned", HISTORY, False),
-    "tuned-history-600k": ("crowdnav-tuned", HISTORY, False),
+    "tuned-history-500k": ("crowdnav-tuned", HISTORY, False),
 }
 # variants made by training another variant's finished runs longer: variant -> (that variant, env steps in all),
 # by `dqnlab resume RUN --set train.total_steps=STEPS` on a copy of each of its seeds' folders
-LONGER: dict[str, tuple[str, int]] = {"tuned-history-600k": ("tuned-history", 600_000)}
+LONGER: dict[str, tuple[str, int]] = {"tuned-history-500k": ("tuned-history", 500_000)}
 WHAT = {
     "dqn": "the `crowdnav` preset",
     "rainbow": "preset `crowdnav-rainbow`: C51 on a noisy dueling head, prioritized replay, epsilon 0",
@@ -72,8 +72,8 @@ WHAT = {
                       "`discomfort_distance_m=0.5`)",
     "rainbow-history": "`crowdnav-rainbow` on the same 3-scan history as `history`",
     "tuned-history": "preset `crowdnav-tuned` on the same 3-scan history as `history`",
-    "tuned-history-600k": "tuned-history's runs trained on to 600k env steps (`dqnlab resume RUN --set "
-                          "train.total_steps=600000`; prioritized replay's beta then anneals over the longer run)",
+    "tuned-history-500k": "tuned-history's runs trained on to 500k env steps (`dqnlab resume RUN --set "
+                          "train.total_steps=500000`; prioritized replay's beta then anneals over the longer run)",
 }
 
 
