@@ -112,8 +112,9 @@ def main() -> None:
         print(lines[-1], flush=True)
     text = "\n".join([
         SECTION, "",
-        f"Measured {time.strftime('%Y-%m-%d')}; `python benchmarks/crowdnav_collisions.py RUN ... --episodes "
-        f"{args.episodes}{' --best' if args.best else ''}`: every collision of each run over the test episodes "
+        f"Measured {time.strftime('%Y-%m-%d')}; `python benchmarks/crowdnav_collisions.py "
+        f"{' '.join(map(str, args.runs))} --episodes {args.episodes}{' --best' if args.best else ''}`: "
+        "every collision of each run over the test episodes "
         "`dqnlab eval` plays for it, at contact: where the pedestrian hit was against the robot's heading "
         "(ahead within 45 degrees, behind within 45 degrees of the back, beside between), the share where the "
         "pedestrian's speed toward the robot exceeded the robot's toward the pedestrian (closed by the "

@@ -16,7 +16,10 @@ description: the best final weights measured from the LIDAR on dqnlab/CrowdNav-v
 #   row >= 1.45) is on these returns, so it asks for more success than crowdnav-rainbow's (a collision costs 1, not
 #   0.25).
 # Tried and not kept: demonstrations from the clairvoyant planner (hurt: 0.572), DQfD's margin on them (0.605),
-# the 3-scan current-frame history on DQN's MLP (best weights 0.761 against 0.695, final weights no better).
+# the 3-scan current-frame history on DQN's MLP (best weights 0.761 against 0.695, final weights no better), and
+# the same history on this preset (variant tuned-history: 0.827 (0.764-0.890) success, 0.147 (0.086-0.232)
+# collision with the final weights at 300k; shorter paths, 12.6-13.1 s, but no fewer collisions over 3 seeds;
+# trained on to 500k: 0.851 (0.828-0.876) / 0.123 (0.110-0.148), level with this preset at 300k).
 extends: crowdnav-rainbow
 name: crowdnav-tuned
 env:
