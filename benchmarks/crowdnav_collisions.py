@@ -23,44 +23,31 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from _results import publish  # noqa: E402
 
-from dqnlab.training.evaluate import Evaluator, _Evaluation, eval_seed, load_policy  # noqa: E402
+from dqnlab.training.evaluate import evaluate_run  # noqa: E402
 
 SECTION = "## CrowdNav: where the agents' collisions come from"
 KINDS = ("ahead", "beside", "behind")
 
 
 def collisions(run: Path, episodes: int, best: bool) -> dict:
-    """The run's test episodes played as `dqnlab eval` plays them, with each collision's geometry at contact."""
-    policy = load_policy(run, best=best)
-    cfg = policy.config
-    seed = eval_seed(cfg.seed, 999)
-    ev = Evaluator(cfg.env, episodes)
-    world = ev.envs.unwrapped.world
-    w_max = cfg.env.kwargs.get("angular_velocity_max_rad_s", 1.0)
+    """The run's test episodes as `dqnlab eval` plays them (``evaluate_run``), with each collision's geometry read
+    from the world at contact, after the step that ended the episode and before the next resets it."""
     found: list[dict] = []
-    try:
-        evaluation = _Evaluation(ev, seed, 0.0, policy.n_actions)
-        while (r := evaluation.next_round()) is not None:
-            hits: dict[int, dict] = {}
-            while r.running.any():
-                was = r.running.copy()
-                r.step(policy(r.obs) if r.mask is None else policy(r.obs, r.mask))
-                for i in np.flatnonzero(was & world.collision):
-                    hits[int(i)] = _geometry(world, int(i), w_max)
-            need = min(ev.copies, episodes - len(evaluation.returns))
-            found += [h for i, h in hits.items() if i < need]
-            evaluation.add(r)
-        result = evaluation.result()
-    finally:
-        ev.close()
+
+    def at_contact(envs, index, stepped) -> None:
+        world = envs.unwrapped.world
+        for i in np.flatnonzero(stepped & world.collision & (index < episodes)):
+            found.append(_geometry(world, int(i)))
+
+    result = evaluate_run(run, episodes=episodes, best=best, after_step=at_contact)
     if len(found) != int(np.sum(result.infos["collision"])):  # the same episodes as the evaluation's, or a fault
         raise RuntimeError(f"{run}: {len(found)} collisions seen at contact, the evaluation counts "
                            f"{int(np.sum(result.infos['collision']))}")
-    return {"run": str(run), "weights": "best" if best else "final", "step": policy.step, "episodes": episodes,
+    return {"run": str(run), "weights": "best" if best else "final", "step": result.step, "episodes": episodes,
             "eval_collision_rate": float(np.mean(result.infos["collision"])), "collisions": found}
 
 
-def _geometry(world, i: int, w_max: float) -> dict:
+def _geometry(world, i: int) -> dict:
     d = world.ped[i] - world.robot[i]
     k = int(np.argmin(np.hypot(d[:, 0], d[:, 1])))
     dist = float(np.hypot(*d[k]))
@@ -70,7 +57,7 @@ def _geometry(world, i: int, w_max: float) -> dict:
     bearing = float(np.degrees(np.remainder(np.arctan2(u[1], u[0]) - h + np.pi, 2 * np.pi) - np.pi))
     return {"bearing_deg": bearing, "robot_closing": float(v_robot @ u),
             "ped_closing": float(-(world.ped_vel[i, k] @ u)),
-            "at_turn_limit": bool(abs(world.ang_vel[i]) >= w_max - 1e-6),
+            "at_turn_limit": bool(abs(world.ang_vel[i]) >= world.s.angular_velocity_max_rad_s - 1e-6),
             "t_s": float(world.steps[i] * world.s.time_step_s)}
 
 

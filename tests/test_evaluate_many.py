@@ -132,3 +132,30 @@ def test_mismatched_inputs_raise():
     finally:
         close(evaluators)
     assert evaluate_many([], act, [], [], 2) == []
+
+
+def test_after_step_sees_each_episode_end_once_before_its_reset():
+    """Evaluator.run's after_step: every counted episode's end is seen exactly once, at the step that ended it, with
+    the env's state of that end (CrowdNav's world still holds the collision); 20 episodes on 16 copies make a last
+    round whose surplus copies carry indices >= 20; the result is the run without the hook."""
+    env = EnvConfig(id=CROWDNAV, num_envs=4)
+    policy = linear_policies(105, 21, 1)[0]
+    ends, collisions, seen = [], [], set()
+
+    def hook(envs, index, stepped):
+        world = envs.unwrapped.world
+        ends.extend(index[stepped & (world.collision | world.success | world.timeout)].tolist())
+        collisions.extend(index[stepped & world.collision].tolist())
+        seen.update(index.tolist())
+
+    hooked, plain = Evaluator(env, 20), Evaluator(env, 20)
+    try:
+        result = hooked.run(policy, seed=3, after_step=hook)
+        base = plain.run(policy, seed=3)
+    finally:
+        hooked.close()
+        plain.close()
+    assert result.returns == base.returns
+    assert seen == set(range(32))  # two rounds of 16
+    assert sorted(i for i in ends if i < 20) == list(range(20))
+    assert sorted(i for i in collisions if i < 20) == [i for i in range(20) if result.infos["collision"][i]]

@@ -112,12 +112,21 @@ class Evaluator:
         seed: int,
         epsilon: float = 0.0,
         n_actions: int | None = None,
+        after_step: Callable[[gym.vector.VectorEnv, np.ndarray, np.ndarray], None] | None = None,
     ) -> EvalResult:
-        """``act(obs[B, ...]) -> actions[B]``; with ``epsilon`` > 0 a random action replaces it that often."""
+        """``act(obs[B, ...]) -> actions[B]``; with ``epsilon`` > 0 a random action replaces it that often.
+        ``after_step(envs, episodes, stepped)``, if given, is called after each vector step: ``episodes`` (copies,)
+        the index of the episode each copy plays (this evaluation's count; indices >= ``episodes`` are the last
+        round's surplus, dropped), ``stepped`` (copies,) bool the copies whose episode that step was part of (so a
+        caller can read the env's state at an episode's end before the next step resets it)."""
         evaluation = _Evaluation(self, seed, epsilon, n_actions)
         while (round_ := evaluation.next_round()) is not None:
+            index = len(evaluation.returns) + np.arange(self.copies)
             while round_.running.any():
+                stepped = round_.running.copy()
                 round_.step(act(round_.obs) if round_.mask is None else act(round_.obs, round_.mask))
+                if after_step is not None:
+                    after_step(self.envs, index, stepped)
             evaluation.add(round_)
         return evaluation.result()
 
@@ -357,11 +366,12 @@ def _best_step(file: Path) -> int | None:
 def evaluate_run(
     run_dir: str | Path, episodes: int = 10, seed: int | None = None, best: bool = False,
     epsilon: float | None = None, checkpoint: str | int | None = None,
+    after_step: Callable[[gym.vector.VectorEnv, np.ndarray, np.ndarray], None] | None = None,
 ) -> EvalResult:
     """Returns of a trained run over ``episodes`` episodes (seeds distinct from training's by default), acting
     as in its evaluations: greedy, or with ``explore.eval_epsilon`` random actions (``epsilon`` overrides it).
     ``checkpoint``: "last" (default), "best" (also ``best``) or the env step of a checkpoint kept. The result
-    names the checkpoint, its env step and the epsilon used."""
+    names the checkpoint, its env step and the epsilon used. ``after_step``: see ``Evaluator.run``."""
     if epsilon is not None and not 0.0 <= epsilon <= 1.0:
         raise ConfigError(f"--epsilon = {epsilon}: must be in [0, 1] (0: greedy)")
     policy = load_policy(run_dir, best=best, checkpoint=checkpoint)
@@ -370,7 +380,7 @@ def evaluate_run(
     evaluator = Evaluator(cfg.env, episodes)
     try:
         eps = cfg.explore.eval_epsilon if epsilon is None else epsilon
-        result = evaluator.run(policy, seed, eps, policy.n_actions)
+        result = evaluator.run(policy, seed, eps, policy.n_actions, after_step)
     finally:
         evaluator.close()
     result.checkpoint, result.step, result.epsilon = policy.checkpoint, policy.step, float(eps)
