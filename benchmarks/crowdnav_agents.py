@@ -160,6 +160,12 @@ def load_store(store: Path) -> dict[tuple[str, int], dict]:
     return kept
 
 
+def ordered(records) -> list[dict]:
+    """Store lines in VARIANTS' order (variants it no longer names last), then by seed."""
+    order = {v: i for i, v in enumerate(VARIANTS)}
+    return sorted(records, key=lambda r: (order.get(r["variant"], len(order)), r["variant"], r["seed"]))
+
+
 def gather(out: Path, episodes: int, store: Path) -> list[dict]:
     """The store's lines with every finished run under ``out`` put in (written back), in VARIANTS' order, then by
     seed; lines scored over another number of test episodes are left out of the table, not of the store."""
@@ -172,8 +178,7 @@ def gather(out: Path, episodes: int, store: Path) -> list[dict]:
                 if old is not None and old.get("final") == r["final"] and old.get("best") == r["best"]:
                     r["tabled"] = old["tabled"]  # the same run, tabled again
                 kept[(v, r["seed"])] = r
-    order = {v: i for i, v in enumerate(VARIANTS)}
-    lines = sorted(kept.values(), key=lambda r: (order.get(r["variant"], len(order)), r["variant"], r["seed"]))
+    lines = ordered(kept.values())
     store.parent.mkdir(exist_ok=True)
     store.write_text("".join(json.dumps(r) + "\n" for r in lines))
     return [r for r in lines if r["variant"] in VARIANTS and r["final"].get("episodes") == episodes

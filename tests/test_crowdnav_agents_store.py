@@ -59,5 +59,4 @@ def test_the_store_holds_every_published_run():
     rows = [line for line in results.splitlines() if line.count("|") == 10 and not line.startswith("| variant")
             and not line.startswith("|---")]
     assert rows and len(rows) == len([r for r in records.values() if r["variant"] in mod.VARIANTS])
-    assert mod.table(sorted(records.values(), key=lambda r: (list(mod.VARIANTS).index(r["variant"]),
-                                                            r["seed"])))[0] == rows
+    assert mod.table(mod.ordered(records.values()))[0] == rows
