@@ -164,6 +164,11 @@ def _ttg(d: dict) -> str:
     return "-" if t is None or not np.isfinite(t) else f"{t:.1f}"
 
 
+def _summary(evaluation: dict) -> dict:
+    """An evaluation's numbers without its per-episode lists (those stay in the run folder's test-*.json)."""
+    return {k: x for k, x in evaluation.items() if not isinstance(x, (list, dict))}
+
+
 def _record(v: str, run: Path, episodes: int) -> dict | None:
     """A finished run's line for the store, its evaluations made (or read back) first; None while it runs."""
     try:
@@ -173,8 +178,8 @@ def _record(v: str, run: Path, episodes: int) -> dict | None:
     if summary.get("status") != "finished":
         return None
     return {"variant": v, "seed": summary["seed"], "env_steps": summary["env_steps"],
-            "train_wall_s": summary["train_wall_s"], "final": _evaluate(run, False, episodes),
-            "best": _evaluate(run, True, episodes), "tabled": time.strftime("%Y-%m-%d")}
+            "train_wall_s": summary["train_wall_s"], "final": _summary(_evaluate(run, False, episodes)),
+            "best": _summary(_evaluate(run, True, episodes)), "tabled": time.strftime("%Y-%m-%d")}
 
 
 def load_store(store: Path) -> dict[tuple[str, int], dict]:
@@ -183,6 +188,7 @@ def load_store(store: Path) -> dict[tuple[str, int], dict]:
         for line in store.read_text().splitlines():
             if line.strip():
                 r = json.loads(line)
+                r["final"], r["best"] = _summary(r["final"]), _summary(r["best"])
                 kept[(r["variant"], r["seed"])] = r
     return kept
 

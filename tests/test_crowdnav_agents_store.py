@@ -25,7 +25,7 @@ def _run(folder: Path, seed: int, status: str, success: float) -> None:
     folder.mkdir(parents=True)
     (folder / "summary.json").write_text(json.dumps({"status": status, "seed": seed, "env_steps": 1000,
                                                      "train_wall_s": 5.0}))
-    (folder / "test-final.json").write_text(json.dumps(_eval(success)))
+    (folder / "test-final.json").write_text(json.dumps({**_eval(success), "lengths": [40, 52], "infos": {"a": [1]}}))
     (folder / "test-best.json").write_text(json.dumps(_eval(success, step=500)))
 
 
@@ -46,6 +46,8 @@ def test_the_store_keeps_gone_runs_and_takes_new_ones(tmp_path):
     assert records[0]["final"]["success_rate"] == 0.5 and records[1] == old
     kept = [json.loads(line) for line in store.read_text().splitlines()]
     assert {(r["variant"], r["seed"]) for r in kept} == {("dqn", 1), ("rainbow", 0), ("rainbow", 1)}
+    # the store keeps an evaluation's numbers; its per-episode lists stay in the run folder
+    assert [r["final"] for r in kept if r["variant"] == "dqn"] == [_eval(0.5)]
     rows, means = mod.table(records)
     assert rows[0].startswith("| dqn | 1 | 1,000 | 5 | 0.500 / 0.500 / 0.000 | 12.0 | 500 |")
     assert means[1].startswith("| rainbow | preset `crowdnav-rainbow`") and "| 1 | 0.800 (0.800-0.800) |" in means[1]
