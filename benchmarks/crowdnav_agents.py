@@ -13,8 +13,9 @@ slower stacked on a CPU), ``--jobs`` of them at once. ``train`` skips a variant 
 evaluates every finished run (each evaluation kept in OUT/VARIANT/seed_S/test-{final,best}.json, so a second call
 only evaluates what is new), keeps each run's line in benchmarks/data/crowdnav_agents.jsonl (``--store``), and
 writes the table from that store: a run folder that is there replaces its line, one that is gone (another machine,
-another session) keeps it, so a table built over sessions loses no run. ``--publish`` puts it in
-benchmarks/RESULTS.md.
+another session) keeps it, so a table built over sessions loses no run. How the runs were made (machine load,
+stops, resumes) is in benchmarks/data/crowdnav_agents-note.md, edited by hand and put under the table's heading.
+``--publish`` puts it in benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ from _results import publish  # noqa: E402
 
 SECTION = "## CrowdNav: DQN against its variants at one budget"
 STORE = Path(__file__).parent / "data" / "crowdnav_agents.jsonl"
+# how the stored runs were made, by hand: a paragraph the table carries under its first
+NOTE = Path(__file__).parent / "data" / "crowdnav_agents-note.md"
 DQNLAB = [sys.executable, "-m", "dqnlab"]
 # the motion-aware input on an MLP: the last 3 scans, the two earlier ones moved into the robot's current frame
 HISTORY = ["env.kwargs.lidar_history=3", "env.kwargs.lidar_history_frame=current"]
@@ -218,8 +221,10 @@ def gather(out: Path, episodes: int, store: Path) -> list[dict]:
             and r["best"].get("episodes") == episodes]
 
 
-def _span(xs: list[float]) -> str:
-    return f"{np.mean(xs):.3f} ({min(xs):.3f}-{max(xs):.3f})"
+def _span(xs: list[float], digits: int = 3) -> str:
+    """Median (range) over seeds."""
+    xs = [x for x in xs if x is not None and np.isfinite(x)]
+    return "-" if not xs else f"{np.median(xs):.{digits}f} ({min(xs):.{digits}f}-{max(xs):.{digits}f})"
 
 
 def table(records: list[dict]) -> tuple[list[str], list[str]]:
@@ -234,7 +239,8 @@ def table(records: list[dict]) -> tuple[list[str], list[str]]:
             means.append(f"| {v} | {WHAT[v]} | {len(got)} | "
                          + " | ".join(_span([r[w][k] for r in got]) for w, k in (
                              ("final", "success_rate"), ("final", "collision_rate"), ("best", "success_rate"),
-                             ("best", "collision_rate"))) + " |")
+                             ("best", "collision_rate")))
+                         + f" | {_span([r['final'].get('mean_time_to_goal_s') for r in got], 1)} |")
     return rows, means
 
 
@@ -253,7 +259,8 @@ def main() -> None:
     b.add_argument("--episodes", type=int, default=500)
     b.add_argument("--publish", action="store_true")
     b.add_argument("--store", type=Path, default=STORE, help="the JSON-lines file of tabled runs (default %(default)s)")
-    b.add_argument("--note", default="", help="how the runs were made, for the section's first paragraph")
+    b.add_argument("--note", type=Path, default=NOTE,
+                   help="how the runs were made, a paragraph put under the heading's first (default %(default)s)")
     args = ap.parse_args()
     if args.cmd == "train":
         if args.jobs < 1:
@@ -270,9 +277,10 @@ def main() -> None:
         "scored over "
         f"{args.episodes} test episodes (`dqnlab eval`'s seeds for its seed, the same for every variant) with "
         "its final weights and with its best-evaluated ones (`--best`: the best of its 100-episode evaluations "
-        "every 25k env steps)." + (f" {args.note}" if args.note else ""), "",
-        "| variant | what | seeds | success, final weights: mean (range) | collision, final | success, best "
-        "weights | collision, best |", "|---|---|---|---|---|---|---|", *means, "",
+        "every 25k env steps). Over a variant's seeds: the median (the range).", "",
+        *([args.note.read_text().strip(), ""] if args.note.exists() else []),
+        "| variant | what | seeds | success, final weights | collision, final | success, best weights | collision, "
+        "best | time to goal s, final |", "|---|---|---|---|---|---|---|---|", *means, "",
         "| variant | seed | env steps | train s | final: success / collision / timeout | time to goal s | best "
         "weights at step | best: success / collision / timeout | time to goal s |",
         "|---|---|---|---|---|---|---|---|---|", *rows, ""])

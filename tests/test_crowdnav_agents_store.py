@@ -51,6 +51,7 @@ def test_the_store_keeps_gone_runs_and_takes_new_ones(tmp_path):
     rows, means = mod.table(records)
     assert rows[0].startswith("| dqn | 1 | 1,000 | 5 | 0.500 / 0.500 / 0.000 | 12.0 | 500 |")
     assert means[1].startswith("| rainbow | preset `crowdnav-rainbow`") and "| 1 | 0.800 (0.800-0.800) |" in means[1]
+    assert means[1].endswith("| 12.0 (12.0-12.0) |")
 
 
 def test_the_store_holds_every_published_run():
@@ -62,6 +63,15 @@ def test_the_store_holds_every_published_run():
             and not line.startswith("|---")]
     assert rows and len(rows) == len([r for r in records.values() if r["variant"] in mod.VARIANTS])
     assert mod.table(mod.ordered(records.values()))[0] == rows
+    # the hand-kept note on how the runs were made is the one published
+    assert " ".join(mod.NOTE.read_text().split()) in " ".join(results.split())
+
+
+def test_a_variant_is_summed_up_by_its_median_and_range():
+    mod = _script()
+    assert mod._span([0.8, 0.5, 0.9]) == "0.800 (0.500-0.900)"
+    assert mod._span([14.62, None, float("nan"), 15.96], 1) == "15.3 (14.6-16.0)"
+    assert mod._span([None]) == "-"
 
 
 def test_train_runs_the_seeds_at_most_jobs_at_a_time_and_stops_on_a_failure(tmp_path):
