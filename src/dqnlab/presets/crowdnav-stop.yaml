@@ -1,4 +1,4 @@
-description: crowdnav-tuned with half-speed and stop actions and a small time cost, outside the constant-speed kinematics of the other crowdnav presets - the best LIDAR agent measured on dqnlab/CrowdNav-v0 circle crossing; seeds 0-2 at 300k - 0.876 success (0.864-0.892) and 0.088 collision (0.074-0.108) over 500 test episodes with the final weights, 14.6-16.0 s to the goal, crowdnav-tuned's 0.858 / 0.119
+description: crowdnav-tuned with half-speed and stop actions and a small time cost, outside the constant-speed kinematics of the other crowdnav presets - the fewest collisions measured from the LIDAR on dqnlab/CrowdNav-v0 circle crossing; seeds 0-2 at 300k - 0.872 success (0.864-0.892) and 0.082 collision (0.074-0.108) over 500 test episodes with the final weights (medians), 14.6-16.0 s to the goal, crowdnav-tuned's 0.878 / 0.100
 # Variant tuned-slow of benchmarks/crowdnav_agents.py (RESULTS.md "CrowdNav: DQN against its variants at one
 # budget"): crowdnav-tuned with slow_down (each of the 21 turn rates at full speed, half speed and stop: 63
 # actions) and step_cost 0.0025 (0.01 a second, 0.13 over a 13 s path), so that standing still is not free. Seed by
