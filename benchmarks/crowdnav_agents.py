@@ -59,11 +59,13 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "tuned-history": ("crowdnav-tuned", HISTORY, False),
     "tuned-history-500k": ("crowdnav-tuned", HISTORY, False),
     "tuned-slow": ("crowdnav-tuned", SLOW, False),
+    "tuned-slow-400k": ("crowdnav-tuned", SLOW, False),
     "tuned-orca": ("crowdnav-tuned", ["env.kwargs.pedestrian_model=orca"], False),
 }
 # variants made by training another variant's finished runs longer: variant -> (that variant, env steps in all),
 # by `dqnlab resume RUN --set train.total_steps=STEPS` on a copy of each of its seeds' folders
-LONGER: dict[str, tuple[str, int]] = {"tuned-history-500k": ("tuned-history", 500_000)}
+LONGER: dict[str, tuple[str, int]] = {"tuned-history-500k": ("tuned-history", 500_000),
+                                      "tuned-slow-400k": ("tuned-slow", 400_000)}
 WHAT = {
     "dqn": "the `crowdnav` preset",
     "rainbow": "preset `crowdnav-rainbow`: C51 on a noisy dueling head, prioritized replay, epsilon 0",
@@ -85,6 +87,8 @@ WHAT = {
                           "train.total_steps=500000`; prioritized replay's beta then anneals over the longer run)",
     "tuned-slow": "preset `crowdnav-tuned` with the half-speed and stop actions (`env.kwargs.slow_down=true`, 63 "
                   "actions) and a time cost (`env.kwargs.step_cost=0.0025`, 0.01 a second)",
+    "tuned-slow-400k": "tuned-slow's runs (preset `crowdnav-stop`) trained on to 400k env steps (`dqnlab resume RUN "
+                       "--set train.total_steps=400000`)",
     "tuned-orca": "preset `crowdnav-tuned` among ORCA pedestrians (`env.kwargs.pedestrian_model=orca`), trained and "
                   "tested there",
 }
