@@ -52,6 +52,7 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "demos": ("crowdnav", ["replay.demonstrations=500"], True),
     "demos-margin": ("crowdnav", ["replay.demonstrations=500", "agent.demo_margin=1.0"], False),
     "conv": ("crowdnav-conv", [], False),
+    "conv-long": ("crowdnav-conv", ["net.name=lidar-conv1d-long"], False),
     "rainbow-orca": ("crowdnav-rainbow", ["env.kwargs.pedestrian_model=orca"], False),
     "history": ("crowdnav", HISTORY, True),
     "rainbow-safety": ("crowdnav-tuned", [], False),
@@ -74,6 +75,8 @@ WHAT = {
     "demos-margin": "the same demonstrations and DQfD's large-margin loss on them (`agent.demo_margin=1.0`, "
                     "margin 0.8)",
     "conv": "preset `crowdnav-conv`: the last 3 scans in the current frame, a circular 1D convolution",
+    "conv-long": "`crowdnav-conv` on Long et al. 2018's whole network (`net.name=lidar-conv1d-long`): 256 units on "
+                 "the convolutions' features before the goal and velocity join them, then 128",
     "rainbow-orca": "`crowdnav-rainbow` among ORCA pedestrians (`env.kwargs.pedestrian_model=orca`), trained and "
                     "tested there",
     "history": "`crowdnav` on the last 3 scans, the earlier two in the current frame (`env.kwargs.lidar_history=3`, "

@@ -84,3 +84,23 @@ def test_a_conv1d_net_must_read_crowdnavs_own_scans():
                                           r"150; set net.conv1d_beams=150 net.conv1d_scans=2"):
         check_config(cfg)
     check_config(load_config("crowdnav-conv", ["env.num_envs=2"]))
+
+
+def test_long_et_al_s_network_compresses_the_scans_before_the_goal_joins():
+    """lidar-conv1d-long (Long et al. 2018): convolutions, 256 on the scans' features alone, then the 5 goal and
+    velocity features join for the 128-unit layer; the default lidar-conv1d joins them to the 800 flat features."""
+    net = build_qnet(NetConfig(name="lidar-conv1d-long"), (305,), 21)
+    trunk = net.trunk
+    assert [layer.in_features for layer in trunk.scan_dense.layers] == [32 * 25]
+    assert [(layer.in_features, layer.out_features) for layer in trunk.dense.layers] == [(256 + 5, 128)]
+    q = net(torch.randn(4, 305))
+    assert q.shape == (4, 21) and torch.isfinite(q).all()
+    # the goal features reach Q around the scan layer: changing them alone changes Q
+    obs = torch.randn(1, 305)
+    moved = obs.clone()
+    moved[0, 300:] += 1.0
+    assert not torch.allclose(net(obs), net(moved))
+    plain = build_qnet(NetConfig(name="lidar-conv1d", conv1d_scans=3), (305,), 21).trunk
+    assert len(plain.scan_dense.layers) == 0 and plain.dense.layers[0].in_features == 32 * 25 + 5
+    with pytest.raises(ValueError, match=r"net.conv1d_dense = \[256, 0\]: every width must be at least 1"):
+        NetConfig(name="conv1d", conv1d_dense=[256, 0])

@@ -119,6 +119,10 @@ NET_PRESETS: dict[str, dict[str, Any]] = {
     # the goal and velocity features joined after it, 256 relu -> one output per action
     "lidar-conv1d": {"family": "conv1d", "conv1d_beams": 100, "conv1d_layers": [[32, 5, 2], [32, 3, 2]],
                      "hidden": [256], "head": "shared"},
+    # Long et al. 2018's whole network: the same convolutions, 256 relu on the scans' features alone, then the goal
+    # and velocity joined, 128 relu -> one output per action
+    "lidar-conv1d-long": {"family": "conv1d", "conv1d_beams": 100, "conv1d_layers": [[32, 5, 2], [32, 3, 2]],
+                          "conv1d_dense": [256], "hidden": [128], "head": "shared"},
 }
 
 
@@ -152,6 +156,10 @@ class NetConfig(_Section):
     conv1d_layers: list[tuple[int, int, int]] = Field(
         default_factory=lambda: [(32, 5, 2), (32, 3, 2)], description="conv1d: (channels, odd kernel, stride) "
         "per layer, circular padding over the beams (a 360-degree scan has no edge)")
+    conv1d_dense: list[int] = Field(
+        default_factory=list, description="conv1d: dense layers on the convolutions' flat features alone, before "
+        "the extra features join them (Long et al. 2018: [256], then net.hidden [128] on the join); empty: the "
+        "extra features join the flat convolution features directly")
     weight_decay: float = Field(0.0, ge=0.0, description="L2 weight regularisation (003), by the optimizer")
     noisy: bool = Field(False, description="noisy networks (Fortunato et al. 2018): the head's linear layers "
                         "(and a cnn's dense layer) get learned factorised Gaussian noise, resampled every act and "
@@ -192,6 +200,8 @@ class NetConfig(_Section):
         if self.family == "conv1d" and self.head == "action-in-input":
             raise ValueError("net.head = 'action-in-input' is not built on a conv1d trunk; use 'shared', "
                              "'per-action' or 'dueling'")
+        if any(w < 1 for w in self.conv1d_dense):
+            raise ValueError(f"net.conv1d_dense = {self.conv1d_dense}: every width must be at least 1")
         for layer in self.conv1d_layers:
             channels, kernel, stride = layer
             if channels < 1 or stride < 1 or kernel < 1 or kernel % 2 == 0:

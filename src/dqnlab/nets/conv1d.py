@@ -2,7 +2,9 @@
 (CrowdNav: ``lidar_history`` scans of ``num_beams`` ranges, then the goal's distance and bearing and the robot's
 velocities, 5 values). Long et al. 2018 stack the last 3 scans as the channels of a 1D convolution over the
 beams; padding is circular because a 360-degree scan has no edge (the last beam is the first one's neighbour).
-The convolutions' features are flattened and joined with the extra features before the dense layers.
+The convolutions' features are flattened, go through net.conv1d_dense's layers if it has any (Long et al. put
+a 256-unit layer there, so the scan is compressed before the goal and velocity join it), and are joined with the
+extra features before net.hidden's dense layers.
 """
 
 from __future__ import annotations
@@ -43,8 +45,9 @@ def layout(cfg: NetConfig, obs_shape: tuple[int, ...]) -> tuple[int, int, int]:
 
 class Conv1dTrunk(nn.Module):
     """obs (N, scans * beams + extra) -> features (N, hidden[-1]): scan j is channel j of a 1D signal over the
-    beams; each layer of net.conv1d_layers is a circular-padded convolution and the activation; then the flat
-    features joined with the extra ones go through net.hidden's dense layers."""
+    beams; each layer of net.conv1d_layers is a circular-padded convolution and the activation; the flat features
+    go through net.conv1d_dense's layers (none by default), then, joined with the extra ones, through
+    net.hidden's dense layers."""
 
     def __init__(self, cfg: NetConfig, obs_shape: tuple[int, ...]):
         super().__init__()
@@ -62,7 +65,8 @@ class Conv1dTrunk(nn.Module):
             channels, length = out, (length - 1) // stride + 1  # "same" padding for an odd kernel
         self.activation = ACTIVATIONS[cfg.activation]
         self.conv_features = channels * length
-        self.dense = MLPTrunk(self.conv_features + self.extra, list(cfg.hidden), cfg.layer_activations,
+        self.scan_dense = MLPTrunk(self.conv_features, list(cfg.conv1d_dense), cfg.activation, cfg.dropout)
+        self.dense = MLPTrunk(self.scan_dense.out_features + self.extra, list(cfg.hidden), cfg.layer_activations,
                               cfg.dropout)
         self.out_features = self.dense.out_features
 
@@ -71,4 +75,4 @@ class Conv1dTrunk(nn.Module):
         h = x[:, :self.lidar].reshape(x.shape[0], self.scans, self.beams)
         for conv in self.convs:
             h = self.activation(conv(h))
-        return self.dense(torch.cat([h.flatten(1), x[:, self.lidar:]], dim=1))
+        return self.dense(torch.cat([self.scan_dense(h.flatten(1)), x[:, self.lidar:]], dim=1))
