@@ -274,6 +274,8 @@ def main() -> None:
             ap.error(f"--jobs = {args.jobs}: must be at least 1")
         train(args.variants, _seeds(args.seeds), args.steps, args.out, args.jobs)
         return
+    if args.note != NOTE and not args.note.is_file():
+        ap.error(f"--note {args.note}: no such file")
     rows, means = table(gather(args.out, args.episodes, args.store))
     text = "\n".join([
         SECTION, "",

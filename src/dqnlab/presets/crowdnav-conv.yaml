@@ -3,7 +3,8 @@ description: dqnlab/CrowdNav-v0 circle crossing from the LIDAR alone - the crowd
 # budget"): seeds 0-2 at 300k, 500 test episodes, final weights 0.028 (0.004-0.094) success, 0.390 (0.334-0.460)
 # collision, 0.45-0.64 timeouts; the best weights came at 50k-75k (0.164-0.338 success), after which the greedy
 # policy wandered. Long et al.'s whole network (--set net.name=lidar-conv1d-long, variant conv-long) took the same
-# course over its first 128k-138k env steps. Kept as a preset, so the result can be reproduced and the lever tried on.
+# course over its first 128k-138k env steps. Kept as a preset, so the result can be reproduced and the lever
+# tried on.
 # The motion-aware input (Long et al. 2018 stack the last 3 scans into a 1D convolution):
 # - lidar_history 3 with lidar_history_frame "current": the two earlier scans are moved into the robot's current
 #   frame (each hit point to the world with the pose of its time, then into the current frame, the nearest point
