@@ -9,9 +9,9 @@ description: the best final weights measured from the LIDAR on dqnlab/CrowdNav-v
 #   ((gap - 0.5) x 0.5 x dt: a pull away from a pedestrian before contact, at most 0.0625 a step):
 #   success 0.878 (0.816-0.880), collision 0.100 (0.098-0.160), timeouts 0.022-0.024, 13.8-14.7 s to the goal,
 #   against crowdnav-rainbow's 0.836 (0.770-0.874) / 0.152 (0.096-0.216), 12.6-14.6 s: seed by seed
-#   0.098 / 0.100 / 0.160 collisions against 0.096 / 0.216 / 0.152, so the gain is seed 1's, inside the seeds' spread; with the
-#   best-evaluated weights none (0.828 against 0.820). Short of the goal set for a LIDAR agent (0.90 success, 0.06
-#   collision, 13 s to the goal).
+#   0.098 / 0.100 / 0.160 collisions against 0.096 / 0.216 / 0.152, so the gain is seed 1's, inside the seeds'
+#   spread; with the best-evaluated weights none (0.828 against 0.820). Short of the goal set for a LIDAR agent
+#   (0.90 success, 0.06 collision, 13 s to the goal).
 # The C51 support [-1.5, 2.5] still holds every return: a collision returns -1 less at most about 0.2 of
 #   discomfort (its progress taken back), a success at most about 1.9. The stop (two 100-episode evaluations in a
 #   row >= 1.45) is on these returns, so it asks for more success than crowdnav-rainbow's (a collision costs 1, not
