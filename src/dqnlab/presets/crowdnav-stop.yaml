@@ -6,6 +6,8 @@ description: crowdnav-tuned with half-speed and stop actions and a small time co
 # 6-13% of its test steps and went at half speed in 3-10%; its paths took longer (14.6-16.0 s against 13.8-14.7 s).
 # Short of the goal set for a LIDAR agent with a stop action (0.93 success, 0.04 collision). Its C51 head has 3x
 # the outputs (63 x 51), which makes its training about 1.9x slower per env step on one CPU thread.
+# Trained on to 400k (variant tuned-slow-400k): one seed 0.924 success / 0.044 collision, the other two 0.858 and
+# 0.836 / 0.102; median 0.858, no gain over 300k across the seeds.
 extends: crowdnav-tuned
 name: crowdnav-stop
 env:
