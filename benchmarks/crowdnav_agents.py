@@ -42,6 +42,8 @@ NOTE = Path(__file__).parent / "data" / "crowdnav_agents-note.md"
 DQNLAB = [sys.executable, "-m", "dqnlab"]
 # the motion-aware input on an MLP: the last 3 scans, the two earlier ones moved into the robot's current frame
 HISTORY = ["env.kwargs.lidar_history=3", "env.kwargs.lidar_history_frame=current"]
+# a longer memory: the last 8 scans (1.75 s at 0.25 s a step, against the 3 scans' 0.5 s), all in the current frame
+HISTORY8 = ["env.kwargs.lidar_history=8", "env.kwargs.lidar_history_frame=current"]
 # speed levels: full, half and stop at each of the 21 turn rates (63 actions), with a small price on time so that
 # stopping is not free (0.0025 a 0.25 s step: 0.01 a second, 0.13 over a 13 s path)
 SLOW = ["env.kwargs.slow_down=true", "env.kwargs.step_cost=0.0025"]
@@ -59,6 +61,7 @@ VARIANTS: dict[str, tuple[str, list[str], bool]] = {
     "rainbow-history": ("crowdnav-rainbow", HISTORY, False),
     "tuned-history": ("crowdnav-tuned", HISTORY, False),
     "tuned-history-500k": ("crowdnav-tuned", HISTORY, False),
+    "tuned-history8": ("crowdnav-tuned", HISTORY8, False),
     "tuned-slow": ("crowdnav-tuned", SLOW, False),
     "tuned-slow-400k": ("crowdnav-tuned", SLOW, False),
     "tuned-orca": ("crowdnav-tuned", ["env.kwargs.pedestrian_model=orca"], False),
@@ -88,6 +91,8 @@ WHAT = {
     "tuned-history": "preset `crowdnav-tuned` on the same 3-scan history as `history`",
     "tuned-history-500k": "tuned-history's runs trained on to 500k env steps (`dqnlab resume RUN --set "
                           "train.total_steps=500000`; prioritized replay's beta then anneals over the longer run)",
+    "tuned-history8": "preset `crowdnav-tuned` on the last 8 scans (1.75 s), the earlier seven in the current frame "
+                      "(`env.kwargs.lidar_history=8`, `lidar_history_frame=current`; 805 inputs)",
     "tuned-slow": "preset `crowdnav-tuned` with the half-speed and stop actions (`env.kwargs.slow_down=true`, 63 "
                   "actions) and a time cost (`env.kwargs.step_cost=0.0025`, 0.01 a second)",
     "tuned-slow-400k": "tuned-slow's runs (preset `crowdnav-stop`) trained on to 400k env steps (`dqnlab resume RUN "
