@@ -22,7 +22,8 @@ description: the best final weights measured from the LIDAR on dqnlab/CrowdNav-v
 # them (0.518, 0.500-0.798), the 3-scan current-frame history on DQN's MLP (best weights 0.762 against 0.682,
 # final weights no better), and the same history on this preset (variant tuned-history: 0.828 (0.764-0.890)
 # success, 0.122 (0.086-0.232) collision with the final weights at 300k; shorter paths, 12.6-13.1 s, but no fewer
-# collisions over 3 seeds; trained on to 500k: 0.850 (0.828-0.876) / 0.112 (0.110-0.148), level with this preset).
+# collisions over 3 seeds; trained on to 500k: 0.850 (0.828-0.876) / 0.112 (0.110-0.148), level with this preset);
+# a longer memory, the last 8 scans (variant tuned-history8, 1.75 s): 0.660 (0.440-0.786) / 0.164 (0.128-0.320).
 extends: crowdnav-rainbow
 name: crowdnav-tuned
 env:
