@@ -31,12 +31,21 @@ from dqnlab.experiments import grid_names, load_grid  # noqa: E402
 from dqnlab.experiments.backends import make_backend  # noqa: E402
 from dqnlab.experiments.runner import run_grid  # noqa: E402
 
+NOTES = Path(__file__).parent / "data"
+
 
 def grid_of(name: str, out: Path):
     """The grid ``out`` holds (its own grid.yaml, which may have more seeds than the shipped one), else the shipped
     grid ``name``: running the shipped grid into a folder made from another would rewrite the folder's grid."""
     own = out / "grid.yaml"
     return load_grid(own) if own.is_file() else load_grid(name)
+
+
+def note_lines(name: str) -> list[str]:
+    """What a grid's run shows, written by hand in benchmarks/data/grid-NAME-note.md, for the end of its RESULTS
+    section, so that a republish keeps it; nothing for a grid without one."""
+    note = NOTES / f"grid-{name}-note.md"
+    return [note.read_text().strip(), ""] if note.is_file() else []
 
 
 def run(name: str, out: Path, backend: str, workers: int, fuse: str = "auto") -> float:
@@ -86,6 +95,7 @@ def main() -> None:
             (tmp / "ray2" / "table.csv").read_text()
         lines += ["", f"The three tables are {'identical' if same else 'NOT identical'} (same seeds, one torch "
                   "thread per trial).", ""]
+    lines += note_lines(args.grid)
     publish(f"## Grid `{args.grid}`", "\n".join(lines))
 
 
