@@ -1,4 +1,5 @@
-"""Shared by the benchmark scripts: replace one script's section of benchmarks/RESULTS.md, keeping the rest."""
+"""Shared by the benchmark scripts: replace one script's section of benchmarks/RESULTS.md, keeping the rest, and
+put a hand-written note (benchmarks/data/) into it."""
 
 from __future__ import annotations
 
@@ -22,3 +23,9 @@ def publish(heading: str, text: str, write: bool = True) -> None:
     else:
         new = old.rstrip("\n") + "\n\n" + text
     RESULTS.write_text(new.rstrip("\n") + "\n")
+
+
+def note_lines(path: Path) -> list[str]:
+    """A hand-written note for a section (its text and a blank line), so that a republish keeps what was written
+    about the runs; nothing where there is no such file."""
+    return [path.read_text().strip(), ""] if path.is_file() else []

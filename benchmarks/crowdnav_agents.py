@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _results import publish  # noqa: E402
+from _results import note_lines, publish  # noqa: E402
 
 SECTION = "## CrowdNav: DQN against its variants at one budget"
 STORE = Path(__file__).parent / "data" / "crowdnav_agents.jsonl"
@@ -292,7 +292,7 @@ def main() -> None:
         f"{args.episodes} test episodes (`dqnlab eval`'s seeds for its seed, the same for every variant) with "
         "its final weights and with its best-evaluated ones (`--best`: the best of its 100-episode evaluations "
         "every 25k env steps). Over a variant's seeds: the median (the range).", "",
-        *([args.note.read_text().strip(), ""] if args.note.exists() else []),
+        *note_lines(args.note),
         "| variant | what | seeds | success, final weights | collision, final | success, best weights | collision, "
         "best | time to goal s, final |", "|---|---|---|---|---|---|---|---|", *means, "",
         "| variant | seed | env steps | train s | final: success / collision / timeout | time to goal s | best "

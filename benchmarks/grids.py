@@ -25,6 +25,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 import _peers as peers  # noqa: E402
+from _results import note_lines as hand_note  # noqa: E402
 from _results import publish  # noqa: E402
 
 from dqnlab.experiments import grid_names, load_grid  # noqa: E402
@@ -44,8 +45,7 @@ def grid_of(name: str, out: Path):
 def note_lines(name: str) -> list[str]:
     """What a grid's run shows, written by hand in benchmarks/data/grid-NAME-note.md, for the end of its RESULTS
     section, so that a republish keeps it; nothing for a grid without one."""
-    note = NOTES / f"grid-{name}-note.md"
-    return [note.read_text().strip(), ""] if note.is_file() else []
+    return hand_note(NOTES / f"grid-{name}-note.md")
 
 
 def run(name: str, out: Path, backend: str, workers: int, fuse: str = "auto") -> float:
